@@ -1,0 +1,81 @@
+"""The plant interface: one fixed numba signature for every right-hand side.
+
+A plant is the vector field ``dx/dt = F(t, x, u; params)`` of a controlled system. Its
+right-hand side is an ``@njit(RHS_SIGNATURE, cache=True)`` function
+
+    rhs(t, x, u, params, dxdt) -> None      (writes F into ``dxdt``)
+
+with ``x``, ``u``, ``params`` and ``dxdt`` contiguous float64 arrays. Parameters travel as an
+array, so one compiled kernel serves every parameter set, and the kernel receives ``rhs`` as a
+first-class function value (``RHS_TYPE``), so one compiled kernel serves every plant and
+numba's on-disk cache keeps a single entry (see STYLE.md, "passing plants into one kernel").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+from numba import float64, types, void
+
+RHS_SIGNATURE = void(float64, float64[::1], float64[::1], float64[::1], float64[::1])
+RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Everything the library knows about one registered plant.
+
+    Attributes
+    ----------
+    name : registry name used in configs (``plant.model``).
+    state_names, state_units : one entry per state coordinate, in the order of ``x``.
+    angles : names of the state coordinates that are angles (wrapped to (-pi, pi] by the
+        ``wrap`` options and mapped through ``sin`` by the linear controller's sine features).
+    control_names : one entry per control input, in the order of ``u``.
+    param_names : order of the parameter array; ``default_params`` gives every value.
+    rhs : jitted right-hand side of signature ``RHS_SIGNATURE``.
+    upright : function ``params -> target state`` (the equilibrium the paper stabilizes).
+    check_params : function ``params -> list of messages`` (empty when valid).
+    jacobian : optional analytic ``(x, u, params) -> (A, B)`` with ``A = dF/dx``, ``B = dF/du``.
+    """
+
+    name: str
+    description: str
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+    angles: tuple[str, ...]
+    control_names: tuple[str, ...]
+    param_names: tuple[str, ...]
+    default_params: Mapping[str, float]
+    rhs: Callable
+    upright: Callable[[np.ndarray], np.ndarray]
+    check_params: Callable[[Mapping[str, float]], list[str]] = field(default=lambda p: [])
+    jacobian: Callable | None = None
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def n_controls(self) -> int:
+        return len(self.control_names)
+
+    def param_array(self, params: Mapping[str, float] | None = None) -> np.ndarray:
+        """Parameters as the contiguous array ``rhs`` expects (defaults filled in)."""
+        merged = dict(self.default_params)
+        merged.update(params or {})
+        return np.ascontiguousarray([float(merged[k]) for k in self.param_names], dtype=np.float64)
+
+    def angle_mask(self) -> np.ndarray:
+        """uint8 mask over state coordinates: 1 where the coordinate is an angle."""
+        return np.array([1 if s in self.angles else 0 for s in self.state_names], dtype=np.uint8)
+
+    def evaluate(self, x, u, params: Mapping[str, float] | None = None, t: float = 0.0) -> np.ndarray:
+        """F(t, x, u) as a new array: a convenience for tests and design code, not for hot loops."""
+        out = np.empty(self.n_states)
+        self.rhs(float(t), np.ascontiguousarray(x, dtype=np.float64),
+                 np.ascontiguousarray(np.atleast_1d(u), dtype=np.float64),
+                 self.param_array(params), out)
+        return out
