@@ -1,0 +1,66 @@
+"""Shared pieces of the commands: error handling (exit 2 on bad input), JSON output, progress."""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+
+import click
+
+from hybridstab.config import ConfigError
+from hybridstab.results import ResultExistsError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def user_errors(fn):
+    """Turn library errors about user input into one paragraph on stderr and exit code 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (ConfigError, ResultExistsError) as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+
+    return wrapper
+
+
+def echo_json(obj) -> None:
+    """Exactly one JSON object on stdout."""
+    click.echo(json.dumps(obj, indent=2, allow_nan=False, default=_jsonable))
+
+
+def _jsonable(o):
+    import numpy as np
+
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+
+class Progress:
+    """A tqdm bar on stderr, shown only when stderr is a terminal and not ``quiet``."""
+
+    def __init__(self, total: int, desc: str, quiet: bool):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=desc, unit="pt", file=sys.stderr, dynamic_ncols=True,
+                        disable=quiet or not sys.stderr.isatty())
+
+    def __call__(self, k: int) -> None:
+        self.bar.update(k)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def format_counts(summary: dict) -> str:
+    n = summary["n_points"]
+    width = max(len(k) for k in summary["counts"])
+    rows = [f"  {k:<{width}}  {v:>8d}  ({100.0 * v / n:5.1f}%)" for k, v in summary["counts"].items()]
+    return "\n".join(rows)

@@ -1,0 +1,27 @@
+"""Entry point: ``hybridstab`` (console script) and ``python -m hybridstab``."""
+
+from __future__ import annotations
+
+import click
+
+from hybridstab import __version__
+
+from .run import run_command, show_command
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="hybridstab")
+def cli():
+    """Basin-of-attraction surveys for hybrid stabilization of equilibria (Guckenheimer 1995)."""
+
+
+cli.add_command(run_command)
+cli.add_command(show_command)
+
+
+def main() -> None:
+    cli(prog_name="hybridstab")
+
+
+if __name__ == "__main__":
+    main()

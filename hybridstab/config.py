@@ -1,0 +1,475 @@
+"""Experiment configuration: YAML in, typed immutable objects out, errors that name file and key.
+
+Loading is three steps, each of which can fail with a :class:`ConfigError` (one paragraph, naming
+the file, the dotted key path and what was expected):
+
+1. **read** the experiment YAML (``yaml.safe_load``) and inline the files it references by
+   relative path: ``plant`` (or ``plant.model``) may name a plant YAML, ``controller.linear`` a gains
+   YAML, ``controller.barriers`` a barrier YAML;
+2. **override** keys by dotted path (``--set grid.axes.q1.n=41``; the value is parsed as YAML);
+3. **validate** into :class:`Experiment` (pydantic v2, frozen, unknown keys forbidden) and check it
+   against the plant (axis names are state coordinates, parameters exist, ...).
+
+The resolved configuration (includes inlined, overrides applied) serializes back to YAML text;
+its SHA-256 identifies a result.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, Mapping, Sequence
+
+import yaml
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator,
+                      model_validator)
+
+from .plants import PLANTS, Plant, get_plant
+
+
+class ConfigError(ValueError):
+    """Invalid user input: the message is one paragraph meant for the user, not a traceback."""
+
+
+# ----------------------------------------------------------------------------- models
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+FiniteFloat = Field(allow_inf_nan=False)
+
+
+class PlantConfig(_Model):
+    """``plant``: a registered model and its parameter values (defaults fill the rest)."""
+
+    model: str
+    params: dict[str, float] = {}
+
+    @field_validator("model")
+    @classmethod
+    def _known(cls, v: str) -> str:
+        if v not in PLANTS:
+            raise ValueError(f"unknown plant {v!r}; expected one of: {', '.join(sorted(PLANTS))} "
+                             "(or a path to a plant YAML file)")
+        return v
+
+    @field_validator("params")
+    @classmethod
+    def _finite(cls, v: dict[str, float]) -> dict[str, float]:
+        for k, x in v.items():
+            if not math.isfinite(x):
+                raise ValueError(f"parameter {k} must be finite, got {x}")
+        return v
+
+
+class LQRConfig(_Model):
+    """``controller.linear.lqr``: weights of the cost integral of x'Qx + u'Ru."""
+
+    Q: list[list[float]]
+    R: list[list[float]] | float
+
+
+class LinearConfig(_Model):
+    """``controller.linear``: alpha = gains . features(x), applied inside the linear patch.
+
+    Exactly one of ``gains``, ``poles`` (paper §IV pole placement) or ``lqr`` gives the gains.
+    ``features: sine`` uses sin(x_i - target_i) for angle coordinates (= -sin q at q = pi, the
+    paper's choice) and x_i - target_i for the others; ``identity`` uses x - target throughout.
+    The patch is entered when |x - target|^2 < enter_radius2 and left when it exceeds
+    exit_radius2 (hysteresis, paper §III); without barriers the linear law acts everywhere.
+    """
+
+    gains: list[float] | None = None
+    poles: list[float] | None = None
+    lqr: LQRConfig | None = None
+    features: Literal["identity", "sine"] = "identity"
+    enter_radius2: float | None = Field(default=None, gt=0)
+    exit_radius2: float | None = Field(default=None, gt=0)
+
+    @model_validator(mode="after")
+    def _one_source_and_hysteresis(self) -> "LinearConfig":
+        given = [k for k in ("gains", "poles", "lqr") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("expected exactly one of gains, poles or lqr, got "
+                             + (", ".join(given) if given else "none"))
+        if (self.enter_radius2 is None) != (self.exit_radius2 is None):
+            raise ValueError("enter_radius2 and exit_radius2 must be given together")
+        if self.enter_radius2 is not None and self.exit_radius2 < self.enter_radius2:
+            raise ValueError(f"expected exit_radius2 >= enter_radius2 (hysteresis), got "
+                             f"enter_radius2={self.enter_radius2}, exit_radius2={self.exit_radius2}")
+        return self
+
+
+class BarrierConfig(_Model):
+    """``controller.barriers``: the chain of barrier patches of paper §III.
+
+    With levels l_0 < ... < l_{K-1} of h = normal . (x - target), patch i is active while
+    l_{i-1} < h < l_{i+1} (l_{-1} = -inf, l_K = +inf) with the constant control ``controls[i]``;
+    leaving through the upper edge enters patch i+1, the lower edge patch i-1.
+    ``initial_patch`` picks the patch of a state in the overlap of two patches (at the start and
+    when the linear patch is left): ``nearest`` the patch whose own level l_i is nearest to h,
+    ``lower`` / ``upper`` the one with the smaller / larger index.
+    """
+
+    normal: list[float] | Literal["auto"]
+    levels: list[float] = Field(min_length=1)
+    controls: list[float] = Field(min_length=1)
+    initial_patch: Literal["nearest", "lower", "upper"] = "nearest"
+
+    @field_validator("levels")
+    @classmethod
+    def _increasing(cls, v: list[float]) -> list[float]:
+        for a, b in zip(v, v[1:]):
+            if not b > a:
+                raise ValueError(f"levels must be strictly increasing, got {v}")
+        if not all(math.isfinite(x) for x in v):
+            raise ValueError(f"levels must be finite, got {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _same_length(self) -> "BarrierConfig":
+        if len(self.levels) != len(self.controls):
+            raise ValueError(f"levels and controls must have equal length, got "
+                             f"{len(self.levels)} levels and {len(self.controls)} controls")
+        return self
+
+
+class ControllerConfig(_Model):
+    """``controller``: a linear patch, a barrier chain, both, or neither (open loop, u = 0).
+
+    ``wrap_angles`` wraps angle coordinates of x - target into [-pi, pi) before computing h, the
+    squared distance of the linear patch and identity features.
+    """
+
+    linear: LinearConfig | None = None
+    barriers: BarrierConfig | None = None
+    wrap_angles: bool = False
+
+    @model_validator(mode="after")
+    def _radii_with_barriers(self) -> "ControllerConfig":
+        if self.linear is not None and self.barriers is not None and self.linear.enter_radius2 is None:
+            raise ValueError("with barriers, controller.linear needs enter_radius2 and exit_radius2")
+        return self
+
+
+class IntegratorConfig(_Model):
+    """``integrator``: fixed-step classical RK4 with step ``dt`` up to the horizon ``t_max``."""
+
+    method: Literal["rk4"] = "rk4"
+    dt: float = Field(gt=0, allow_inf_nan=False)
+    t_max: float = Field(gt=0, allow_inf_nan=False)
+
+    @model_validator(mode="after")
+    def _horizon(self) -> "IntegratorConfig":
+        if self.t_max < self.dt:
+            raise ValueError(f"expected t_max >= dt, got t_max={self.t_max}, dt={self.dt}")
+        return self
+
+    @property
+    def n_steps(self) -> int:
+        return int(math.ceil(self.t_max / self.dt - 1e-9))
+
+
+class AxisConfig(_Model):
+    """One swept coordinate: ``n`` evenly spaced values from ``min`` to ``max`` inclusive."""
+
+    min: float = Field(allow_inf_nan=False)
+    max: float = Field(allow_inf_nan=False)
+    n: int = Field(ge=2)
+
+    @model_validator(mode="after")
+    def _nondegenerate(self) -> "AxisConfig":
+        if not self.max > self.min:
+            raise ValueError(f"expected max > min, got min={self.min}, max={self.max}")
+        return self
+
+
+class GridConfig(_Model):
+    """``grid``: 1 to 4 swept state coordinates (in this order) and fixed values of others.
+
+    State coordinates neither swept nor fixed start at their target value.
+    """
+
+    axes: dict[str, AxisConfig] = Field(min_length=1, max_length=4)
+    fixed: dict[str, float] = {}
+
+
+class ClassifyConfig(_Model):
+    """``classify``: capture when in the linear patch with |x - target|^2 < capture_radius2;
+    escape when |x - target| > escape_radius or a coordinate leaves its ``bounds``."""
+
+    capture_radius2: float = Field(default=1e-8, gt=0)
+    escape_radius: float = Field(default=10.0, gt=0)
+    bounds: dict[str, tuple[float, float]] = {}
+
+
+class NoiseConfig(_Model):
+    """``noise``: additive noise (not available in this version: sigma must be 0)."""
+
+    sigma: float = Field(default=0.0, ge=0)
+    seed: int = 0
+
+    @field_validator("sigma")
+    @classmethod
+    def _zero(cls, v: float) -> float:
+        if v != 0:
+            raise ValueError("noise is not implemented in this version of hybridstab; expected sigma: 0")
+        return v
+
+
+class Experiment(_Model):
+    """One experiment: plant, target, controller, integrator, grid, outcome rules."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$")
+    description: str = ""
+    plant: PlantConfig
+    target: list[float] | None = None
+    controller: ControllerConfig = ControllerConfig()
+    integrator: IntegratorConfig
+    grid: GridConfig
+    classify: ClassifyConfig = ClassifyConfig()
+    noise: NoiseConfig = NoiseConfig()
+
+    @property
+    def plant_model(self) -> Plant:
+        return get_plant(self.plant.model)
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+@dataclass(frozen=True)
+class LoadedConfig:
+    """A validated experiment with where it came from."""
+
+    experiment: Experiment
+    path: Path
+    yaml_text: str          # resolved config, canonical YAML
+    sha256: str
+
+
+_INCLUDABLE = (("plant",), ("controller", "linear"), ("controller", "barriers"))
+
+
+class _Sources:
+    """Which file (or --set flag) each key path came from, for error messages."""
+
+    def __init__(self, main: str):
+        self.main = main
+        self.prefixes: list[tuple[tuple, str]] = []
+
+    def add(self, prefix: tuple, origin: str) -> None:
+        self.prefixes.append((prefix, origin))
+
+    def origin(self, loc: Sequence) -> str:
+        best, best_len = self.main, -1
+        for prefix, origin in self.prefixes:
+            if tuple(loc[: len(prefix)]) == prefix and len(prefix) >= best_len:
+                best, best_len = origin, len(prefix)
+        return best
+
+
+def _read_yaml(path: Path, what: str) -> Any:
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{what}: file {path} does not exist.") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{what}: cannot read {path}: {exc}.") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError(f"{path}: malformed YAML{where}: {problem}. Expected a YAML mapping.") from None
+
+
+def _read_mapping(path: Path, what: str) -> dict:
+    data = _read_yaml(path, what)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a YAML mapping of keys to values at the top level, "
+                          f"got {type(data).__name__}.")
+    return data
+
+
+def _get(tree: dict, path: tuple):
+    node = tree
+    for key in path:
+        if not isinstance(node, dict) or key not in node:
+            return None
+        node = node[key]
+    return node
+
+
+def _set(tree: dict, path: tuple, value) -> None:
+    node = tree
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+
+
+def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources) -> None:
+    """Replace string values at includable keys by the mapping in the file they name."""
+    for path in _INCLUDABLE:
+        value = _get(tree, path)
+        key = ".".join(path)
+        if isinstance(value, str) and path == ("plant",) and value in PLANTS:
+            _set(tree, path, {"model": value})
+            continue
+        if isinstance(value, str):
+            file = (base_dir / value).resolve()
+            _set(tree, path, _read_mapping(file, f"{origin}: key {key}"))
+            sources.add(path, str(file))
+        if path == ("plant",):
+            plant = _get(tree, path)
+            model = plant.get("model") if isinstance(plant, dict) else None
+            if isinstance(model, str) and model not in PLANTS and model.endswith((".yaml", ".yml")):
+                file = (base_dir / model).resolve()
+                included = _read_mapping(file, f"{origin}: key plant.model")
+                merged = dict(included)
+                merged["params"] = {**(included.get("params") or {}), **(plant.get("params") or {})}
+                _set(tree, path, merged)
+                sources.add(("plant", "model"), str(file))
+
+
+def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
+    """``'grid.axes.q1.n=41'`` -> (('grid', 'axes', 'q1', 'n'), 41); the value is parsed as YAML."""
+    key, sep, raw = text.partition("=")
+    if not sep or not re.fullmatch(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*", key.strip()):
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE with KEY a dotted path such as "
+                          "grid.axes.q1.n=41.")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {text!r}: the value is not valid YAML: {exc}.") from None
+    return tuple(key.strip().split(".")), value
+
+
+def apply_overrides(tree: dict, overrides: Sequence[str], sources: _Sources | None = None) -> dict:
+    """A copy of ``tree`` with each ``KEY=VALUE`` applied by dotted path (dicts made as needed)."""
+    tree = copy.deepcopy(tree)
+    for text in overrides:
+        path, value = parse_override(text)
+        node = tree
+        for i, key in enumerate(path[:-1]):
+            nxt = node.get(key)
+            if nxt is None:
+                nxt = node[key] = {}
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"--set {text!r}: key {'.'.join(path[: i + 1])} holds "
+                                  f"{type(nxt).__name__}, not a mapping, so it has no key {path[i + 1]!r}.")
+            node = nxt
+        node[path[-1]] = value
+        if sources is not None:
+            sources.add(path, f"--set {'.'.join(path)}")
+    return tree
+
+
+def _format_validation(err: ValidationError, sources: _Sources) -> str:
+    lines = []
+    for e in err.errors():
+        loc = [p for p in e["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "dict[")))]
+        key = ".".join(str(p) for p in loc) or "(top level)"
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key (not part of the config schema; check its spelling and nesting)"
+        elif e["type"] == "missing":
+            msg = "required key is missing"
+        got = e.get("input")
+        got_text = "" if e["type"] in ("missing",) or isinstance(got, dict) else f" (got {got!r})"
+        lines.append(f"{sources.origin(loc)}: key {key}: {msg}{got_text}.")
+    uniq = list(dict.fromkeys(lines))
+    return " ".join(uniq[:6]) + (f" ... and {len(uniq) - 6} more." if len(uniq) > 6 else "")
+
+
+def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
+    """Cross-field checks that need the plant: (key path, message) pairs."""
+    plant = exp.plant_model
+    names = plant.state_names
+    known = ", ".join(names)
+    errors: list[tuple[str, str]] = []
+    for k in exp.plant.params:
+        if k not in plant.param_names:
+            errors.append((f"plant.params.{k}", f"unknown parameter of {plant.name}; expected one of "
+                                                  f"{', '.join(plant.param_names)}"))
+    if not errors:
+        merged = {**plant.default_params, **exp.plant.params}
+        errors += [("plant.params", m) for m in plant.check_params(merged)]
+    if exp.target is not None and len(exp.target) != plant.n_states:
+        errors.append(("target", f"expected {plant.n_states} values ({known}), got {len(exp.target)}"))
+    for axis in exp.grid.axes:
+        if axis not in names:
+            errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known}"))
+    for k in exp.grid.fixed:
+        if k not in names:
+            errors.append((f"grid.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
+        elif k in exp.grid.axes:
+            errors.append((f"grid.fixed.{k}", "is also a swept axis; a coordinate is either swept or fixed"))
+    for k, (lo, hi) in exp.classify.bounds.items():
+        if k not in names:
+            errors.append((f"classify.bounds.{k}", f"not a state coordinate; expected one of {known}"))
+        elif not hi > lo:
+            errors.append((f"classify.bounds.{k}", f"expected [low, high] with high > low, got [{lo}, {hi}]"))
+    lin, bar = exp.controller.linear, exp.controller.barriers
+    if lin is not None and lin.gains is not None and len(lin.gains) != plant.n_states:
+        errors.append(("controller.linear.gains", f"expected {plant.n_states} gains ({known}), got {len(lin.gains)}"))
+    if lin is not None and lin.poles is not None and len(lin.poles) != plant.n_states:
+        errors.append(("controller.linear.poles", f"expected {plant.n_states} poles, got {len(lin.poles)}"))
+    if bar is not None and bar.normal != "auto" and len(bar.normal) != plant.n_states:
+        errors.append(("controller.barriers.normal", f"expected {plant.n_states} components ({known}) or auto, "
+                                                     f"got {len(bar.normal)}"))
+    return errors
+
+
+def canonical_yaml(exp: Experiment) -> str:
+    """The resolved experiment as YAML text (keys in schema order), the basis of its hash."""
+    return yaml.safe_dump(exp.model_dump(mode="json"), sort_keys=False, default_flow_style=None)
+
+
+def validate_tree(tree: Any, sources: _Sources) -> Experiment:
+    if not isinstance(tree, dict):
+        raise ConfigError(f"{sources.main}: expected a YAML mapping at the top level, got {type(tree).__name__}.")
+    try:
+        exp = Experiment.model_validate(tree)
+    except ValidationError as err:
+        raise ConfigError(_format_validation(err, sources)) from None
+    problems = _check_against_plant(exp)
+    if problems:
+        raise ConfigError(" ".join(f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}."
+                                   for k, m in problems))
+    return exp
+
+
+def load_experiment(path: str | Path, overrides: Sequence[str] = ()) -> LoadedConfig:
+    """Read, inline includes, apply ``overrides`` and validate the experiment at ``path``."""
+    path = Path(path)
+    sources = _Sources(str(path))
+    tree = _read_mapping(path, "config")
+    _inline_includes(tree, path.parent, str(path), sources)
+    tree = apply_overrides(tree, overrides, sources)
+    exp = validate_tree(tree, sources)
+    text = canonical_yaml(exp)
+    return LoadedConfig(exp, path, text, hashlib.sha256(text.encode()).hexdigest())
+
+
+def experiment_from_yaml_text(text: str, origin: str = "<stored config>") -> Experiment:
+    """Validate a resolved config stored as YAML text (e.g. the ``config`` attribute of a result)."""
+    try:
+        tree = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{origin}: malformed YAML: {exc}.") from None
+    return validate_tree(tree, _Sources(origin))
+
+
+def state_defaults(exp: Experiment) -> Mapping[str, float]:
+    """Target value of every state coordinate (the plant's upright state unless ``target`` is set)."""
+    plant = exp.plant_model
+    target = exp.target if exp.target is not None else list(plant.upright(plant.param_array(exp.plant.params)))
+    return dict(zip(plant.state_names, map(float, target)))

@@ -1,0 +1,80 @@
+"""Python face of the numba kernel: allocate outputs, call the compiled sweep / trajectory."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import engine
+from .engine import BOUNDED, CAPTURED, DIVERGED, ESCAPED, OUTCOME_NAMES
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-point results of one kernel call (arrays of length N, final_state (N, n))."""
+
+    outcome: np.ndarray
+    t_capture: np.ndarray
+    final_state: np.ndarray
+    final_mode: np.ndarray
+    switches: np.ndarray
+    steps: np.ndarray
+
+
+def run_batch(problem, x0: np.ndarray) -> BatchResult:
+    """Integrate each row of ``x0`` with the compiled parallel kernel (threads as set in numba)."""
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    n_points = x0.shape[0]
+    out = BatchResult(
+        outcome=np.empty(n_points, dtype=np.int8),
+        t_capture=np.empty(n_points),
+        final_state=np.empty_like(x0),
+        final_mode=np.empty(n_points, dtype=np.int32),
+        switches=np.empty(n_points, dtype=np.int32),
+        steps=np.empty(n_points, dtype=np.int64),
+    )
+    engine.sweep(problem.plant.rhs, x0, *problem.kernel_args(), out.outcome, out.t_capture,
+                 out.final_state, out.final_mode, out.switches, out.steps)
+    return out
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One recorded trajectory: ``t``, ``x`` (steps+1, n), ``mode`` and ``u`` held over each step."""
+
+    t: np.ndarray
+    x: np.ndarray
+    mode: np.ndarray
+    u: np.ndarray
+    outcome: int
+    final_mode: int
+    switches: int
+    steps: int
+    t_capture: float
+
+    @property
+    def outcome_name(self) -> str:
+        return OUTCOME_NAMES[self.outcome]
+
+
+def run_trajectory(problem, x0, n_steps: int | None = None) -> Trajectory:
+    """Integrate and record one trajectory (up to ``n_steps`` steps, default the horizon)."""
+    n_steps = problem.n_steps if n_steps is None else int(n_steps)
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    rec_x = np.full((n_steps + 1, x0.shape[0]), np.nan)
+    rec_mode = np.full(n_steps + 1, -9, dtype=np.int32)
+    rec_u = np.full(n_steps + 1, np.nan)
+    info_i = np.zeros(4, dtype=np.int64)
+    info_f = np.zeros(1)
+    args = dataclasses.replace(problem, n_steps=n_steps).kernel_args()
+    engine.trajectory(problem.plant.rhs, x0, *args, rec_x, rec_mode, rec_u, info_i, info_f)
+    k = int(info_i[3])
+    return Trajectory(t=np.arange(k + 1) * problem.dt, x=rec_x[: k + 1], mode=rec_mode[: k + 1],
+                      u=rec_u[: k + 1], outcome=int(info_i[0]), final_mode=int(info_i[1]),
+                      switches=int(info_i[2]), steps=k, t_capture=float(info_f[0]))
+
+
+__all__ = ["BatchResult", "Trajectory", "run_batch", "run_trajectory", "OUTCOME_NAMES",
+           "CAPTURED", "BOUNDED", "ESCAPED", "DIVERGED", "engine"]

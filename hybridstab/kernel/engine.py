@@ -1,0 +1,299 @@
+"""The numerical kernel: fixed-step RK4 with the hybrid automaton inline (paper §§II–IV).
+
+Every function here is plain numba over arrays. All jitted pieces of the kernel live in this one
+file on purpose: numba's cache checks only the source file of the function it caches, so helpers
+kept in other modules could be edited without the cached kernel noticing. The plant is not
+compiled in: it arrives as a first-class function value of type ``RHS_TYPE``, so one compiled
+kernel serves every plant and its cache holds one entry.
+
+The hybrid automaton
+--------------------
+Discrete modes: barrier patches ``0 .. K-1`` and the linear patch ``K``. With strictly
+increasing levels l_0 < ... < l_{K-1} of the switching function h(x) = n . d(x), where
+d(x) = x - target (angle coordinates wrapped into [-pi, pi) when ``wrap`` is set):
+
+* patch i is active while l_{i-1} < h < l_{i+1} (l_{-1} = -inf, l_K = +inf), control
+  ``controls[i]``; h > l_{i+1} moves to patch i+1, h < l_{i-1} to patch i-1 (§III);
+* the linear patch is entered when r2 = |d(x)|^2 < enter_r2 and left when r2 > exit_r2
+  (hysteresis, §IV: 0.002 / 0.005); there alpha = gains . f(x) with features f = d(x)
+  (identity) or f_i = sin(x_i - target_i) on angle coordinates (sine: = -sin q at q = pi);
+* a state in the overlap of two patches (at the start, or on leaving the linear patch) gets the
+  patch chosen by ``rule``: 0 nearest (the patch whose own level l_i is nearest h), 1 lower,
+  2 upper.
+
+Without barriers (K = 0) and with a linear law, the linear law acts everywhere (enter_r2 = inf).
+Without either, u = 0. Modes are updated from the state at the start of each step and the
+control is held over the step.
+
+Outcome codes: 0 captured (in the linear patch with r2 < capture_r2), 1 bounded (horizon reached),
+2 escaped (|x - target|^2 > escape_r2 or a coordinate outside [lower, upper]), 3 diverged (NaN/Inf).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import float64, int8, int32, int64, njit, prange, uint8, void
+
+from ..plants.base import RHS_TYPE
+
+CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
+OUTCOME_NAMES = ("captured", "bounded", "escaped", "diverged")
+RULE_NEAREST, RULE_LOWER, RULE_UPPER = 0, 1, 2
+FEATURES_IDENTITY, FEATURES_SINE = 0, 1
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def wrap_angle(a):
+    """a mapped into [-pi, pi)."""
+    return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+
+
+@njit(cache=True)
+def deviation(x, target, wrap_mask, wrap, out):
+    """out = x - target, angle coordinates wrapped into [-pi, pi) when ``wrap``."""
+    for j in range(x.shape[0]):
+        d = x[j] - target[j]
+        if wrap and wrap_mask[j]:
+            d = wrap_angle(d)
+        out[j] = d
+
+
+@njit(cache=True)
+def select_patch(h, levels, rule):
+    """Patch for a state with switching value h, among the (at most two) patches containing it.
+
+    The strip j (number of levels below h) lies in patches j-1 and j; the ends in one only.
+    """
+    k = levels.shape[0]
+    j = 0
+    while j < k and levels[j] < h:
+        j += 1
+    if j == 0:
+        return 0
+    if j == k:
+        return k - 1
+    if rule == RULE_LOWER:
+        return j - 1
+    if rule == RULE_UPPER:
+        return j
+    if h - levels[j - 1] <= levels[j] - h:
+        return j - 1
+    return j
+
+
+@njit(cache=True)
+def next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule):
+    """The mode after the automaton sees (h, r2) in ``mode``; returns (mode, number of switches)."""
+    k = levels.shape[0]
+    if k == 0:
+        return mode, 0
+    if mode == k:
+        if r2 > exit_r2:
+            return select_patch(h, levels, rule), 1
+        return mode, 0
+    if has_linear and r2 < enter_r2:
+        return k, 1
+    n = 0
+    while mode < k - 1 and h > levels[mode + 1]:
+        mode += 1
+        n += 1
+    while mode > 0 and h < levels[mode - 1]:
+        mode -= 1
+        n += 1
+    return mode, n
+
+
+@njit(cache=True)
+def initial_mode(h, r2, levels, has_linear, enter_r2, rule):
+    """Mode of an initial state: linear inside enter_r2 (or everywhere without barriers)."""
+    k = levels.shape[0]
+    if has_linear and (k == 0 or r2 < enter_r2):
+        return k
+    if k == 0:
+        return -1
+    return select_patch(h, levels, rule)
+
+
+@njit(cache=True)
+def control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls):
+    """alpha in ``mode``: gains . features in the linear patch, the patch constant otherwise."""
+    k = controls.shape[0]
+    if mode < 0:
+        return 0.0
+    if mode < k:
+        return controls[mode]
+    a = 0.0
+    for j in range(x.shape[0]):
+        if feature_kind == FEATURES_SINE and angle_mask[j]:
+            a += gains[j] * math.sin(x[j] - target[j])
+        else:
+            a += gains[j] * d[j]
+    return a
+
+
+@njit(cache=True)
+def rk4_step(rhs, t, x, u, params, dt, k1, k2, k3, k4, tmp):
+    """One classical RK4 step of x' = F(t, x, u), u held constant; x is updated in place."""
+    n = x.shape[0]
+    rhs(t, x, u, params, k1)
+    for j in range(n):
+        tmp[j] = x[j] + 0.5 * dt * k1[j]
+    rhs(t + 0.5 * dt, tmp, u, params, k2)
+    for j in range(n):
+        tmp[j] = x[j] + 0.5 * dt * k2[j]
+    rhs(t + 0.5 * dt, tmp, u, params, k3)
+    for j in range(n):
+        tmp[j] = x[j] + dt * k3[j]
+    rhs(t + dt, tmp, u, params, k4)
+    for j in range(n):
+        x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@njit(cache=True)
+def classify_state(x, target, escape_r2, lower, upper):
+    """DIVERGED if x is not finite, ESCAPED if outside the bounds, else -1."""
+    r2 = 0.0
+    for j in range(x.shape[0]):
+        if not math.isfinite(x[j]):
+            return DIVERGED
+        if x[j] < lower[j] or x[j] > upper[j]:
+            return ESCAPED
+        r2 += (x[j] - target[j]) ** 2
+    if r2 > escape_r2:
+        return ESCAPED
+    return -1
+
+
+@njit(cache=True)
+def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
+              gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
+              escape_r2, lower, upper, rec_x, rec_mode, rec_u):
+    """Integrate one trajectory from x (updated in place to the final state).
+
+    Returns (outcome, time to capture or NaN, final mode, number of switches, steps taken).
+    When ``rec_x`` has n_steps + 1 rows, the state before each step is recorded in it, and the
+    mode and control held over that step in ``rec_mode`` / ``rec_u`` (pass 0-row arrays otherwise).
+    """
+    n = x.shape[0]
+    d = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    tmp = np.empty(n)
+    u = np.zeros(1)
+    record = rec_x.shape[0] > 0
+    deviation(x, target, wrap_mask, wrap, d)
+    h = 0.0
+    r2 = 0.0
+    for j in range(n):
+        h += normal[j] * d[j]
+        r2 += d[j] * d[j]
+    mode = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
+    switches = 0
+    outcome = BOUNDED
+    t_capture = np.nan
+    step = 0
+    while True:
+        status = classify_state(x, target, escape_r2, lower, upper)
+        if status >= 0:
+            outcome = status
+            break
+        deviation(x, target, wrap_mask, wrap, d)
+        h = 0.0
+        r2 = 0.0
+        for j in range(n):
+            h += normal[j] * d[j]
+            r2 += d[j] * d[j]
+        mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
+        switches += ns
+        if mode == levels.shape[0] and r2 < capture_r2:
+            outcome = CAPTURED
+            t_capture = step * dt
+            break
+        if step >= n_steps:
+            break
+        u[0] = control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls)
+        if record:
+            for j in range(n):
+                rec_x[step, j] = x[j]
+            rec_mode[step] = mode
+            rec_u[step] = u[0]
+        rk4_step(rhs, step * dt, x, u, params, dt, k1, k2, k3, k4, tmp)
+        step += 1
+    if record:
+        for j in range(n):
+            rec_x[step, j] = x[j]
+        rec_mode[step] = mode
+        rec_u[step] = np.nan
+    return outcome, t_capture, mode, switches, step
+
+
+_f1 = float64[::1]
+_u1 = uint8[::1]
+
+SWEEP_SIGNATURE = void(
+    RHS_TYPE, float64[:, ::1], _f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64,
+    _f1, int64, int64, float64, float64, float64, int64, float64, float64, _f1, _f1,
+    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1],
+)
+
+
+@njit(SWEEP_SIGNATURE, cache=True, parallel=True)
+def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
+          gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
+          lower, upper, outcome, t_capture, final_state, final_mode, switches, steps):
+    """Integrate every row of ``x0`` (shape (N, n)) in parallel and write per-point results.
+
+    Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
+    captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
+    (RK4 steps taken). Each point is independent of the others, so results do not depend on the
+    number of threads.
+    """
+    n_points, n = x0.shape
+    no_rec_x = np.empty((0, n))
+    no_rec_i = np.empty(0, dtype=np.int32)
+    no_rec_u = np.empty(0)
+    for i in prange(n_points):
+        x = x0[i].copy()
+        o, tc, m, s, k = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
+                                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
+                                   dt, n_steps, capture_r2, escape_r2, lower, upper,
+                                   no_rec_x, no_rec_i, no_rec_u)
+        outcome[i] = o
+        t_capture[i] = tc
+        for j in range(n):
+            final_state[i, j] = x[j]
+        final_mode[i] = m
+        switches[i] = s
+        steps[i] = k
+
+
+TRAJECTORY_SIGNATURE = void(
+    RHS_TYPE, _f1, _f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64,
+    _f1, int64, int64, float64, float64, float64, int64, float64, float64, _f1, _f1,
+    float64[:, ::1], int32[::1], _f1, int64[::1], _f1,
+)
+
+
+@njit(TRAJECTORY_SIGNATURE, cache=True)
+def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
+               gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
+               lower, upper, rec_x, rec_mode, rec_u, info_i, info_f):
+    """One recorded trajectory from ``x0``: states (n_steps + 1, n), modes and controls per step.
+
+    ``info_i`` receives (outcome, final mode, switches, steps taken), ``info_f`` (time to capture).
+    Rows after the last step taken are left untouched.
+    """
+    x = x0.copy()
+    o, tc, m, s, k = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
+                               controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
+                               dt, n_steps, capture_r2, escape_r2, lower, upper, rec_x, rec_mode, rec_u)
+    info_i[0] = o
+    info_i[1] = m
+    info_i[2] = s
+    info_i[3] = k
+    info_f[0] = tc

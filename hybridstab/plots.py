@@ -1,0 +1,350 @@
+"""Basin-of-attraction maps as PNG files.
+
+Figures are built with matplotlib's object-oriented API on a bare :class:`~matplotlib.figure.Figure`
+attached to an Agg canvas, so nothing here touches pyplot's global state or the interactive backend
+(safe in worker threads, in notebooks and on headless machines alike).
+
+Public API
+----------
+``OUTCOME_NAMES``   default outcome names, in code order (0..3).
+``OUTCOME_COLORS``  the fixed categorical colour of each outcome name.
+``cell_edges(values)``  cell boundaries centred on grid points (for ``pcolormesh``).
+``basin_figure(outcome, axes, ...) -> Figure``  the map, not written anywhere (tests, notebooks).
+``plot_basin(path, outcome, axes, ...) -> Path``  the map, written atomically as a PNG.
+
+Layouts: a 1-D grid is a strip of coloured cells along its axis; a 2-D grid one map over
+(axis 0 horizontal, axis 1 vertical); 3-D and 4-D grids small multiples of 2-D slices over the
+first two axes at up to four evenly spaced values of the third axis (and the middle value of the
+fourth). Legend counts are always over the *whole* grid, not only the slices shown.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+from typing import Mapping, Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+__all__ = ["OUTCOME_COLORS", "OUTCOME_NAMES", "basin_figure", "cell_edges", "plot_basin"]
+
+OUTCOME_NAMES: tuple[str, ...] = ("captured", "bounded", "escaped", "diverged")
+
+# Colour-blind-friendly (Okabe-Ito green and orange, a quiet grey-blue, a dark red), chosen so the
+# four also differ clearly in lightness: the usual bulk ("escaped") is the light background, the
+# interesting "captured" region a saturated mid-dark green, "diverged" the darkest.
+OUTCOME_COLORS: dict[str, str] = {
+    "captured": "#009E73",  # bluish green
+    "bounded": "#E69F00",   # amber / orange
+    "escaped": "#C9D3DD",   # light grey-blue
+    "diverged": "#8E1B1B",  # dark red
+}
+# for outcome names outside the contract: further Okabe-Ito colours, by code
+_FALLBACK_COLORS = ("#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
+
+_TARGET_STYLE = dict(marker="*", markersize=15, markerfacecolor="black", markeredgecolor="white",
+                     markeredgewidth=1.3, linestyle="none", zorder=5)
+# the target's projection, when it does not lie in the plotted plane (or slice)
+_PROJECTION_STYLE = dict(marker="*", markersize=15, markerfacecolor="none", markeredgecolor="black",
+                         markeredgewidth=1.3, linestyle="none", zorder=5)
+_DPI = 150
+_MAX_SLICES = 4
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+
+def cell_edges(values) -> np.ndarray:
+    """Boundaries of cells centred on the (monotone) grid points ``values``: ``len(values) + 1``.
+
+    Interior edges are midpoints; the end cells extend half a spacing beyond the end points, so
+    non-uniform grids work too. A single point gets a cell of width 1 (or 10% of its magnitude).
+    """
+    v = np.asarray(values, dtype=np.float64).ravel()
+    if v.size == 0:
+        raise ValueError("an axis needs at least one value")
+    if v.size == 1:
+        half = 0.05 * abs(v[0]) if v[0] != 0 else 0.5
+        return np.array([v[0] - half, v[0] + half])
+    mid = 0.5 * (v[:-1] + v[1:])
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def _colors_for(names: Sequence[str]) -> list[str]:
+    colors = []
+    for i, name in enumerate(names):
+        colors.append(OUTCOME_COLORS.get(name, _FALLBACK_COLORS[i % len(_FALLBACK_COLORS)]))
+    return colors
+
+
+def _fmt(v: float) -> str:
+    return f"{float(v):.4g}"
+
+
+def _label(name: str, units: Mapping[str, str] | None) -> str:
+    unit = (units or {}).get(name, "")
+    return f"{name} [{unit}]" if unit else name
+
+
+def _value_text(name: str, value: float, units: Mapping[str, str] | None, span: float = 0.0) -> str:
+    """``"p1 = 0.1 rad/s"``; a value within 1e-9 of ``span`` from zero (linspace rounding) prints 0."""
+    unit = (units or {}).get(name, "")
+    if abs(value) <= 1e-9 * span:
+        value = 0.0
+    return f"{name} = {_fmt(value)}" + (f" {unit}" if unit else "")
+
+
+def _percent(fraction: float) -> str:
+    pct = 100.0 * float(fraction)
+    if pct == 0.0 or pct == 100.0:
+        return f"{pct:.0f}%"
+    if pct < 0.1:
+        return f"{pct:.2g}%"
+    if pct > 99.9:
+        return f"{pct:.3f}%"
+    return f"{pct:.1f}%"
+
+
+def _validate(outcome, axes, outcome_names):
+    arr = np.asarray(outcome)
+    if arr.ndim < 1 or arr.ndim > 4:
+        raise ValueError(f"outcome must have 1 to 4 dimensions, got shape {arr.shape}")
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"outcome must hold integer codes, got dtype {arr.dtype}")
+    names = list(axes)
+    if len(names) != arr.ndim:
+        raise ValueError(f"{len(names)} axes {names} for an outcome array of shape {arr.shape}")
+    values = []
+    for k, name in enumerate(names):
+        v = np.asarray(axes[name], dtype=np.float64).ravel()
+        if v.size != arr.shape[k]:
+            raise ValueError(f"axis {name!r} has {v.size} values but outcome dimension {k} has "
+                             f"{arr.shape[k]}")
+        values.append(v)
+    k = len(outcome_names)
+    if arr.size and (arr.min() < 0 or arr.max() >= k):
+        raise ValueError(f"outcome codes must lie in 0..{k - 1} (one per name in {tuple(outcome_names)}), "
+                         f"found {int(arr.min())}..{int(arr.max())}")
+    return arr.astype(np.int8, copy=False), names, values
+
+
+def _equal_aspect(xname, yname, xv, yv, units) -> bool:
+    """Equal aspect when both axes share a unit and their extents are comparable (ratio <= 10)."""
+    if units is None or xname not in units or yname not in units or units[xname] != units[yname]:
+        return False
+    xe, ye = np.ptp(cell_edges(xv)), np.ptp(cell_edges(yv))
+    return xe > 0 and ye > 0 and 0.1 <= xe / ye <= 10.0
+
+
+def _in_range(value, edges) -> bool:
+    return bool(np.isfinite(value) and min(edges[0], edges[-1]) <= value <= max(edges[0], edges[-1]))
+
+
+def _target_in_plane(target, plotted, sliced, fixed) -> bool:
+    """Whether the target lies in the plotted plane/strip, not merely projects onto it.
+
+    ``sliced`` maps each sliced axis to the (lo, hi) edges of the cell shown; ``fixed`` gives the
+    non-swept coordinates. Target coordinates that are neither are taken to agree.
+    """
+    for name, value in target.items():
+        if name in plotted:
+            continue
+        value = float(value)
+        if name in sliced:
+            lo, hi = sliced[name]
+            if not min(lo, hi) <= value <= max(lo, hi):
+                return False
+        elif fixed and name in fixed:
+            ref = float(fixed[name])
+            if not abs(ref - value) <= 1e-9 * max(1.0, abs(ref), abs(value)):
+                return False
+    return True
+
+
+def _draw_target(ax, x, y, in_plane):
+    style = _TARGET_STYLE if in_plane else _PROJECTION_STYLE
+    ax.plot([x], [y], label="target" if in_plane else "target (projection)", **style)
+    return "in" if in_plane else "projection"
+
+
+def _map_panel(ax, data2d, xname, yname, xv, yv, cmap, norm, units, target, sliced, fixed):
+    """One 2-D map: ``data2d[i, j]`` at (x = xv[i], y = yv[j]).
+
+    Returns which target marker was drawn: ``None``, ``"in"`` or ``"projection"``.
+    """
+    xe, ye = cell_edges(xv), cell_edges(yv)
+    ax.pcolormesh(xe, ye, data2d.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
+    ax.set_xlim(xe[0], xe[-1])
+    ax.set_ylim(ye[0], ye[-1])
+    ax.set_xlabel(_label(xname, units))
+    ax.set_ylabel(_label(yname, units))
+    if _equal_aspect(xname, yname, xv, yv, units):
+        ax.set_aspect("equal")
+    if target and xname in target and yname in target:
+        tx, ty = float(target[xname]), float(target[yname])
+        if _in_range(tx, xe) and _in_range(ty, ye):
+            return _draw_target(ax, tx, ty, _target_in_plane(target, (xname, yname), sliced, fixed))
+    return None
+
+
+def _legend_handles(arr, outcome_names, colors, target_kinds):
+    counts = np.bincount(arr.ravel(), minlength=len(outcome_names))
+    handles = [Patch(facecolor=c, edgecolor="0.3", linewidth=0.5, label=f"{n} ({int(k)})")
+               for n, c, k in zip(outcome_names, colors, counts)]
+    if "in" in target_kinds:
+        handles.append(Line2D([], [], label="target", **_TARGET_STYLE))
+    if "projection" in target_kinds:
+        handles.append(Line2D([], [], label="target (projection)", **_PROJECTION_STYLE))
+    return handles
+
+
+def _slice_indices(n: int) -> list[int]:
+    return sorted({int(round(i)) for i in np.linspace(0, n - 1, min(_MAX_SLICES, n))})
+
+
+# --------------------------------------------------------------------------------------------
+# public
+# --------------------------------------------------------------------------------------------
+
+def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
+                 outcome_names: Sequence[str] = OUTCOME_NAMES,
+                 units: Mapping[str, str] | None = None,
+                 target: Mapping[str, float] | None = None,
+                 title: str | None = None,
+                 captured_fraction: float | None = None,
+                 fixed: Mapping[str, float] | None = None) -> Figure:
+    """Build the basin map of ``outcome`` as a matplotlib Figure (on an Agg canvas).
+
+    Parameters
+    ----------
+    outcome : integer array, 1 to 4 dims, the shape of the grid; codes index ``outcome_names``.
+    axes : name -> 1-D array of grid values, in the order of ``outcome``'s dimensions.
+    outcome_names : name of each code (default ``OUTCOME_NAMES``); each gets a legend entry with
+        its count over the whole grid, zero counts included.
+    units : name -> unit string ("" for none), used for axis labels and fixed/slice values; axes
+        sharing a unit (and of comparable extent) are drawn with equal aspect.
+    target : state name -> value; marked on every panel whose plotted coordinates it has and
+        whose plotted range contains it: a black, white-edged star ("target") when it lies in the
+        panel's plane (its other coordinates agree with ``fixed`` and fall in the panel's slice
+        cell), a hollow star ("target (projection)") when the panel only shows its projection.
+    title : first part of the title (e.g. the experiment name).
+    captured_fraction : fraction in [0, 1]; appended as "captured 3.2% of 1681 points".
+    fixed : the non-swept coordinates and their values, shown as a subtitle.
+    """
+    arr, names, values = _validate(outcome, axes, outcome_names)
+    outcome_names = tuple(outcome_names)
+    colors = _colors_for(outcome_names)
+    k = len(outcome_names)
+    cmap = ListedColormap(colors, name="outcomes")
+    norm = BoundaryNorm(np.arange(k + 1) - 0.5, k)
+
+    main = title or "basin of attraction"
+    if captured_fraction is not None:
+        main += f" — captured {_percent(captured_fraction)} of {arr.size} points"
+    sub = ", ".join(_value_text(n, v, units) for n, v in (fixed or {}).items())
+    sub = f"fixed: {sub}" if sub else ""
+
+    fig = Figure(layout="constrained", dpi=_DPI)
+    FigureCanvasAgg(fig)
+    drawn: set = set()
+
+    if arr.ndim == 1:
+        fig.set_size_inches(8.0, 2.6)
+        ax = fig.add_subplot()
+        xe = cell_edges(values[0])
+        ax.pcolormesh(xe, [0.0, 1.0], arr[None, :], cmap=cmap, norm=norm, shading="flat",
+                      rasterized=True)
+        ax.set_xlim(xe[0], xe[-1])
+        ax.set_ylim(0.0, 1.0)
+        ax.set_yticks([])
+        ax.set_xlabel(_label(names[0], units))
+        if target and names[0] in target and _in_range(float(target[names[0]]), xe):
+            drawn.add(_draw_target(ax, float(target[names[0]]), 0.5,
+                                   _target_in_plane(target, (names[0],), {}, fixed)))
+        if sub:
+            ax.set_title(sub, fontsize="small")
+        fig.suptitle(main, fontsize="medium")
+        fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
+                   loc="outside right center", fontsize="small", frameon=False)
+        return fig
+
+    if arr.ndim == 2:
+        fig.set_size_inches(6.6, 5.2)
+        ax = fig.add_subplot()
+        drawn.add(_map_panel(ax, arr, names[0], names[1], values[0], values[1],
+                             cmap, norm, units, target, {}, fixed))
+        if sub:
+            ax.set_title(sub, fontsize="small")
+        fig.suptitle(main, fontsize="medium")
+        fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
+                   loc="outside right center", fontsize="small", frameon=False)
+        return fig
+
+    # 3-D / 4-D: small multiples over the first two axes
+    idx3 = _slice_indices(arr.shape[2])
+    idx4 = arr.shape[3] // 2 if arr.ndim == 4 else None
+    n = len(idx3)
+    nrows, ncols = (2, 2) if n == 4 else (1, n)
+    fig.set_size_inches(3.4 * ncols + 2.0, 3.3 * nrows + 0.9)
+    panels = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False).ravel()
+    e3 = cell_edges(values[2])
+    e4 = cell_edges(values[3]) if idx4 is not None else None
+    for ax, i3 in zip(panels, idx3):
+        sliced = {names[2]: (e3[i3], e3[i3 + 1])}
+        label = _value_text(names[2], values[2][i3], units, np.ptp(e3))
+        if idx4 is None:
+            data = arr[:, :, i3]
+        else:
+            data = arr[:, :, i3, idx4]
+            sliced[names[3]] = (e4[idx4], e4[idx4 + 1])
+            label += ", " + _value_text(names[3], values[3][idx4], units, np.ptp(e4))
+        drawn.add(_map_panel(ax, data, names[0], names[1], values[0], values[1],
+                             cmap, norm, units, target, sliced, fixed))
+        ax.set_title(label, fontsize="small")
+        ax.label_outer()
+    slice_note = f"slices over {names[2]}" + (f" at the middle {names[3]}" if idx4 is not None else "")
+    counts_note = "legend counts over the whole grid"
+    second = "; ".join(s for s in (sub, slice_note, counts_note) if s)
+    fig.suptitle(f"{main}\n{second}", fontsize="medium")
+    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
+               loc="outside right center", fontsize="small", frameon=False)
+    return fig
+
+
+def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
+               outcome_names: Sequence[str] = OUTCOME_NAMES,
+               units: Mapping[str, str] | None = None,
+               target: Mapping[str, float] | None = None,
+               title: str | None = None,
+               captured_fraction: float | None = None,
+               fixed: Mapping[str, float] | None = None) -> pathlib.Path:
+    """Write the basin map (see :func:`basin_figure`) as a PNG at ``path``, atomically.
+
+    The image is rendered to a temporary file in the destination directory and moved into place
+    with ``os.replace``, so a reader never sees a partial file. Returns the path written.
+    """
+    path = pathlib.Path(path)
+    fig = basin_figure(outcome, axes, outcome_names=outcome_names, units=units, target=target,
+                       title=title, captured_fraction=captured_fraction, fixed=fixed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".png",
+                                      delete=False)
+    try:
+        with tmp:
+            fig.savefig(tmp, format="png", dpi=_DPI)
+        os.chmod(tmp.name, 0o644)  # NamedTemporaryFile creates 0600; a result image is for sharing
+        os.replace(tmp.name, path)
+    except BaseException:
+        try:
+            os.unlink(tmp.name)
+        except FileNotFoundError:
+            pass
+        raise
+    return path

@@ -1,0 +1,148 @@
+"""Resolve a validated :class:`~hybridstab.config.Experiment` into the arrays the kernel reads.
+
+This is where data in the config becomes numbers: gains from poles or LQR (paper §IV), the
+switching normal (given, or ``auto`` from the linearization, §II remark 2), radii that stand for
+"everywhere" or "never", state bounds, and the RK4 step count.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import ConfigError, Experiment, state_defaults
+from .kernel import engine
+from .plants import Plant
+
+_RULES = {"nearest": engine.RULE_NEAREST, "lower": engine.RULE_LOWER, "upper": engine.RULE_UPPER}
+_FEATURES = {"identity": engine.FEATURES_IDENTITY, "sine": engine.FEATURES_SINE}
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """Everything one kernel call needs apart from the initial conditions."""
+
+    plant: Plant
+    params: np.ndarray
+    target: np.ndarray
+    wrap: bool
+    wrap_mask: np.ndarray
+    angle_mask: np.ndarray
+    normal: np.ndarray
+    levels: np.ndarray
+    controls: np.ndarray
+    rule: int
+    gains: np.ndarray
+    feature_kind: int
+    has_linear: bool
+    enter_r2: float
+    exit_r2: float
+    dt: float
+    n_steps: int
+    capture_r2: float
+    escape_r2: float
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def kernel_args(self) -> tuple:
+        """Arguments of ``engine.sweep`` / ``engine.trajectory`` between x0 and the outputs."""
+        return (self.params, self.target, self.wrap_mask, self.angle_mask, int(self.wrap), self.normal,
+                self.levels, self.controls, self.rule, self.gains, self.feature_kind, int(self.has_linear),
+                self.enter_r2, self.exit_r2, self.dt, self.n_steps, self.capture_r2, self.escape_r2,
+                self.lower, self.upper)
+
+
+def _f(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=np.float64)
+
+
+def linearization(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
+    """(A, v): Jacobians of the plant at the target with zero control."""
+    from .design import linearize
+
+    plant = exp.plant_model
+    target = np.array(list(state_defaults(exp).values()))
+    A, B = linearize(plant, target, np.zeros(plant.n_controls), plant.param_array(exp.plant.params))
+    return np.asarray(A, dtype=float), np.asarray(B, dtype=float).reshape(plant.n_states, -1)[:, 0]
+
+
+def resolve_gains(exp: Experiment) -> np.ndarray | None:
+    """Gains gamma of the linear patch (alpha = gamma . features), or None without one."""
+    lin = exp.controller.linear
+    if lin is None:
+        return None
+    if lin.gains is not None:
+        return _f(lin.gains)
+    from .design import lqr_gains, place_poles_paper
+
+    A, v = linearization(exp)
+    try:
+        if lin.poles is not None:
+            return _f(place_poles_paper(A, v, np.asarray(lin.poles, dtype=float)))
+        R = np.atleast_2d(np.asarray(lin.lqr.R, dtype=float))
+        return _f(lqr_gains(A, v, np.asarray(lin.lqr.Q, dtype=float), R))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        key = "poles" if lin.poles is not None else "lqr"
+        raise ConfigError(f"key controller.linear.{key}: cannot compute gains: {exc}.") from None
+
+
+def resolve_normal(exp: Experiment) -> np.ndarray | None:
+    """Normal n of the switching function h = n . (x - target), or None without barriers."""
+    bar = exp.controller.barriers
+    if bar is None:
+        return None
+    if bar.normal != "auto":
+        return _f(bar.normal)
+    from .design import switching_normal
+
+    A, v = linearization(exp)
+    try:
+        return _f(switching_normal(A, v))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ConfigError(f"key controller.barriers.normal: auto: {exc}.") from None
+
+
+def build_problem(exp: Experiment) -> Problem:
+    """Kernel arrays for ``exp`` (gains and normal resolved)."""
+    plant = exp.plant_model
+    n = plant.n_states
+    lin, bar = exp.controller.linear, exp.controller.barriers
+    gains = resolve_gains(exp)
+    normal = resolve_normal(exp)
+    if lin is None:
+        enter_r2, exit_r2 = -1.0, -1.0
+    elif bar is None:
+        enter_r2, exit_r2 = math.inf, math.inf
+    else:
+        enter_r2, exit_r2 = lin.enter_radius2, lin.exit_radius2
+    lower = np.full(n, -np.inf)
+    upper = np.full(n, np.inf)
+    for name, (lo, hi) in exp.classify.bounds.items():
+        j = plant.state_names.index(name)
+        lower[j], upper[j] = lo, hi
+    mask = plant.angle_mask()
+    return Problem(
+        plant=plant,
+        params=plant.param_array(exp.plant.params),
+        target=_f(list(state_defaults(exp).values())),
+        wrap=exp.controller.wrap_angles,
+        wrap_mask=mask,
+        angle_mask=mask,
+        normal=normal if normal is not None else np.zeros(n),
+        levels=_f(bar.levels) if bar else np.zeros(0),
+        controls=_f(bar.controls) if bar else np.zeros(0),
+        rule=_RULES[bar.initial_patch] if bar else engine.RULE_NEAREST,
+        gains=gains if gains is not None else np.zeros(n),
+        feature_kind=_FEATURES[lin.features] if lin else engine.FEATURES_IDENTITY,
+        has_linear=lin is not None,
+        enter_r2=float(enter_r2),
+        exit_r2=float(exit_r2),
+        dt=exp.integrator.dt,
+        n_steps=exp.integrator.n_steps,
+        capture_r2=exp.classify.capture_radius2,
+        escape_r2=exp.classify.escape_radius ** 2,
+        lower=lower,
+        upper=upper,
+    )
