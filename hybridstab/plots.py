@@ -338,7 +338,7 @@ def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
                                       delete=False)
     try:
         with tmp:
-            fig.savefig(tmp, format="png", dpi=_DPI)
+            fig.savefig(tmp, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
         os.chmod(tmp.name, 0o644)  # NamedTemporaryFile creates 0600; a result image is for sharing
         os.replace(tmp.name, path)
     except BaseException:
@@ -348,3 +348,14 @@ def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
             pass
         raise
     return path
+
+
+def plot_result(path, result) -> pathlib.Path:
+    """Write the basin map of a :class:`~hybridstab.survey.SurveyResult` as a PNG at ``path``."""
+    names, grid = result.state_names, result.grid
+    swept = set(grid.names)
+    fixed = {n: float(v) for n, v in zip(names, grid.base_state) if n not in swept}
+    return plot_basin(path, result.outcome, dict(zip(grid.names, grid.values)),
+                      units=dict(zip(names, result.state_units)),
+                      target=dict(zip(names, map(float, result.target))),
+                      title=result.name, captured_fraction=result.captured_fraction, fixed=fixed)

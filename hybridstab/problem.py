@@ -142,7 +142,7 @@ def build_problem(exp: Experiment) -> Problem:
         dt=exp.integrator.dt,
         n_steps=exp.integrator.n_steps,
         capture_r2=exp.classify.capture_radius2,
-        escape_r2=exp.classify.escape_radius ** 2,
+        escape_r2=exp.classify.escape_radius * exp.classify.escape_radius,  # inf, not OverflowError
         lower=lower,
         upper=upper,
     )

@@ -1,0 +1,124 @@
+"""HDF5 layout and round trip; the run/show commands end to end; determinism across threads."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from cli.main import cli
+from hybridstab.config import experiment_from_yaml_text, load_experiment
+from hybridstab.kernel import OUTCOME_NAMES
+from hybridstab.results import ResultExistsError, read_result, write_result
+from hybridstab.survey import make_grid, run_survey
+
+
+@pytest.fixture(scope="module")
+def tiny_result(tmp_path_factory):
+    from .conftest import PAPER_CONFIGS
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_literal.yaml",
+                             ["name=tiny", "integrator.t_max=5.0",
+                              "grid.axes={q1: {min: 2.9, max: 3.3, n: 5}, q2: {min: 2.9, max: 3.3, n: 4}}"])
+    return loaded, run_survey(loaded, threads=1)
+
+
+def test_hdf5_layout_matches_the_contract(tmp_path, tiny_result):
+    loaded, result = tiny_result
+    path = write_result(tmp_path / "tiny.h5", result)
+    with h5py.File(path, "r") as f:
+        out = f["basin/outcome"]
+        assert out.dtype == np.int8 and out.shape == (5, 4)
+        assert list(out.attrs["names"]) == list(OUTCOME_NAMES)
+        tc = f["basin/time_to_capture"]
+        assert tc.dtype == np.float64 and tc.shape == (5, 4)
+        assert np.all(np.isnan(tc[()][out[()] != 0])) and np.all(np.isfinite(tc[()][out[()] == 0]))
+        np.testing.assert_array_equal(f["axes/q1"][()], np.linspace(2.9, 3.3, 5))
+        np.testing.assert_array_equal(f["axes/q2"][()], np.linspace(2.9, 3.3, 4))
+        assert out.dims[0][0] == f["axes/q1"] and out.dims[1][0] == f["axes/q2"]
+        assert f["axes/q1"].is_scale
+        assert f["basin/final_state"].shape == (5, 4, 4)
+        for key in ("config", "config_sha256", "hybridstab_version", "created", "wall_seconds", "summary"):
+            assert key in f.attrs
+        assert f.attrs["config_sha256"] == loaded.sha256
+        summary = json.loads(f.attrs["summary"])
+        assert summary["counts"] == result.counts and summary["n_points"] == 20
+        # the stored config is the resolved one: it validates again to the same experiment
+        assert experiment_from_yaml_text(f.attrs["config"]) == loaded.experiment
+        np.testing.assert_allclose(f["controller/gains"][()], [-3.395, 2.416, -1.1, 1.2595], atol=5e-4)
+    assert [p.name for p in tmp_path.iterdir()] == ["tiny.h5"]      # no temporary left behind
+
+
+def test_round_trip_and_no_overwrite(tmp_path, tiny_result):
+    _, result = tiny_result
+    path = write_result(tmp_path / "r.h5", result)
+    stored = read_result(path)
+    np.testing.assert_array_equal(stored.outcome, result.outcome)
+    np.testing.assert_array_equal(stored.time_to_capture, result.time_to_capture)
+    assert list(stored.axes) == ["q1", "q2"]
+    before = path.read_bytes()
+    with pytest.raises(ResultExistsError):
+        write_result(path, result)
+    assert path.read_bytes() == before
+    write_result(path, result, force=True)
+
+
+def test_failed_write_leaves_existing_file_intact(tmp_path, tiny_result, monkeypatch):
+    _, result = tiny_result
+    path = write_result(tmp_path / "r.h5", result)
+    before = path.read_bytes()
+    import hybridstab.results as results
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(results.json, "dumps", boom)
+    with pytest.raises(RuntimeError):
+        write_result(path, result, force=True)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["r.h5"]
+
+
+def test_threads_one_and_two_give_identical_results(tiny_result):
+    loaded, r1 = tiny_result
+    r2 = run_survey(loaded, threads=2, tile_size=7)
+    for name in ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps"):
+        np.testing.assert_array_equal(getattr(r1, name), getattr(r2, name), err_msg=name)
+
+
+def test_grid_order_follows_the_config():
+    from .conftest import PAPER_CONFIGS
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_literal.yaml",
+                             ["grid.axes={q2: {min: 3.0, max: 3.2, n: 3}, p1: {min: -1, max: 1, n: 2}}",
+                              "grid.fixed={p2: 0.5}"])
+    grid = make_grid(loaded.experiment)
+    assert grid.names == ("q2", "p1") and grid.shape == (3, 2)
+    pts = grid.points()
+    np.testing.assert_allclose(pts[1], [np.pi, 3.0, 1.0, 0.5])     # C order: last axis fastest
+    np.testing.assert_allclose(pts[2], [np.pi, 3.1, -1.0, 0.5])
+
+
+def test_run_and_show_cli(tmp_path, tiny_pendulum_config):
+    runner = CliRunner()
+    out = tmp_path / "out"
+    args = ["run", str(tiny_pendulum_config), "--out", str(out), "--threads", "1"]
+    res = runner.invoke(cli, args + ["--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    for key in ("name", "n_points", "counts", "captured_fraction", "output", "wall_seconds"):
+        assert key in summary
+    assert summary["n_points"] == 20 and sum(summary["counts"].values()) == 20
+    assert (out / "tiny.h5").exists() and (out / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # never overwrite without --force
+    again = runner.invoke(cli, args)
+    assert again.exit_code == 2 and "--force" in again.stderr
+    forced = runner.invoke(cli, args + ["--force"])
+    assert forced.exit_code == 0 and "captured fraction" in forced.stdout
+    shown = runner.invoke(cli, ["show", str(out / "tiny.h5"), "--json"])
+    assert shown.exit_code == 0
+    assert json.loads(shown.stdout)["counts"] == summary["counts"]
+    text = runner.invoke(cli, ["show", str(out / "tiny.h5")])
+    assert text.exit_code == 0 and "tiny: 20 points" in text.stdout
+    bad = runner.invoke(cli, ["show", str(tiny_pendulum_config)])
+    assert bad.exit_code == 2 and "not a hybridstab result" in bad.stderr
