@@ -99,7 +99,7 @@ def resolve_normal(exp: Experiment) -> np.ndarray | None:
 
     A, v = linearization(exp)
     try:
-        return _f(switching_normal(A, v))
+        return _f(switching_normal(A, v).normal)   # unit length, oriented n . v > 0
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ConfigError(f"key controller.barriers.normal: auto: {exc}.") from None
 
