@@ -15,6 +15,6 @@ controller:
 integrator: {dt: 0.005, t_max: 40.0}
 grid:
   axes:
-    x1: {min: -12.0, max: 12.0, n: 81}
-    x2: {min: -12.0, max: 12.0, n: 81}
+    x1: {min: -9.0, max: 9.0, n: 81}
+    x2: {min: -9.0, max: 9.0, n: 81}
 classify: {escape_radius: 50.0}
