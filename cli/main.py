@@ -6,6 +6,7 @@ import click
 
 from hybridstab import __version__
 
+from .design import bound_command, design_command
 from .run import run_command, show_command
 
 
@@ -17,6 +18,8 @@ def cli():
 
 cli.add_command(run_command)
 cli.add_command(show_command)
+cli.add_command(design_command)
+cli.add_command(bound_command)
 
 
 def main() -> None:

@@ -87,9 +87,20 @@ def test_plant_without_saddle_reports_errors_not_exceptions():
     json.dumps(r, allow_nan=False)
 
 
-def test_feature_scale_of_sine_features():
-    np.testing.assert_allclose(feature_scale(PENDULUM, [np.pi, np.pi, 0, 0], "sine"), [1, 1, 1, 1])
-    np.testing.assert_allclose(feature_scale(PENDULUM, [0, 0, 0, 0], "sine"), [-1, -1, 1, 1])
-    np.testing.assert_allclose(feature_scale(PENDULUM, [0, 0, 0, 0], None), [1, 1, 1, 1])
-    with pytest.raises(ValueError, match="degenerate"):
-        feature_scale(PENDULUM, [np.pi / 2, np.pi, 0, 0], "sine")
+def test_feature_scale_matches_the_kernels_feature_maps():
+    """The kernel's linear law alpha = g . phi(x) has d alpha / dx_j = g_j * feature_scale_j at the
+    target, for identity and sine features and for targets other than upright."""
+    from hybridstab.kernel import engine
+
+    g = np.array([-3.395, 2.416, -1.1, 1.2595])
+    mask = PENDULUM.angle_mask()
+    for target in ([np.pi, np.pi, 0, 0], [0.0, 0.0, 0, 0], [1.0, 2.5, 0.3, 0]):
+        target = np.array(target, dtype=float)
+        for name, kind in (("sine", engine.FEATURES_SINE), (None, engine.FEATURES_IDENTITY)):
+            def alpha(x):
+                return engine.control_value(0, x, x - target, target, mask, g, kind, np.zeros(0))
+            eps = 1e-6
+            grad = [(alpha(target + eps * e) - alpha(target - eps * e)) / (2 * eps) for e in np.eye(4)]
+            np.testing.assert_allclose(grad, g * feature_scale(PENDULUM, target, name), rtol=1e-8)
+    with pytest.raises(ValueError, match="features"):
+        feature_scale(PENDULUM, [np.pi, np.pi, 0, 0], "cosine")

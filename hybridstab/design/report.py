@@ -1,10 +1,11 @@
 """``design_report``: everything ``hybridstab design`` shows, as a JSON-serializable dict.
 
 The linear controller acts on features: ``alpha = gains . phi(x)``. With ``features=None`` (or
-``"linear"``) ``phi(x) = x - target``; with ``"sine"`` the angle coordinates enter as ``-sin q``
-(paper §IV: ``(-sin q1, -sin q2, p1, p2)``), whose derivative at the target is ``-cos q_target``.
-At the pendulum's upright target (q = pi) that derivative is 1, so the gains computed from (A, v)
-apply unchanged; in general ``gains_state = gains * feature_scale`` (elementwise).
+``"linear"``) ``phi(x) = x - target``; with ``"sine"`` the angle coordinates enter as
+``sin(q - q_target)`` (the kernel's sine features; at the upright target q = pi this is the paper's
+``-sin q``, §IV: ``(-sin q1, -sin q2, p1, p2)``), whose derivative at the target is 1 for any
+target, so the gains computed from (A, v) apply unchanged; ``gains_state = gains * feature_scale``
+(elementwise) is kept for feature maps whose derivative at the target is not 1.
 """
 
 from __future__ import annotations
@@ -41,19 +42,14 @@ def eigenvalue_pairs(M) -> list[list[float]]:
 
 
 def feature_scale(plant, target, features: str | None) -> np.ndarray:
-    """Derivative of the feature map at ``target`` per coordinate (module docstring)."""
-    d = np.ones(plant.n_states)
-    if features in (None, "linear"):
-        return d
-    if features != "sine":
-        raise ValueError(f"features must be None, 'linear' or 'sine', got {features!r}")
-    for j, name in enumerate(plant.state_names):
-        if name in plant.angles:
-            d[j] = -math.cos(float(target[j]))
-            if abs(d[j]) < 1e-9:
-                raise ValueError(f"sine features are degenerate at {name} = {target[j]} (cos = 0): "
-                                 "the linear controller cannot act on this coordinate")
-    return d
+    """Derivative of the feature map at ``target`` per coordinate (module docstring): all ones.
+
+    Both feature maps the kernel implements, ``x - target`` and ``sin(x - target)`` on angles,
+    have unit derivative at the target.
+    """
+    if features not in (None, "linear", "identity", "sine"):
+        raise ValueError(f"features must be None, 'identity' or 'sine', got {features!r}")
+    return np.ones(plant.n_states)
 
 
 def _state_gains(A, v, poles, lqr, gains, scale) -> tuple[np.ndarray | None, str | None]:

@@ -1,0 +1,91 @@
+"""``hybridstab design`` and ``hybridstab bound``: the paper's design computations, printed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .common import EXIT_BAD_INPUT, echo_json, user_errors
+
+
+def _vec(values, fmt="{:+.4f}") -> str:
+    return "(" + ", ".join(fmt.format(v) for v in values) + ")"
+
+
+def _eigs(pairs) -> str:
+    return ", ".join(f"{re:+.4f}" + (f"{im:+.4f}i" if abs(im) > 1e-12 else "") for re, im in pairs)
+
+
+@click.command("bound")
+@click.argument("lambdas", nargs=-1, required=True, type=float)
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@user_errors
+def bound_command(lambdas, as_json):
+    """Table I: least c/e for eigenvalue ratios LAMBDA = lambda1/lambda2 > 1 (paper §II).
+
+    Beside the paper's sufficient bound, the actual threshold: the least c/e at which the planar
+    normal form with one barrier pair has an attracting cycle (saddle-node of the return map),
+    and the cycle's return-map multiplier at the bound.
+    """
+    from hybridstab.config import ConfigError
+    from hybridstab.design import cycle_threshold
+
+    rows = []
+    for lam in lambdas:
+        if not lam > 1.0:
+            raise ConfigError(f"bound: LAMBDA must be > 1 (lambda1 > lambda2 > 0), got {lam}.")
+        ct = cycle_threshold(lam)
+        rows.append({"lambda": lam, "bound": ct.bound, "threshold": ct.threshold,
+                     "threshold_origin": ct.threshold_origin, "threshold_edge_point": ct.threshold_edge_point,
+                     "multiplier_at_bound": ct.multiplier, "period_at_bound": ct.period})
+    if as_json:
+        echo_json({"rows": rows})
+        return
+    click.echo(f"{'lambda':>8} {'bound c/e':>10} {'threshold':>10} {'multiplier':>11}")
+    for r in rows:
+        click.echo(f"{r['lambda']:>8g} {r['bound']:>10.3f} {r['threshold']:>10.3f} {r['multiplier_at_bound']:>11.4f}")
+    click.echo("bound: Table I (Theorem 2.1, sufficient); threshold: least c/e with an attracting "
+               "barrier cycle (return-map saddle-node); multiplier: return-map derivative at the bound.")
+
+
+@click.command("design")
+@click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@user_errors
+def design_command(config, overrides, as_json):
+    """Linearization, gains, switching normal, normal form and Table I check of CONFIG."""
+    from hybridstab.config import load_experiment
+    from hybridstab.design_config import design_from_experiment
+
+    loaded = load_experiment(config, overrides)
+    report = design_from_experiment(loaded.experiment)
+    report["config"] = str(config)
+    if as_json:
+        echo_json(report)
+        return
+    click.echo(f"{loaded.experiment.name}: plant {report['plant']} at target {_vec(report['target'])}")
+    click.echo("A = " + "\n    ".join(_vec(row, "{:+8.4f}") for row in report["A"]))
+    click.echo(f"v = {_vec(report['v'])}")
+    click.echo(f"eigenvalues: {_eigs(report['eigenvalues'])}")
+    if report["gains"] is not None:
+        click.echo(f"gains ({report['gain_method']}): {_vec(report['gains'])}")
+        click.echo(f"closed-loop eigenvalues: {_eigs(report['closed_loop_eigenvalues'])} "
+                   f"({'stable' if report['closed_loop_stable'] else 'NOT stable'})")
+    sn = report["switching_normal"]
+    if "error" in sn:
+        click.echo(f"switching normal: {sn['error']}")
+    else:
+        click.echo(f"switching normal (computed): {_vec(sn['computed'])}")
+        if sn["configured"] is not None:
+            click.echo(f"switching normal (configured): {_vec(sn['configured'])}, angle {sn['angle_deg']:.2e} deg")
+    nf = report["normal_form"]
+    if "error" not in nf:
+        click.echo(f"normal form: lambda1 = {nf['lambda1']:.4f}, lambda2 = {nf['lambda2']:.4f}, "
+                   f"lambda = {nf['lambda']:.4f}; Table I bound c/e > {nf['bound']:.3f}, "
+                   f"actual threshold {nf['threshold']:.3f}; h = {nf['k']:.4f} (X2 - X1)")
+    for p in report["barrier_pairs"] or []:
+        verdict = "ok" if p["ok"] else ("below the bound" if p["oriented"] else "wrongly oriented")
+        click.echo(f"  pair levels {_vec(p['levels'], '{:+g}')} controls {_vec(p['controls'], '{:+g}')}: "
+                   f"c/e = {p['c_over_e']:.3f} vs bound {p['bound']:.3f}, threshold {p['threshold']:.3f}: {verdict}")

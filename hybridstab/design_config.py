@@ -1,0 +1,27 @@
+"""Run the design computations (``hybridstab.design``) on a validated experiment config."""
+
+from __future__ import annotations
+
+from .config import ConfigError, Experiment, state_defaults
+from .design import design_report
+
+
+def design_from_experiment(exp: Experiment) -> dict:
+    """``design_report`` for the plant, target, linear law and barriers of ``exp``."""
+    plant = exp.plant_model
+    lin, bar = exp.controller.linear, exp.controller.barriers
+    kwargs = {}
+    if lin is not None:
+        kwargs["features"] = lin.features
+        if lin.poles is not None:
+            kwargs["poles"] = lin.poles
+        elif lin.lqr is not None:
+            kwargs["lqr"] = {"Q": lin.lqr.Q, "R": lin.lqr.R}
+        else:
+            kwargs["gains"] = lin.gains
+    if bar is not None:
+        kwargs.update(normal=bar.normal, levels=bar.levels, controls=bar.controls)
+    try:
+        return design_report(plant, dict(exp.plant.params), target=list(state_defaults(exp).values()), **kwargs)
+    except ValueError as exc:
+        raise ConfigError(f"design of {exp.name}: {exc}.") from None
