@@ -201,26 +201,43 @@ class GridConfig(_Model):
 
 
 class ClassifyConfig(_Model):
-    """``classify``: capture when in the linear patch with |x - target|^2 < capture_radius2;
-    escape when |x - target| > escape_radius or a coordinate leaves its ``bounds``."""
+    """``classify``: capture when in the linear patch with |x - target|^2 < capture_radius2, or,
+    with ``hold_time`` set, when the trajectory has stayed in the linear patch for hold_time (the
+    rule under noise, where exact convergence cannot happen); escape when |x - target| >
+    escape_radius or a coordinate leaves its ``bounds``."""
 
     capture_radius2: float = Field(default=1e-8, gt=0)
     escape_radius: float = Field(default=10.0, gt=0)
     bounds: dict[str, tuple[float, float]] = {}
+    hold_time: float | None = Field(default=None, ge=0, allow_inf_nan=False)
 
 
 class NoiseConfig(_Model):
-    """``noise``: additive noise (not available in this version: sigma must be 0)."""
+    """``noise``: additive noise dx_j = ... + sigma_j dW_j (Euler-Maruyama on top of each RK4 step).
 
-    sigma: float = Field(default=0.0, ge=0)
-    seed: int = 0
+    ``sigma`` is one value for every state coordinate or a mapping of coordinate names to values;
+    point i of the grid draws from its own stream derived from (seed, i).
+    """
+
+    sigma: float | dict[str, float] = 0.0
+    seed: int = Field(default=0, ge=0, lt=2**63)
 
     @field_validator("sigma")
     @classmethod
-    def _zero(cls, v: float) -> float:
-        if v != 0:
-            raise ValueError("noise is not implemented in this version of hybridstab; expected sigma: 0")
+    def _nonnegative(cls, v):
+        values = v.values() if isinstance(v, dict) else [v]
+        if not all(math.isfinite(x) and x >= 0 for x in values):
+            raise ValueError(f"expected sigma >= 0 (a number or a mapping of state names to numbers), got {v}")
         return v
+
+    @property
+    def active(self) -> bool:
+        return any(x > 0 for x in (self.sigma.values() if isinstance(self.sigma, dict) else [self.sigma]))
+
+    def sigma_by_state(self, state_names) -> dict[str, float]:
+        if isinstance(self.sigma, dict):
+            return dict(self.sigma)
+        return {name: float(self.sigma) for name in state_names}
 
 
 class Experiment(_Model):
@@ -417,6 +434,13 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
             errors.append((f"classify.bounds.{k}", f"not a state coordinate; expected one of {known}"))
         elif not hi > lo:
             errors.append((f"classify.bounds.{k}", f"expected [low, high] with high > low, got [{lo}, {hi}]"))
+    if isinstance(exp.noise.sigma, dict):
+        for k in exp.noise.sigma:
+            if k not in names:
+                errors.append((f"noise.sigma.{k}", f"not a state coordinate; expected one of {known}"))
+    if exp.noise.active and exp.classify.hold_time is None and exp.controller.linear is not None:
+        errors.append(("classify.hold_time", "with noise, exact capture cannot happen: set hold_time, the time a "
+                                             "trajectory must stay in the linear patch to count as captured"))
     lin, bar = exp.controller.linear, exp.controller.barriers
     if lin is not None and lin.gains is not None and len(lin.gains) != plant.n_states:
         errors.append(("controller.linear.gains", f"expected {plant.n_states} gains ({known}), got {len(lin.gains)}"))

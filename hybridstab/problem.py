@@ -45,13 +45,20 @@ class Problem:
     escape_r2: float
     lower: np.ndarray
     upper: np.ndarray
+    sigma: np.ndarray
+    seed: int
+    hold_steps: int
+
+    @property
+    def has_noise(self) -> bool:
+        return bool(np.any(self.sigma > 0))
 
     def kernel_args(self) -> tuple:
-        """Arguments of ``engine.sweep`` / ``engine.trajectory`` between x0 and the outputs."""
+        """Arguments of ``engine.sweep`` / ``engine.trajectory`` between x0 and the point index."""
         return (self.params, self.target, self.wrap_mask, self.angle_mask, int(self.wrap), self.normal,
                 self.levels, self.controls, self.rule, self.gains, self.feature_kind, int(self.has_linear),
                 self.enter_r2, self.exit_r2, self.dt, self.n_steps, self.capture_r2, self.escape_r2,
-                self.lower, self.upper)
+                self.lower, self.upper, self.sigma, int(self.has_noise), int(self.seed), int(self.hold_steps))
 
 
 def _f(values) -> np.ndarray:
@@ -123,6 +130,10 @@ def build_problem(exp: Experiment) -> Problem:
         j = plant.state_names.index(name)
         lower[j], upper[j] = lo, hi
     mask = plant.angle_mask()
+    sigma = np.zeros(n)
+    for name, value in exp.noise.sigma_by_state(plant.state_names).items():
+        sigma[plant.state_names.index(name)] = value
+    hold = exp.classify.hold_time
     return Problem(
         plant=plant,
         params=plant.param_array(exp.plant.params),
@@ -145,4 +156,7 @@ def build_problem(exp: Experiment) -> Problem:
         escape_r2=exp.classify.escape_radius * exp.classify.escape_radius,  # inf, not OverflowError
         lower=lower,
         upper=upper,
+        sigma=sigma,
+        seed=exp.noise.seed,
+        hold_steps=-1 if hold is None else int(round(hold / exp.integrator.dt)),
     )

@@ -2,8 +2,10 @@
 
 The grid is the cartesian product of the swept axes in config order (``indexing='ij'``), flattened
 in C order; coordinates that are not swept take their ``grid.fixed`` value, or the target's.
-Points are integrated in tiles (blocks of consecutive points) so progress can be shown; each point
-is independent, so the results are identical for any tile size and thread count.
+Points are integrated in tiles (blocks of consecutive flat points, :func:`tile_spans`) so progress
+can be shown and a run can be written to disk tile by tile and resumed (:mod:`hybridstab.resume`);
+each point is independent (with noise, its random stream is chosen by its flat index), so the
+results are identical for any tile size and thread count.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import numba
 import numpy as np
 
 from .config import ConfigError, Experiment, LoadedConfig, state_defaults
-from .kernel import OUTCOME_NAMES, run_batch
+from .kernel import OUTCOME_NAMES, BatchResult, run_batch
 from .problem import Problem, build_problem
 
 DEFAULT_TILE = 2048
@@ -122,45 +124,103 @@ def set_threads(threads: int | None) -> int:
     return threads
 
 
+def tile_spans(n_points: int, tile_size: int, todo: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """Tiles ``(start, stop)`` of consecutive flat points, at most ``tile_size`` long.
+
+    Without ``todo`` the grid ``0 .. n_points`` is cut into consecutive tiles. With ``todo`` (a
+    bool mask over the flat points) only the points it marks are covered: each maximal run of
+    marked points is cut into tiles, so a resumed survey computes exactly the points not done.
+    """
+    if tile_size < 1:
+        raise ConfigError(f"--tile-size: expected a positive integer, got {tile_size}.")
+    if todo is None:
+        runs = [(0, n_points)] if n_points else []
+    else:
+        todo = np.asarray(todo, dtype=bool)
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], todo.view(np.int8), [0]))))
+        runs = list(zip(edges[0::2].tolist(), edges[1::2].tolist()))
+    return [(s, min(stop, s + tile_size)) for start, stop in runs for s in range(start, stop, tile_size)]
+
+
+def compute_tiles(problem: Problem, grid: Grid, spans, on_tile: Callable[[int, int, BatchResult], None], *,
+                  progress: Callable[[int], None] | None = None,
+                  should_stop: Callable[[], bool] | None = None) -> bool:
+    """Run the kernel over each tile of ``spans`` and hand its results to ``on_tile(start, stop, r)``.
+
+    ``should_stop()`` is asked before each tile; when it answers true the loop ends early and
+    this returns False (True when every tile ran). Each point is independent of the others (with
+    noise its random stream is chosen by its flat index), so the results do not depend on the
+    tiles or the thread count.
+    """
+    for start, stop in spans:
+        if should_stop is not None and should_stop():
+            return False
+        r = run_batch(problem, grid.points(start, stop), first_index=start)
+        on_tile(start, stop, r)
+        if progress is not None:
+            progress(stop - start)
+    return True
+
+
+@dataclass
+class PointArrays:
+    """Flat per-point result arrays (C order over the grid), filled tile by tile."""
+
+    outcome: np.ndarray
+    time_to_capture: np.ndarray
+    final_state: np.ndarray
+    final_mode: np.ndarray
+    switches: np.ndarray
+    steps: np.ndarray
+
+    FIELDS = ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps")
+
+    @classmethod
+    def empty(cls, n_points: int, n_states: int) -> "PointArrays":
+        return cls(outcome=np.full(n_points, -1, dtype=np.int8), time_to_capture=np.full(n_points, np.nan),
+                   final_state=np.full((n_points, n_states), np.nan), final_mode=np.full(n_points, -1, dtype=np.int32),
+                   switches=np.zeros(n_points, dtype=np.int32), steps=np.zeros(n_points, dtype=np.int64))
+
+    def fill(self, start: int, stop: int, r: BatchResult) -> None:
+        self.outcome[start:stop] = r.outcome
+        self.time_to_capture[start:stop] = r.t_capture
+        self.final_state[start:stop] = r.final_state
+        self.final_mode[start:stop] = r.final_mode
+        self.switches[start:stop] = r.switches
+        self.steps[start:stop] = r.steps
+
+
+def assemble(loaded: LoadedConfig, problem: Problem, grid: Grid, arrays: PointArrays, *,
+             wall_seconds: float, threads: int) -> SurveyResult:
+    """The :class:`SurveyResult` of a finished survey from its flat per-point arrays."""
+    exp = loaded.experiment
+    shape = grid.shape
+    dim = problem.plant.n_states
+    return SurveyResult(
+        name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, grid=grid,
+        state_names=problem.plant.state_names, state_units=problem.plant.state_units,
+        target=problem.target,
+        gains=problem.gains if exp.controller.linear is not None else None,
+        normal=problem.normal if exp.controller.barriers is not None else None,
+        outcome=arrays.outcome.reshape(shape), time_to_capture=arrays.time_to_capture.reshape(shape),
+        final_state=arrays.final_state.reshape(shape + (dim,)), final_mode=arrays.final_mode.reshape(shape),
+        switches=arrays.switches.reshape(shape), steps=arrays.steps.reshape(shape),
+        wall_seconds=wall_seconds, threads=threads,
+    )
+
+
 def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: int = DEFAULT_TILE,
                progress: Callable[[int], None] | None = None, problem: Problem | None = None) -> SurveyResult:
-    """Integrate every grid point of ``loaded`` and collect the outcomes.
+    """Integrate every grid point of ``loaded`` in memory and collect the outcomes.
 
-    ``progress(k)`` is called after each tile with the number of points it finished.
+    ``progress(k)`` is called after each tile with the number of points it finished. (``hybridstab
+    run`` uses :func:`hybridstab.resume.run_to_file` instead, which writes each tile to disk.)
     """
     exp = loaded.experiment
     problem = problem or build_problem(exp)
     grid = make_grid(exp)
     threads = set_threads(threads)
-    n, dim = grid.n_points, problem.plant.n_states
-    outcome = np.empty(n, dtype=np.int8)
-    t_cap = np.empty(n)
-    final = np.empty((n, dim))
-    mode = np.empty(n, dtype=np.int32)
-    switches = np.empty(n, dtype=np.int32)
-    steps = np.empty(n, dtype=np.int64)
+    arrays = PointArrays.empty(grid.n_points, problem.plant.n_states)
     t0 = time.perf_counter()
-    for start in range(0, n, tile_size):
-        stop = min(n, start + tile_size)
-        r = run_batch(problem, grid.points(start, stop))
-        outcome[start:stop] = r.outcome
-        t_cap[start:stop] = r.t_capture
-        final[start:stop] = r.final_state
-        mode[start:stop] = r.final_mode
-        switches[start:stop] = r.switches
-        steps[start:stop] = r.steps
-        if progress is not None:
-            progress(stop - start)
-    wall = time.perf_counter() - t0
-    shape = grid.shape
-    lin = exp.controller.linear
-    return SurveyResult(
-        name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, grid=grid,
-        state_names=problem.plant.state_names, state_units=problem.plant.state_units,
-        target=problem.target,
-        gains=problem.gains if lin is not None else None,
-        normal=problem.normal if exp.controller.barriers is not None else None,
-        outcome=outcome.reshape(shape), time_to_capture=t_cap.reshape(shape),
-        final_state=final.reshape(shape + (dim,)), final_mode=mode.reshape(shape),
-        switches=switches.reshape(shape), steps=steps.reshape(shape), wall_seconds=wall, threads=threads,
-    )
+    compute_tiles(problem, grid, tile_spans(grid.n_points, tile_size), arrays.fill, progress=progress)
+    return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads)

@@ -23,8 +23,11 @@ class BatchResult:
     steps: np.ndarray
 
 
-def run_batch(problem, x0: np.ndarray) -> BatchResult:
-    """Integrate each row of ``x0`` with the compiled parallel kernel (threads as set in numba)."""
+def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> BatchResult:
+    """Integrate each row of ``x0`` with the compiled parallel kernel (threads as set in numba).
+
+    Row i is grid point ``first_index + i``; with noise that index selects its random stream.
+    """
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     n_points = x0.shape[0]
     out = BatchResult(
@@ -35,7 +38,7 @@ def run_batch(problem, x0: np.ndarray) -> BatchResult:
         switches=np.empty(n_points, dtype=np.int32),
         steps=np.empty(n_points, dtype=np.int64),
     )
-    engine.sweep(problem.plant.rhs, x0, *problem.kernel_args(), out.outcome, out.t_capture,
+    engine.sweep(problem.plant.rhs, x0, *problem.kernel_args(), int(first_index), out.outcome, out.t_capture,
                  out.final_state, out.final_mode, out.switches, out.steps)
     return out
 
@@ -59,8 +62,11 @@ class Trajectory:
         return OUTCOME_NAMES[self.outcome]
 
 
-def run_trajectory(problem, x0, n_steps: int | None = None) -> Trajectory:
-    """Integrate and record one trajectory (up to ``n_steps`` steps, default the horizon)."""
+def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> Trajectory:
+    """Integrate and record one trajectory (up to ``n_steps`` steps, default the horizon).
+
+    With noise it uses the random stream of grid point ``index``.
+    """
     n_steps = problem.n_steps if n_steps is None else int(n_steps)
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     rec_x = np.full((n_steps + 1, x0.shape[0]), np.nan)
@@ -69,7 +75,7 @@ def run_trajectory(problem, x0, n_steps: int | None = None) -> Trajectory:
     info_i = np.zeros(4, dtype=np.int64)
     info_f = np.zeros(1)
     args = dataclasses.replace(problem, n_steps=n_steps).kernel_args()
-    engine.trajectory(problem.plant.rhs, x0, *args, rec_x, rec_mode, rec_u, info_i, info_f)
+    engine.trajectory(problem.plant.rhs, x0, *args, int(index), rec_x, rec_mode, rec_u, info_i, info_f)
     k = int(info_i[3])
     return Trajectory(t=np.arange(k + 1) * problem.dt, x=rec_x[: k + 1], mode=rec_mode[: k + 1],
                       u=rec_u[: k + 1], outcome=int(info_i[0]), final_mode=int(info_i[1]),

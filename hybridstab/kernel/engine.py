@@ -25,7 +25,8 @@ Without barriers (K = 0) and with a linear law, the linear law acts everywhere (
 Without either, u = 0. Modes are updated from the state at the start of each step and the
 control is held over the step.
 
-Outcome codes: 0 captured (in the linear patch with r2 < capture_r2), 1 bounded (horizon reached),
+Outcome codes: 0 captured (in the linear patch with r2 < capture_r2, or held in it for hold_steps
+steps when that rule is chosen), 1 bounded (horizon reached),
 2 escaped (|x - target|^2 > escape_r2 or a coordinate outside [lower, upper]), 3 diverged (NaN/Inf).
 """
 
@@ -43,6 +44,46 @@ OUTCOME_NAMES = ("captured", "bounded", "escaped", "diverged")
 RULE_NEAREST, RULE_LOWER, RULE_UPPER = 0, 1, 2
 FEATURES_IDENTITY, FEATURES_SINE = 0, 1
 TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def splitmix64(state):
+    """One step of SplitMix64 (Steele, Lea, Flood 2014): returns (next state, 64 random bits)."""
+    state = state + np.uint64(0x9E3779B97F4A7C15)
+    z = state
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return state, z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def stream_seed(seed, index):
+    """Initial RNG state of the stream of point ``index`` under ``seed``: a hash of both, so
+    every initial condition has its own reproducible stream whatever the threads or tiles."""
+    s, a = splitmix64(np.uint64(seed))
+    s, b = splitmix64(a ^ np.uint64(index))
+    return b
+
+
+@njit(cache=True)
+def standard_normal_pair(state):
+    """Two independent N(0, 1) variates by Box-Muller from two 53-bit uniforms; (state, z0, z1)."""
+    state, a = splitmix64(state)
+    state, b = splitmix64(state)
+    u1 = ((a >> np.uint64(11)) + np.uint64(1)) * (1.0 / 9007199254740992.0)   # (0, 1]
+    u2 = (b >> np.uint64(11)) * (1.0 / 9007199254740992.0)                     # [0, 1)
+    r = math.sqrt(-2.0 * math.log(u1))
+    return state, r * math.cos(TWO_PI * u2), r * math.sin(TWO_PI * u2)
+
+
+@njit(cache=True)
+def normal_stream(seed, index, n_pairs):
+    """The first 2 n_pairs normals of the stream of point ``index`` (as the kernel draws them)."""
+    state = stream_seed(seed, index)
+    out = np.empty(2 * n_pairs)
+    for i in range(n_pairs):
+        state, out[2 * i], out[2 * i + 1] = standard_normal_pair(state)
+    return out
 
 
 @njit(cache=True)
@@ -170,8 +211,14 @@ def classify_state(x, target, escape_r2, lower, upper):
 @njit(cache=True)
 def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
               gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
-              escape_r2, lower, upper, rec_x, rec_mode, rec_u):
+              escape_r2, lower, upper, sigma, has_noise, rng_state, hold_steps, rec_x, rec_mode, rec_u):
     """Integrate one trajectory from x (updated in place to the final state).
+
+    Noise (``has_noise``): after each RK4 step, x_j += sigma_j sqrt(dt) N(0, 1) (Euler-Maruyama for
+    additive noise), the normals drawn from the trajectory's own stream ``rng_state``.
+    Capture: with ``hold_steps < 0``, in the linear patch with r2 < capture_r2; with
+    ``hold_steps >= 0``, in the linear patch for hold_steps consecutive steps (the rule that makes
+    sense under noise), the time to capture being the start of that final stay.
 
     Returns (outcome, time to capture or NaN, final mode, number of switches, steps taken).
     When ``rec_x`` has n_steps + 1 rows, the state before each step is recorded in it, and the
@@ -197,6 +244,9 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     outcome = BOUNDED
     t_capture = np.nan
     step = 0
+    k = levels.shape[0]
+    linear_since = 0 if mode == k else -1
+    sqdt = math.sqrt(dt)
     while True:
         status = classify_state(x, target, escape_r2, lower, upper)
         if status >= 0:
@@ -210,10 +260,20 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
             r2 += d[j] * d[j]
         mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
         switches += ns
-        if mode == levels.shape[0] and r2 < capture_r2:
-            outcome = CAPTURED
-            t_capture = step * dt
-            break
+        if mode == k:
+            if linear_since < 0:
+                linear_since = step
+            if hold_steps < 0:
+                if r2 < capture_r2:
+                    outcome = CAPTURED
+                    t_capture = step * dt
+                    break
+            elif step - linear_since >= hold_steps:
+                outcome = CAPTURED
+                t_capture = linear_since * dt
+                break
+        else:
+            linear_since = -1
         if step >= n_steps:
             break
         u[0] = control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls)
@@ -223,6 +283,12 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
             rec_mode[step] = mode
             rec_u[step] = u[0]
         rk4_step(rhs, step * dt, x, u, params, dt, k1, k2, k3, k4, tmp)
+        if has_noise:
+            for j in range(0, n, 2):
+                rng_state, z0, z1 = standard_normal_pair(rng_state)
+                x[j] += sigma[j] * sqdt * z0
+                if j + 1 < n:
+                    x[j + 1] += sigma[j + 1] * sqdt * z1
         step += 1
     if record:
         for j in range(n):
@@ -235,9 +301,11 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
 _f1 = float64[::1]
 _u1 = uint8[::1]
 
+_PROBLEM_TYPES = (_f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64, _f1, int64, int64, float64, float64,
+                  float64, int64, float64, float64, _f1, _f1, _f1, int64, int64, int64)
+
 SWEEP_SIGNATURE = void(
-    RHS_TYPE, float64[:, ::1], _f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64,
-    _f1, int64, int64, float64, float64, float64, int64, float64, float64, _f1, _f1,
+    RHS_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64,
     int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1],
 )
 
@@ -245,8 +313,11 @@ SWEEP_SIGNATURE = void(
 @njit(SWEEP_SIGNATURE, cache=True, parallel=True)
 def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
           gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-          lower, upper, outcome, t_capture, final_state, final_mode, switches, steps):
+          lower, upper, sigma, has_noise, seed, hold_steps, first_index,
+          outcome, t_capture, final_state, final_mode, switches, steps):
     """Integrate every row of ``x0`` (shape (N, n)) in parallel and write per-point results.
+
+    Row i is grid point ``first_index + i``: with noise it draws from the stream of that index.
 
     Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
     captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
@@ -261,7 +332,8 @@ def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, 
         x = x0[i].copy()
         o, tc, m, s, k = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
                                    controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
-                                   dt, n_steps, capture_r2, escape_r2, lower, upper,
+                                   dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
+                                   stream_seed(seed, first_index + i), hold_steps,
                                    no_rec_x, no_rec_i, no_rec_u)
         outcome[i] = o
         t_capture[i] = tc
@@ -273,8 +345,7 @@ def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, 
 
 
 TRAJECTORY_SIGNATURE = void(
-    RHS_TYPE, _f1, _f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64,
-    _f1, int64, int64, float64, float64, float64, int64, float64, float64, _f1, _f1,
+    RHS_TYPE, _f1, *_PROBLEM_TYPES, int64,
     float64[:, ::1], int32[::1], _f1, int64[::1], _f1,
 )
 
@@ -282,8 +353,11 @@ TRAJECTORY_SIGNATURE = void(
 @njit(TRAJECTORY_SIGNATURE, cache=True)
 def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-               lower, upper, rec_x, rec_mode, rec_u, info_i, info_f):
+               lower, upper, sigma, has_noise, seed, hold_steps, index,
+               rec_x, rec_mode, rec_u, info_i, info_f):
     """One recorded trajectory from ``x0``: states (n_steps + 1, n), modes and controls per step.
+
+    With noise it draws from the stream of grid point ``index`` (as ``sweep`` would).
 
     ``info_i`` receives (outcome, final mode, switches, steps taken), ``info_f`` (time to capture).
     Rows after the last step taken are left untouched.
@@ -291,7 +365,8 @@ def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, lev
     x = x0.copy()
     o, tc, m, s, k = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
                                controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
-                               dt, n_steps, capture_r2, escape_r2, lower, upper, rec_x, rec_mode, rec_u)
+                               dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
+                               stream_seed(seed, index), hold_steps, rec_x, rec_mode, rec_u)
     info_i[0] = o
     info_i[1] = m
     info_i[2] = s
