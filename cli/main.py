@@ -6,8 +6,12 @@ import click
 
 from hybridstab import __version__
 
+from .batch import batch_command
+from .check import check_command
 from .design import bound_command, design_command
 from .run import run_command, show_command
+from .sweep import sweep_command
+from .trajectory import phase_command, trajectory_command
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -20,6 +24,11 @@ cli.add_command(run_command)
 cli.add_command(show_command)
 cli.add_command(design_command)
 cli.add_command(bound_command)
+cli.add_command(trajectory_command)
+cli.add_command(phase_command)
+cli.add_command(batch_command)
+cli.add_command(sweep_command)
+cli.add_command(check_command)
 
 
 def main() -> None:

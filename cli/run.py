@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
@@ -22,41 +23,83 @@ def _grid_text(summary: dict) -> str:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a config key by dotted path (value parsed as YAML); repeatable.")
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
-@click.option("--force", is_flag=True, help="Overwrite an existing result.")
+@click.option("--force", is_flag=True, help="Overwrite an existing result (and discard a partial one unless --resume).")
+@click.option("--resume", is_flag=True,
+              help="Continue the interrupted run in DIR/<name>.h5.partial (same config and --set flags).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--no-plot", is_flag=True, help="Skip the PNG basin map.")
+@click.option("--tile-size", type=int, default=None, hidden=True,
+              help="Points per tile (default 2048, or the partial file's when resuming).")
 @user_errors
-def run_command(config, out_dir, overrides, threads, force, as_json, quiet, no_plot):
-    """Sweep the grid of CONFIG, classify every trajectory, write DIR/<name>.h5 and .png."""
+def run_command(config, out_dir, overrides, threads, force, resume, as_json, quiet, no_plot, tile_size):
+    """Sweep the grid of CONFIG, classify every trajectory, write DIR/<name>.h5 and .png.
+
+    The result is written tile by tile to DIR/<name>.h5.partial and renamed when complete. Ctrl-C
+    or SIGTERM stops after the current tile (exit 130 / 143); --resume continues from there.
+    """
     from hybridstab.config import load_experiment
-    from hybridstab.results import ResultExistsError, write_result
-    from hybridstab.survey import make_grid, run_survey
+    from hybridstab.resume import run_to_file
+    from hybridstab.survey import make_grid
+
+    from .signals import EXIT_SIGINT, graceful_stop, resume_command
 
     loaded = load_experiment(config, overrides)
-    h5 = out_dir / f"{loaded.experiment.name}.h5"
+    name = loaded.experiment.name
+    h5 = out_dir / f"{name}.h5"
     png = h5.with_suffix(".png")
-    if h5.exists() and not force:
-        raise ResultExistsError(f"{h5} already exists; pass --force to overwrite it.")
-    bar = Progress(make_grid(loaded.experiment).n_points, loaded.experiment.name, quiet or as_json)
-    try:
-        result = run_survey(loaded, threads=threads, progress=bar)
-    finally:
-        bar.close()
-    write_result(h5, result, force=force)
+    n_points = make_grid(loaded.experiment).n_points
+    bar = Progress(n_points, name, quiet or as_json)
+    fr, signame, code = None, None, EXIT_SIGINT
+    with graceful_stop() as stop:
+        try:
+            fr = run_to_file(loaded, h5, resume=resume, force=force, threads=threads, tile_size=tile_size,
+                             progress=bar, on_start=lambda done: start_bar(bar, done),
+                             should_stop=stop.requested)
+            if fr.interrupted:
+                signame, code = stop.name, stop.exit_code
+        except KeyboardInterrupt:
+            signame = "SIGINT (twice)"
+        finally:
+            bar.close()
+    if fr is not None:
+        for note in fr.notes:
+            click.echo(f"note: {note}", err=True)
+    if signame is not None:
+        from hybridstab.results import partial_path, read_partial_info
+
+        partial = partial_path(h5)
+        done = read_partial_info(partial)["done_points"] if partial.exists() else 0
+        cmd = resume_command(config, out_dir, overrides)
+        click.echo(f"interrupted by {signame} after {done} of {n_points} points; the partial result is "
+                   f"{partial}. Resume with:\n  {cmd}", err=True)
+        if as_json:
+            echo_json({"name": name, "status": "interrupted", "n_points": n_points, "done_points": done,
+                       "partial": str(partial), "output": str(h5), "resume_command": cmd})
+        sys.exit(code)
+    result = fr.result
     if not no_plot:
         from hybridstab.plots import plot_result
 
         plot_result(png, result)
-    summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png)}
+    summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png),
+                                  "resumed": fr.resumed, "computed_points": fr.computed_points}
     if as_json:
         echo_json(summary)
         return
     click.echo(f"{summary['name']}: {summary['n_points']} points ({_grid_text(summary)}) "
-               f"in {summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)")
+               f"in {summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)"
+               + (f", resumed ({fr.computed_points} points computed now)" if fr.resumed else ""))
     click.echo(format_counts(summary))
     click.echo(f"captured fraction {summary['captured_fraction']:.4f}")
     click.echo(f"wrote {h5}" + ("" if no_plot else f" and {png}"))
+
+
+def start_bar(bar: Progress, done: int) -> None:
+    """Start ``bar`` at ``done`` points (a resumed run), so its rate and ETA count new points only."""
+    if done:
+        bar.bar.initial = bar.bar.n = done
+        bar.bar.refresh()
 
 
 @click.command("show")
@@ -64,10 +107,15 @@ def run_command(config, out_dir, overrides, threads, force, as_json, quiet, no_p
 @click.option("--json", "as_json", is_flag=True, help="Print the stored summary as one JSON object.")
 @user_errors
 def show_command(file, as_json):
-    """Print the summary of a stored result FILE.h5."""
+    """Print the summary of a stored result FILE.h5 (or of a partial one, FILE.h5.partial)."""
     from hybridstab.config import ConfigError
-    from hybridstab.results import read_result
+    from hybridstab.results import is_partial_file, partial_path, read_result
 
+    if not file.exists() and partial_path(file).exists():
+        click.echo(f"note: {file} does not exist (yet); showing the unfinished run {partial_path(file)}", err=True)
+        file = partial_path(file)
+    if file.exists() and is_partial_file(file):
+        return _show_partial(file, as_json)
     try:
         stored = read_result(file)
     except FileNotFoundError:
@@ -85,3 +133,23 @@ def show_command(file, as_json):
     click.echo(format_counts(summary))
     click.echo(f"captured fraction {summary['captured_fraction']:.4f}")
     click.echo(f"config sha256 {stored.config_sha256}")
+
+
+def _show_partial(file: Path, as_json: bool) -> None:
+    from hybridstab.results import read_partial_info
+
+    info = read_partial_info(file) | {"output": str(file)}
+    hint = "hybridstab run CONFIG --resume (with the same config and --set flags)"
+    if as_json:
+        echo_json(info | {"resume_command": hint})
+        return
+    n, done = info["n_points"], info["done_points"]
+    click.echo(f"{info['name']}: PARTIAL result, {done} of {n} points done ({100.0 * info['done_fraction']:.1f}%) "
+               f"({_grid_text(info)})")
+    click.echo(f"  started {info['created']} by hybridstab {info['hybridstab_version']}, "
+               f"{info['compute_seconds']:.2f} s computed so far")
+    if done:
+        click.echo("  counts over the points done so far:")
+        click.echo(format_counts({"n_points": done, "counts": info["counts_so_far"]}))
+    click.echo(f"config sha256 {info['config_sha256']}")
+    click.echo(f"continue it with: {hint}")

@@ -1,0 +1,91 @@
+"""``hybridstab batch``: several experiments in one process, one summary table."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from .common import EXIT_FAILED, Progress, echo_json, user_errors
+
+
+class _Bar(Progress):
+    def start(self, done: int) -> None:
+        from .run import start_bar
+
+        start_bar(self, done)
+
+
+def _fmt(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def format_batch_table(rows) -> str:
+    from hybridstab.kernel import OUTCOME_NAMES
+
+    head = ["name", "points", "captured frac", *OUTCOME_NAMES, "wall s", "status", "output"]
+    table = []
+    for r in rows:
+        counts = r.counts or {}
+        table.append([r.name or Path(r.config).name, _fmt(r.n_points, "d"), _fmt(r.captured_fraction, ".4f"),
+                      *[_fmt(counts.get(k) if r.counts else None, "d") for k in OUTCOME_NAMES],
+                      _fmt(r.wall_seconds, ".2f"), r.status, r.output or "-"])
+    widths = [max(len(h), *(len(t[i]) for t in table)) if table else len(h) for i, h in enumerate(head)]
+    left = {0, len(head) - 2, len(head) - 1}
+
+    def line(cells):
+        return "  ".join(c.ljust(w) if i in left else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+
+    return "\n".join([line(head), line(["-" * w for w in widths]), *map(line, table)])
+
+
+@click.command("batch")
+@click.argument("configs", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+              show_default=True, help="Folder for the results and batch_summary.csv / .json.")
+@click.option("--force", is_flag=True, help="Rerun every experiment, even one whose stored result is current.")
+@click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
+@click.option("--quiet", is_flag=True, help="No progress bars.")
+@click.option("--no-plot", is_flag=True, help="Skip the PNG basin maps.")
+@click.option("--tile-size", type=int, default=None, hidden=True, help="Points per tile.")
+@user_errors
+def batch_command(configs, out_dir, force, threads, as_json, quiet, no_plot, tile_size):
+    """Run several experiments CONFIG... in one process and print one summary table.
+
+    An experiment whose stored result DIR/<name>.h5 has the same config hash and hybridstab
+    version is skipped (unless --force); a stale one is recomputed and replaced. A config that
+    fails to load is reported and the others still run. Writes DIR/batch_summary.csv and .json.
+    Exit 1 if any experiment failed.
+    """
+    from hybridstab.batch import run_batch_configs
+    from hybridstab.survey import set_threads
+
+    from .signals import graceful_stop
+
+    set_threads(threads)            # a bad --threads is bad input for the whole batch (exit 2)
+    with graceful_stop() as stop:
+        report = run_batch_configs(
+            configs, out_dir, force=force, threads=threads, plot=not no_plot, tile_size=tile_size,
+            progress_factory=lambda name, n: _Bar(n, name, quiet or as_json), should_stop=stop.requested)
+    csv_path, json_path = report.write()
+    if as_json:
+        echo_json(report.to_json())
+    else:
+        click.echo(format_batch_table(report.rows))
+        for r in report.rows:
+            if r.status == "failed":
+                click.echo(f"\nfailed: {r.config}\n  {r.message}")
+            elif r.status == "interrupted":
+                click.echo(f"\ninterrupted: {r.config}\n  {r.message}")
+            for note in r.notes:
+                click.echo(f"note: {r.name or r.config}: {note}", err=True)
+        totals = ", ".join(f"{report.count(s)} {s}" for s in ("ran", "skipped", "failed", "interrupted", "not run")
+                           if report.count(s) or s in ("ran", "skipped", "failed"))
+        click.echo(f"\n{len(report.rows)} experiment(s): {totals}; summary in {csv_path} and {json_path}")
+    if report.interrupted:
+        click.echo(f"interrupted by {stop.name}; run the same batch command again to continue", err=True)
+        sys.exit(stop.exit_code)
+    if report.failed:
+        sys.exit(EXIT_FAILED)

@@ -1,0 +1,202 @@
+"""Several experiments in one process (``hybridstab batch``), one summary table.
+
+Every experiment runs in this process, so the compiled kernel (one numba function for every
+plant) is loaded once. For each config, in order:
+
+* a config that does not load or validate is reported ``failed`` with its one-paragraph message,
+  and the others still run;
+* a stored result ``DIR/<name>.h5`` with the same ``config_sha256`` and ``hybridstab_version``
+  is ``skipped`` (reported with its stored summary) unless ``force``; a stored result of another
+  config or version is stale and is recomputed and replaced (that is what a batch is for);
+* otherwise the experiment runs through :func:`hybridstab.resume.run_to_file` (``ran``): a
+  partial result of the same config left by an interrupted run or batch is continued, a partial
+  result of another config is discarded.
+
+The table is written beside the results as ``DIR/batch_summary.csv`` and ``.json`` (atomically).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import h5py
+
+from . import __version__
+from .config import ConfigError, load_experiment
+from .kernel import OUTCOME_NAMES
+from .results import (PARTIAL_FORMAT, PartialResultError, ResultExistsError, atomic_write_text,
+                      partial_path, read_result, read_stored_identity)
+
+SUMMARY_STEM = "batch_summary"
+STATUSES = ("ran", "skipped", "failed", "interrupted", "not run")
+
+
+@dataclass
+class BatchRow:
+    """One line of the batch table."""
+
+    config: str
+    status: str
+    name: str | None = None
+    n_points: int | None = None
+    captured_fraction: float | None = None
+    counts: dict[str, int] | None = None
+    wall_seconds: float | None = None
+    output: str | None = None
+    figure: str | None = None
+    message: str = ""
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class BatchReport:
+    rows: list[BatchRow]
+    out_dir: Path
+    interrupted: bool = False
+
+    @property
+    def failed(self) -> list[BatchRow]:
+        return [r for r in self.rows if r.status == "failed"]
+
+    def count(self, status: str) -> int:
+        return sum(r.status == status for r in self.rows)
+
+    def to_json(self) -> dict:
+        return {
+            "out_dir": str(self.out_dir),
+            "hybridstab_version": __version__,
+            "experiments": [asdict(r) for r in self.rows],
+            "totals": {s: self.count(s) for s in STATUSES},
+            "interrupted": self.interrupted,
+            "summary_csv": str(self.out_dir / f"{SUMMARY_STEM}.csv"),
+            "summary_json": str(self.out_dir / f"{SUMMARY_STEM}.json"),
+        }
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["config", "name", "status", "n_points", "captured_fraction", *OUTCOME_NAMES,
+                    "wall_seconds", "output", "message"])
+        for r in self.rows:
+            counts = r.counts or {}
+            w.writerow([r.config, r.name or "", r.status, "" if r.n_points is None else r.n_points,
+                        "" if r.captured_fraction is None else repr(r.captured_fraction),
+                        *["" if r.counts is None else counts.get(k, 0) for k in OUTCOME_NAMES],
+                        "" if r.wall_seconds is None else f"{r.wall_seconds:.3f}", r.output or "",
+                        r.message])
+        return buf.getvalue()
+
+    def write(self) -> tuple[Path, Path]:
+        csv_path = atomic_write_text(self.out_dir / f"{SUMMARY_STEM}.csv", self.to_csv())
+        json_path = atomic_write_text(self.out_dir / f"{SUMMARY_STEM}.json",
+                                      json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n")
+        return csv_path, json_path
+
+
+def _from_summary(row: BatchRow, summary: dict) -> None:
+    row.n_points = int(summary["n_points"])
+    row.counts = {k: int(v) for k, v in summary["counts"].items()}
+    row.captured_fraction = float(summary["captured_fraction"])
+    row.wall_seconds = float(summary["wall_seconds"])
+
+
+def _partial_identity(path: Path) -> tuple[str, str] | None:
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            if str(f.attrs.get("format", "")) != PARTIAL_FORMAT:
+                return None
+            return str(f.attrs["config_sha256"]), str(f.attrs["hybridstab_version"])
+    except (OSError, KeyError):
+        return None
+
+
+def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, threads: int | None = None,
+                      plot: bool = True, tile_size: int | None = None,
+                      progress_factory: Callable[[str, int], object] | None = None,
+                      should_stop: Callable[[], bool] | None = None) -> BatchReport:
+    """Run (or skip) each config of ``configs`` into ``out_dir``; see the module docstring.
+
+    ``progress_factory(name, n_points)`` makes a progress callback for one experiment (an object
+    with ``__call__(k)``, ``close()`` and optionally ``start(done)``).
+    """
+    from .resume import run_to_file
+    from .survey import make_grid
+
+    out_dir = Path(out_dir)
+    report = BatchReport([], out_dir)
+    names: dict[str, str] = {}
+    for i, config in enumerate(configs):
+        config = Path(config)
+        row = BatchRow(config=str(config), status="failed")
+        report.rows.append(row)
+        if report.interrupted:
+            row.status = "not run"
+            continue
+        try:
+            loaded = load_experiment(config)
+            name = row.name = loaded.experiment.name
+            h5 = out_dir / f"{name}.h5"
+            row.output = str(h5)
+            if name in names:
+                raise ConfigError(f"{config}: experiment name {name!r} is also the name of {names[name]} in "
+                                  f"this batch; both would write {h5}. Give one of them another name.")
+            names[name] = str(config)
+            replace = force
+            if h5.exists() and not force:
+                identity = read_stored_identity(h5)
+                if identity == (loaded.sha256, __version__):
+                    _from_summary(row, read_result(h5).summary)
+                    row.status = "skipped"
+                    png = h5.with_suffix(".png")
+                    row.figure = str(png) if png.exists() else None
+                    continue
+                if identity is None:
+                    raise ResultExistsError(f"{h5} exists but is not a readable hybridstab result; pass "
+                                            "--force to overwrite it.")
+                replace = True
+                row.notes.append("replaced a stale result (config or version changed)")
+            partial = partial_path(h5)
+            resume = False
+            if partial.exists() and not force:
+                if _partial_identity(partial) == (loaded.sha256, __version__):
+                    resume = True
+                else:
+                    partial.unlink()
+                    row.notes.append("discarded a partial result of another config or version")
+            bar = progress_factory(name, make_grid(loaded.experiment).n_points) if progress_factory else None
+            try:
+                fr = run_to_file(loaded, h5, resume=resume, force=replace, threads=threads,
+                                 tile_size=tile_size, progress=bar,
+                                 on_start=getattr(bar, "start", None), should_stop=should_stop)
+            finally:
+                if bar is not None:
+                    bar.close()
+            row.notes.extend(fr.notes)
+            if fr.resumed:
+                row.notes.append(f"resumed: {fr.computed_points} of {fr.n_points} points computed now")
+            if fr.interrupted:
+                row.status = "interrupted"
+                row.n_points = fr.n_points
+                row.message = (f"stopped after {fr.done_points} of {fr.n_points} points; the partial "
+                               f"result {fr.partial} is continued by running the batch again")
+                report.interrupted = True
+                continue
+            result = fr.result
+            if plot:
+                from .plots import plot_result
+
+                row.figure = str(plot_result(h5.with_suffix(".png"), result))
+            _from_summary(row, result.summary())
+            row.status = "ran"
+        except (ConfigError, ResultExistsError, PartialResultError) as exc:
+            row.status, row.message = "failed", str(exc)
+        except OSError as exc:
+            row.status, row.message = "failed", f"{config}: {exc}"
+        except Exception as exc:           # one broken experiment must not stop the others
+            row.status, row.message = "failed", f"{config}: internal error ({type(exc).__name__}: {exc})"
+    return report

@@ -1,0 +1,832 @@
+"""The normal form of paper §II with one symmetric barrier pair: numerics and a Fig. 1-like portrait.
+
+System (eq. (1)) ``x_i' = lambda_i (x_i - c_mode)`` on the plant ``normal_form`` (state (x1, x2),
+target the origin), one barrier pair on ``h = normal . x = k (x2 - x1)`` with levels ``+-l`` and
+controls ``-+c``: in the plane the barriers are the lines L+ : x2 - x1 = +e and L- : x2 - x1 = -e
+(e = |l / k|). The patch entered at L+ holds -c (its equilibrium (-c, -c)), the one entered at L-
+holds +c (equilibrium (c, c)); this is the convention of :mod:`hybridstab.design.barrier_cycle`
+(modes "high" and "low"), which works in units e = 1, lambda2 = 1: lengths here are e times
+its lengths, times are its times divided by lambda2, ``b = c/e`` and ``lam = lambda1/lambda2``.
+
+What is computed (:func:`phase_portrait_data`):
+
+* the design library's cycle (``barrier_cycle(lam, c/e)``): fixed point u* (the cycle enters the
+  -c patch at e (u*, u* + 1) on L+), period, multiplier; Table I bound and saddle-node threshold;
+* the same by **direct simulation** with :func:`hybridstab.kernel.run_trajectory` (the survey's
+  fixed-step RK4 kernel and automaton): the passage maps theta+ (L+ -> L-, patch -c) and theta-
+  (L- -> L+, patch +c), each from a point exactly on its line, with the crossing of the other line
+  located inside the RK4 step by cubic Hermite interpolation (error O(dt^4)). Starting every
+  passage on the line avoids the automaton's switching delay (a switch happens at the first step
+  *past* a line, an O(dt) shift that a long continuous run accumulates into its cycle; that
+  shift is measured separately as ``automaton_cycle_offset``). The return map is
+  P = theta- o theta+ on L+, parametrized by u = x1 / e;
+* uniqueness evidence: P on a grid over the segment s+ of L+ (sign changes of P(u) - u, range of
+  the slope of P) and iterates of the simulated P from several starting points, all of which
+  must converge to the same limit;
+* the trapping region R of Corollary 2.1, bounded by W+ (the -c trajectory from (0, e) to L-),
+  the segment s- of L- from its end to (0, -e), W- (the +c trajectory from (0, -e) to L+) and the
+  segment s+ of L+ back to (0, e), from the closed-form flows x_i(t) = c + e^{lambda_i t}(x_i(0) - c).
+  R is reported as trapping when the half map sends s+ into itself (checked on samples).
+
+Below the threshold c/e < b_sn there is no bounded orbit through the barriers (every orbit of the
+half map decreases until it escapes): the portrait is drawn without a cycle and says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Polygon
+from matplotlib.path import Path as MplPath
+from scipy.optimize import brentq
+
+from .config import ConfigError, Experiment
+from .kernel import engine, run_trajectory
+from .plots_trajectory import colored_line, save_png
+from .problem import Problem, build_problem
+
+__all__ = ["NormalFormPair", "PhasePortrait", "RegionCheck", "ReturnMapStudy", "TrappingRegion", "automaton_cycle",
+           "check_region", "default_sample_points", "normal_form_pair", "phase_figure", "phase_portrait_data",
+           "plot_phase", "point_to_region_distance", "simulated_passage", "simulated_return_map",
+           "study_return_map", "trapping_region", "tube_point"]
+
+_DPI = 150
+LOW_COLOR = "#1f5fa8"    # the +c patch (entered at L-), as patch 0 in plots_trajectory
+HIGH_COLOR = "#c8202d"   # the -c patch (entered at L+)
+CYCLE_COLOR = "#000000"
+REGION_COLOR = "#E69F00"
+
+
+# --------------------------------------------------------------------------------------------
+# the pair in normal-form units
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class NormalFormPair:
+    """One symmetric barrier pair of the ``normal_form`` plant (see module docstring).
+
+    ``upper_patch`` / ``lower_patch``: patch index entered at L+ (control -c) / at L- (control +c).
+    """
+
+    name: str
+    lambda1: float
+    lambda2: float
+    e: float
+    c: float
+    k: float
+    upper_patch: int
+    lower_patch: int
+
+    @property
+    def lam(self) -> float:
+        return self.lambda1 / self.lambda2
+
+    @property
+    def c_over_e(self) -> float:
+        return self.c / self.e
+
+    def on_upper(self, u: float) -> np.ndarray:
+        """The point of L+ with x1 = e u."""
+        return np.array([self.e * u, self.e * (u + 1.0)])
+
+    def on_lower(self, w: float) -> np.ndarray:
+        """The point of L- with x1 = e w."""
+        return np.array([self.e * w, self.e * (w - 1.0)])
+
+    def flow(self, x0, c_mode: float, t) -> np.ndarray:
+        """Closed-form flow of eq. (1): x_i(t) = c + e^{lambda_i t} (x_i(0) - c); t scalar or 1-D."""
+        t = np.asarray(t, dtype=np.float64)[..., None]
+        lam = np.array([self.lambda1, self.lambda2])
+        return c_mode + np.exp(lam * t) * (np.asarray(x0, dtype=np.float64) - c_mode)
+
+
+def normal_form_pair(exp: Experiment) -> NormalFormPair:
+    """The pair of ``exp``, or a ConfigError saying why ``exp`` is not a §II normal-form portrait."""
+    from .design import barrier_pair_normal_form, normal_form
+    from .problem import linearization
+
+    where = f"{exp.name}: the phase portrait needs"
+    if exp.plant.model != "normal_form":
+        raise ConfigError(f"{where} plant normal_form (paper §II, eq. (1)), got plant {exp.plant.model!r}.")
+    bar = exp.controller.barriers
+    if bar is None or len(bar.levels) != 2:
+        n = 0 if bar is None else len(bar.levels)
+        raise ConfigError(f"{where} exactly one barrier pair (controller.barriers with 2 levels and 2 controls), "
+                          f"got {n} level(s).")
+    if exp.controller.linear is not None:
+        raise ConfigError(f"{where} the barrier pair alone (the hybrid system of §II); remove controller.linear.")
+    if exp.target is not None and any(abs(v) > 0 for v in exp.target):
+        raise ConfigError(f"{where} the target at the origin (the equilibrium of c = 0), got target {exp.target}.")
+    plant = exp.plant_model
+    params = plant.param_array(exp.plant.params)
+    A, v = linearization(exp)
+    nf = normal_form(A, v)
+    if not np.allclose(nf.matrix, np.eye(2), rtol=0, atol=1e-12):
+        raise ConfigError(f"{where} normal-form coordinates equal to the state (internal check failed).")
+    if bar.normal == "auto":
+        from .problem import resolve_normal
+
+        normal = resolve_normal(exp)
+    else:
+        normal = np.asarray(bar.normal, dtype=float)
+    try:
+        k, resid = nf.switching_scale(normal)
+        pair = barrier_pair_normal_form(nf, normal, bar.levels, bar.controls)
+    except ValueError as exc:
+        raise ConfigError(f"{where} a valid barrier pair: {exc}.") from None
+    if resid > 1e-6:
+        raise ConfigError(f"{where} controller.barriers.normal parallel to (-1, 1) (h proportional to x2 - x1, "
+                          f"lines parallel to the control line), got {list(normal)} (relative residual {resid:.2g}).")
+    if not pair.symmetric:
+        raise ConfigError(f"{where} a symmetric pair (levels +-l, controls -+c), got levels {bar.levels} and "
+                          f"controls {bar.controls}.")
+    if not pair.oriented:
+        raise ConfigError(f"{where} each barrier to push back into the strip (the control entered at "
+                          f"x2 - x1 = +e negative, at -e positive), got levels {bar.levels} with controls "
+                          f"{bar.controls} on h = {k:g} (x2 - x1).")
+    pos = [lv / k for lv in bar.levels]
+    upper = int(np.argmax(pos))
+    return NormalFormPair(name=exp.name, lambda1=float(params[0]), lambda2=float(params[1]), e=float(pair.e),
+                          c=float(pair.c), k=float(k), upper_patch=upper, lower_patch=1 - upper)
+
+
+def _section_problem(problem: Problem, pair: NormalFormPair) -> Problem:
+    """The config's problem for passages: nearest-patch rule (a point on a line gets the patch of that
+    line), no state bounds, a far escape radius."""
+    far = 1e4 * max(pair.c, pair.e)
+    return dataclasses.replace(problem, rule=engine.RULE_NEAREST, lower=np.full(2, -np.inf),
+                               upper=np.full(2, np.inf), escape_r2=far * far)
+
+
+# --------------------------------------------------------------------------------------------
+# simulated passages and return map
+# --------------------------------------------------------------------------------------------
+
+def _hermite(p0, p1, v0, v1, dt, s):
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * dt * v0 + (-2 * s3 + 3 * s2) * p1
+            + (s3 - s2) * dt * v1)
+
+
+def simulated_passage(problem: Problem, pair: NormalFormPair, x_start, *, n_steps: int | None = None,
+                      max_time: float | None = None):
+    """Flow from ``x_start`` (on L+ or L-, in the patch of that line) until the automaton switches.
+
+    Returns ``(point, time)`` of the crossing of the other line (cubic Hermite interpolation inside
+    the RK4 step), or ``None`` if the trajectory escapes / does not switch within ``max_time``.
+    ``problem`` should come from :func:`_section_problem`.
+    """
+    plant = problem.plant
+    x_start = np.ascontiguousarray(x_start, dtype=np.float64)
+    max_time = 200.0 / pair.lambda2 if max_time is None else max_time
+    n = int(n_steps) if n_steps else max(16, int(math.ceil(2.0 / (pair.lambda2 * problem.dt))))
+    while True:
+        tr = run_trajectory(problem, x_start, n_steps=n)
+        changed = np.flatnonzero(tr.mode != tr.mode[0])
+        if changed.size:
+            break
+        if tr.outcome != engine.BOUNDED or n * problem.dt >= max_time:
+            return None
+        n *= 2
+    j = int(changed[0])
+    mode0 = int(tr.mode[0])
+    # the line being crossed: leaving the upper-line patch means reaching L- (h_x = -e), and vice versa
+    target_h = -pair.e if mode0 == pair.upper_patch else pair.e
+    u = np.array([tr.u[j - 1]])
+    p0, p1 = tr.x[j - 1], tr.x[j]
+    v0, v1 = np.empty(2), np.empty(2)
+    plant.rhs(0.0, np.ascontiguousarray(p0), u, problem.params, v0)
+    plant.rhs(0.0, np.ascontiguousarray(p1), u, problem.params, v1)
+    dt = problem.dt
+
+    def g(s):
+        p = _hermite(p0, p1, v0, v1, dt, s)
+        return (p[1] - p[0]) - target_h
+
+    g0, g1 = g(0.0), g(1.0)
+    if g0 == 0.0:
+        s = 0.0
+    elif g0 * g1 > 0:  # cannot happen for a genuine crossing; fall back to the step end
+        s = 1.0
+    else:
+        s = brentq(g, 0.0, 1.0, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    return _hermite(p0, p1, v0, v1, dt, s), (j - 1 + s) * dt
+
+
+def simulated_return_map(problem: Problem, pair: NormalFormPair, u: float):
+    """``(P(u), half, T)``: the simulated return map on L+ (u = x1/e), the half map ``-x1/e`` at L-
+    (comparable with ``design.half_map``) and the return time; NaNs when the orbit escapes."""
+    first = simulated_passage(problem, pair, pair.on_upper(u))
+    if first is None:
+        return math.nan, math.nan, math.nan
+    w = first[0][0] / pair.e
+    second = simulated_passage(problem, pair, pair.on_lower(w))
+    if second is None:
+        return math.nan, -w, math.nan
+    return second[0][0] / pair.e, -w, first[1] + second[1]
+
+
+@dataclass(frozen=True, eq=False)
+class ReturnMapStudy:
+    """Simulated return map on L+ (u in units of e) against the design library.
+
+    ``u_grid``, ``P_sim``: samples of P over the segment; ``P_lib``: H o H from ``design.half_map``;
+    ``half_sim`` / ``half_lib``: the half maps; ``sign_changes`` of P - u on the grid; ``slope_range``
+    (min, max) of the finite-difference slope of P_sim on the grid; ``starts`` / ``limits`` /
+    ``iterations``: iterates of the simulated P; ``fixed_point`` (root of P_sim - u), ``multiplier``
+    (central difference), ``period`` (return time at the fixed point), all from simulation.
+    """
+
+    u_grid: np.ndarray
+    P_sim: np.ndarray
+    P_lib: np.ndarray
+    half_sim: np.ndarray
+    half_lib: np.ndarray
+    sign_changes: int
+    slope_range: tuple[float, float]
+    starts: np.ndarray
+    limits: np.ndarray
+    iterations: np.ndarray
+    fixed_point: float | None
+    multiplier: float | None
+    half_multiplier: float | None
+    period: float | None
+
+
+def _lib_half(u: float, pair: NormalFormPair) -> float:
+    from .design import half_map
+
+    return half_map(float(u), pair.c_over_e, pair.lam)
+
+
+def study_return_map(problem: Problem, pair: NormalFormPair, u_lo: float, u_hi: float, *, n_grid: int = 25,
+                     n_starts: int = 7, tol: float = 1e-11, max_iter: int = 4000,
+                     fd_step: float = 1e-4) -> ReturnMapStudy:
+    """Sample and iterate the simulated return map on ``[u_lo, u_hi]`` of L+ (see ``ReturnMapStudy``)."""
+    sp = _section_problem(problem, pair)
+    u_grid = np.linspace(u_lo, u_hi, n_grid)
+    rows = [simulated_return_map(sp, pair, u) for u in u_grid]
+    P_sim = np.array([r[0] for r in rows])
+    half_sim = np.array([r[1] for r in rows])
+    half_lib = np.array([_lib_half(u, pair) for u in u_grid])
+    P_lib = np.array([_lib_half(hv, pair) if math.isfinite(hv) else -math.inf for hv in half_lib])
+    G = P_sim - u_grid
+    ok = np.isfinite(G)
+    sgn = np.sign(G[ok])
+    sign_changes = int(np.count_nonzero(sgn[1:] * sgn[:-1] < 0))
+    slopes = np.diff(P_sim) / np.diff(u_grid)
+    slopes = slopes[np.isfinite(slopes)]
+    slope_range = (float(slopes.min()), float(slopes.max())) if slopes.size else (math.nan, math.nan)
+
+    fixed = mult = half_mult = period = None
+    idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(G[:-1]) * np.sign(G[1:]) <= 0))
+    if idx.size:
+        # the root nearest the stable side (larger u); P - u changes sign from + to - there
+        i = int(idx[-1])
+        f = lambda u: simulated_return_map(sp, pair, u)[0] - u  # noqa: E731
+        fixed = float(brentq(f, u_grid[i], u_grid[i + 1], xtol=1e-13, rtol=1e-14))
+        hi = simulated_return_map(sp, pair, fixed + fd_step)
+        lo = simulated_return_map(sp, pair, fixed - fd_step)
+        mult = (hi[0] - lo[0]) / (2 * fd_step)
+        half_mult = (hi[1] - lo[1]) / (2 * fd_step)
+        period = simulated_return_map(sp, pair, fixed)[2]
+
+    starts = np.linspace(u_lo, u_hi, n_starts)
+    limits = np.full(n_starts, np.nan)
+    iters = np.zeros(n_starts, dtype=np.int64)
+    for s_i, u in enumerate(starts):
+        for it in range(1, max_iter + 1):
+            nxt = simulated_return_map(sp, pair, u)[0]
+            if not math.isfinite(nxt):
+                u = math.nan
+                break
+            done = abs(nxt - u) <= tol
+            u = nxt
+            if done:
+                break
+        limits[s_i], iters[s_i] = u, it
+    return ReturnMapStudy(u_grid=u_grid, P_sim=P_sim, P_lib=P_lib, half_sim=half_sim, half_lib=half_lib,
+                          sign_changes=sign_changes, slope_range=slope_range, starts=starts, limits=limits,
+                          iterations=iters, fixed_point=fixed, multiplier=mult, half_multiplier=half_mult,
+                          period=period)
+
+
+def automaton_cycle(problem: Problem, pair: NormalFormPair, x0=(0.0, 0.0), t_max: float | None = None):
+    """Where the plain fixed-step automaton enters the -c patch on L+ (u = x1/e), in the long run.
+
+    One continuous ``run_trajectory`` (a switch happens at the first step past a line, so each
+    switch is late by a fraction of a step that varies from return to return); returns the
+    interpolated crossings of L+ into the upper patch over the second half of the run (an array,
+    empty when there are fewer than 4 returns). Their spread around the exact cycle's u* is the
+    O(dt) jitter of the survey kernel's cycle.
+    """
+    sp = _section_problem(problem, pair)
+    n = problem.n_steps if t_max is None else int(math.ceil(t_max / problem.dt))
+    tr = run_trajectory(sp, np.asarray(x0, dtype=np.float64), n_steps=n)
+    into_upper = np.flatnonzero((tr.mode[1:] == pair.upper_patch) & (tr.mode[:-1] != pair.upper_patch)) + 1
+    if into_upper.size < 4:
+        return np.zeros(0)
+    j = into_upper[into_upper.size // 2:]
+    h0 = tr.x[j - 1, 1] - tr.x[j - 1, 0] - pair.e
+    h1 = tr.x[j, 1] - tr.x[j, 0] - pair.e
+    s = np.where(h1 != h0, h0 / np.where(h1 != h0, h0 - h1, 1.0), 1.0)
+    return (tr.x[j - 1, 0] + s * (tr.x[j, 0] - tr.x[j - 1, 0])) / pair.e
+
+
+# --------------------------------------------------------------------------------------------
+# trapping region
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class TrappingRegion:
+    """R of Corollary 2.1 (see module docstring); ``polygon`` (N, 2) closed counter-clockwise or not.
+
+    ``a1``: W+ reaches L- at (a1, a1 - e); R exists when a1 > 0. ``trapping``: the half map sends
+    s+ = {e (u, u + 1): -a1/e <= u <= 0} into itself (checked on samples with the library's map).
+    """
+
+    polygon: np.ndarray
+    w_plus: np.ndarray
+    w_minus: np.ndarray
+    a1: float
+    exists: bool
+    trapping: bool
+
+    @property
+    def u_segment(self) -> tuple[float, float]:
+        return (-self.a1, 0.0)
+
+
+def _flight_to(pair: NormalFormPair, x0, c_mode: float, h_end: float, t_cap: float = 200.0):
+    """Time for the closed-form flow from x0 to reach x2 - x1 = h_end (None if it never does)."""
+    def g(t):
+        p = pair.flow(x0, c_mode, t)
+        return float(p[1] - p[0] - h_end)
+
+    g0 = g(0.0)
+    t = 1e-3 / pair.lambda2
+    while t < t_cap / pair.lambda2:
+        gt = g(t)
+        if not math.isfinite(gt):
+            return None
+        if gt * g0 < 0:
+            return brentq(g, 0.0, t, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        t *= 1.5
+    return None
+
+
+def trapping_region(pair: NormalFormPair, n: int = 300) -> TrappingRegion:
+    """R of Corollary 2.1 from the closed-form flows (see ``TrappingRegion``)."""
+    e, c = pair.e, pair.c
+    t_plus = _flight_to(pair, [0.0, e], -c, -e)
+    t_minus = _flight_to(pair, [0.0, -e], c, e)
+    if t_plus is None or t_minus is None:
+        empty = np.zeros((0, 2))
+        return TrappingRegion(empty, empty, empty, math.nan, False, False)
+    w_plus = pair.flow([0.0, e], -c, np.linspace(0.0, t_plus, n))
+    w_minus = pair.flow([0.0, -e], c, np.linspace(0.0, t_minus, n))
+    a1 = float(w_plus[-1, 0])
+    exists = a1 > 0 and w_minus[-1, 0] < 0
+    polygon = np.vstack([w_plus, [[0.0, -e]], w_minus, [[0.0, e]]])
+    trapping = False
+    if exists:
+        us = np.linspace(-a1 / e, 0.0, 65)
+        hs = np.array([_lib_half(u, pair) for u in us])
+        trapping = bool(np.all(np.isfinite(hs)) and hs.min() >= -a1 / e - 1e-9 and hs.max() <= 1e-9)
+    return TrappingRegion(polygon=polygon, w_plus=w_plus, w_minus=w_minus, a1=a1, exists=bool(exists),
+                          trapping=trapping)
+
+
+def point_to_region_distance(points, polygon) -> np.ndarray:
+    """Euclidean distance of each point to the closed polygon (0 inside)."""
+    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    poly = np.asarray(polygon, dtype=np.float64)
+    inside = MplPath(poly, closed=False).contains_points(pts, radius=0.0)
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    out = np.zeros(len(pts))
+    todo = np.flatnonzero(~inside)
+    ab = b - a
+    ab2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
+    for start in range(0, todo.size, 512):
+        sel = todo[start:start + 512]
+        p = pts[sel][:, None, :]
+        s = np.clip(np.sum((p - a) * ab, axis=2) / ab2, 0.0, 1.0)
+        q = a + s[..., None] * ab
+        out[sel] = np.sqrt(np.min(np.sum((p - q) ** 2, axis=2), axis=1))
+    return out
+
+
+def tube_point(pair: NormalFormPair, side: str, u: float, frac: float) -> np.ndarray:
+    """A point of a flow tube: from the point of s+ with x1 = e u (``side='upper'``, patch -c) or of
+    s- with x1 = -e u (``side='lower'``, patch +c), flown for ``frac`` of its passage time."""
+    if side == "upper":
+        x0, cm, h_end = pair.on_upper(u), -pair.c, -pair.e
+    else:
+        x0, cm, h_end = -pair.on_upper(u), pair.c, pair.e
+    t_pass = _flight_to(pair, x0, cm, h_end)
+    if t_pass is None:
+        raise ValueError(f"the point u = {u} of the {side} line never reaches the other line")
+    return pair.flow(x0, cm, float(frac) * t_pass)
+
+
+@dataclass(frozen=True)
+class RegionCheck:
+    """Forward invariance of R (Corollary 2.1) by simulation, in two readings.
+
+    *Tubes*: starts in the flow tube of s+ (patch -c) or s- (patch +c), each in its tube's patch:
+    the hybrid states the corollary is about. ``tube_worst_steps`` is the largest distance outside
+    R divided by the largest RK4 step length of that run (<= 1: "within one step", the overshoot of
+    a switch). *Any point*: uniform starts in R with the patch the config's ``initial_patch`` rule
+    gives; ``any_leaving`` of them leave R by more than one step, at most by ``any_worst_distance``;
+    ``any_all_bounded``: all of them still end "bounded" (on the cycle) at the horizon.
+    """
+
+    n_tube: int
+    tube_worst_steps: float
+    tube_starts_inside: bool
+    n_any: int
+    any_leaving: int
+    any_worst_steps: float
+    any_worst_distance: float
+    any_all_bounded: bool
+    horizon: float
+
+
+def _excursion(tr, polygon) -> tuple[float, float]:
+    step = float(np.max(np.linalg.norm(np.diff(tr.x, axis=0), axis=1))) if tr.steps > 0 else 0.0
+    d = float(point_to_region_distance(tr.x, polygon).max())
+    return d, (d / step if step > 0 else (0.0 if d == 0 else math.inf))
+
+
+def check_region(problem: Problem, pair: NormalFormPair, region: TrappingRegion, *, n_tube: int = 40,
+                 n_any: int = 120, n_steps: int | None = None, seed: int = 0) -> RegionCheck | None:
+    """Simulated invariance of R (see ``RegionCheck``); None when R does not exist."""
+    if not region.exists:
+        return None
+    rng = np.random.default_rng(seed)
+    n_steps = problem.n_steps if n_steps is None else min(int(n_steps), problem.n_steps)
+    base = dataclasses.replace(problem, n_steps=n_steps)
+    polygon = region.polygon
+    worst_tube, inside = 0.0, True
+    for side, patch in (("upper", pair.upper_patch), ("lower", pair.lower_patch)):
+        # the patch with the larger index is what rule "upper" picks in an overlap
+        rule = engine.RULE_UPPER if patch > 1 - patch else engine.RULE_LOWER
+        pr = dataclasses.replace(base, rule=rule)
+        for _ in range(n_tube // 2):
+            x = tube_point(pair, side, rng.uniform(-region.a1 / pair.e, 0.0), rng.uniform(0.0, 1.0))
+            inside &= bool(point_to_region_distance(x, polygon)[0] <= 1e-9 * max(pair.c, pair.e))
+            tr = run_trajectory(pr, x)
+            worst_tube = max(worst_tube, _excursion(tr, polygon)[1])
+    path = MplPath(polygon)
+    lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+    starts = []
+    while len(starts) < n_any:
+        q = rng.uniform(lo, hi, size=(4 * n_any, 2))
+        starts.extend(q[path.contains_points(q)][: n_any - len(starts)])
+    leaving, worst_steps, worst_d, bounded = 0, 0.0, 0.0, True
+    for x in starts:
+        tr = run_trajectory(base, np.asarray(x))
+        d, ratio = _excursion(tr, polygon)
+        leaving += ratio > 1.0
+        worst_steps, worst_d = max(worst_steps, ratio), max(worst_d, d)
+        bounded &= tr.outcome == engine.BOUNDED
+    return RegionCheck(n_tube=2 * (n_tube // 2), tube_worst_steps=worst_tube, tube_starts_inside=inside,
+                       n_any=n_any, any_leaving=int(leaving), any_worst_steps=worst_steps,
+                       any_worst_distance=worst_d, any_all_bounded=bool(bounded), horizon=n_steps * problem.dt)
+
+
+# --------------------------------------------------------------------------------------------
+# everything the figure shows
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class PhasePortrait:
+    """Numbers and curves of the portrait (units of the config; ``cycle_u`` etc. in units of e)."""
+
+    pair: NormalFormPair
+    bound: float
+    threshold: float
+    cycle_exists: bool
+    cycle_u: float | None            # library fixed point on L+ (x1 / e)
+    cycle_period: float | None       # library period, config time units
+    cycle_multiplier: float | None
+    cycle_half_multiplier: float | None
+    unstable_u: float | None         # the saddle partner: orbits entering L+ left of it escape
+    cycle_curve: np.ndarray | None   # one period from the fixed point (fine-step run_trajectory)
+    cycle_modes: np.ndarray | None
+    study: ReturnMapStudy | None
+    automaton_u: np.ndarray          # long-run L+ crossings of one continuous fixed-step run (u)
+    region: TrappingRegion
+    region_check: RegionCheck | None
+    samples: list                    # Trajectory objects of the sample runs
+    dt: float
+
+    def summary(self) -> dict:
+        p, s = self.pair, self.study
+        sim = None
+        if s is not None:
+            sim = {
+                "fixed_point_u": s.fixed_point, "fixed_point": None if s.fixed_point is None else
+                [float(v) for v in p.on_upper(s.fixed_point)],
+                "period": s.period, "multiplier": s.multiplier, "half_multiplier": s.half_multiplier,
+                "sign_changes_of_P_minus_u": s.sign_changes, "slope_range": list(s.slope_range),
+                "iterate_starts_u": s.starts.tolist(), "iterate_limits_u": [None if not math.isfinite(v) else float(v)
+                                                                          for v in s.limits],
+                "iterations": s.iterations.tolist(),
+                "max_half_map_error_vs_library": float(np.nanmax(np.abs(s.half_sim - s.half_lib)))
+                if np.isfinite(s.half_sim).any() else None,
+                "segment_u": [float(s.u_grid[0]), float(s.u_grid[-1])],
+            }
+        return {
+            "name": p.name, "lambda1": p.lambda1, "lambda2": p.lambda2, "lambda": p.lam, "e": p.e, "c": p.c,
+            "c_over_e": p.c_over_e, "table1_bound": self.bound, "threshold": self.threshold,
+            "cycle_exists": self.cycle_exists,
+            "library": None if not self.cycle_exists else {
+                "fixed_point_u": self.cycle_u, "fixed_point": [float(v) for v in p.on_upper(self.cycle_u)],
+                "period": self.cycle_period, "multiplier": self.cycle_multiplier,
+                "half_multiplier": self.cycle_half_multiplier, "unstable_fixed_point_u": self.unstable_u},
+            "simulation": sim,
+            "automaton_cycle": None if (self.cycle_u is None or self.automaton_u.size == 0) else {
+                "returns": int(self.automaton_u.size),
+                "offset_min": float(self.automaton_u.min() - self.cycle_u),
+                "offset_max": float(self.automaton_u.max() - self.cycle_u)},
+            "trapping_region": {"exists": self.region.exists, "trapping": self.region.trapping,
+                                "a1": None if not math.isfinite(self.region.a1) else self.region.a1,
+                                "check": None if self.region_check is None else
+                                dataclasses.asdict(self.region_check)},
+            "dt": self.dt,
+        }
+
+
+def default_sample_points(pair: NormalFormPair) -> list[np.ndarray]:
+    """A handful of starts: the origin, points inside and outside the strip, one that escapes."""
+    e, c = pair.e, pair.c
+    return [np.array(p, dtype=float) for p in (
+        (0.0, 0.0),
+        (0.35 * e, -0.45 * e),
+        (-0.45 * c, -0.45 * c + 2.5 * e),
+        (0.55 * c, 0.55 * c - 2.0 * e),
+        (-0.85 * c, -0.85 * c + 0.4 * e),
+    )]
+
+
+def phase_portrait_data(exp: Experiment, *, simulate: bool = True, sample_points=None,
+                        sample_time: float | None = None) -> PhasePortrait:
+    """Compute everything for :func:`phase_figure` (``simulate=False`` skips the return-map study)."""
+    from .design import barrier_cycle, saddle_node_threshold, table1_bound
+
+    pair = normal_form_pair(exp)
+    problem = build_problem(exp)
+    lam, b = pair.lam, pair.c_over_e
+    bound, threshold = table1_bound(lam), saddle_node_threshold(lam)
+    cyc = barrier_cycle(lam, b, attraction=False)
+    region = trapping_region(pair)
+    curve = modes = study = None
+    automaton_u = np.zeros(0)
+    period = None
+    if cyc.exists:
+        period = cyc.period / pair.lambda2
+        # draw one period with a fine step (the automaton switches at the first step past a line)
+        fine_dt = min(problem.dt, period / 4000.0)
+        fine = dataclasses.replace(_section_problem(problem, pair), dt=fine_dt)
+        tr = run_trajectory(fine, pair.on_upper(cyc.fixed_point), n_steps=int(math.ceil(period / fine_dt)))
+        curve, modes = tr.x, tr.mode
+    if simulate:
+        if region.exists:
+            u_lo, u_hi = -region.a1 / pair.e, 0.0
+        elif cyc.exists:
+            u_lo, u_hi = cyc.unstable_fixed_point + 0.1 * (cyc.fixed_point - cyc.unstable_fixed_point), 0.0
+        else:
+            u_lo, u_hi = -0.9 * b, 0.0
+        study = study_return_map(problem, pair, u_lo, u_hi)
+        if cyc.exists:
+            automaton_u = automaton_cycle(problem, pair)
+    region_check = None
+    if simulate and region.trapping:
+        check_steps = int(math.ceil(8.0 * period / problem.dt)) if period else None
+        region_check = check_region(problem, pair, region, n_steps=check_steps)
+    pts = default_sample_points(pair) if sample_points is None else [np.asarray(p, float) for p in sample_points]
+    horizon = sample_time if sample_time is not None else (2.5 * period if period else 2.0 / pair.lambda2)
+    n_steps = min(problem.n_steps, int(math.ceil(horizon / problem.dt)))
+    samples = [run_trajectory(problem, p, n_steps=n_steps) for p in pts]
+    return PhasePortrait(pair=pair, bound=bound, threshold=threshold, cycle_exists=bool(cyc.exists),
+                         cycle_u=cyc.fixed_point if cyc.exists else None, cycle_period=period,
+                         cycle_multiplier=cyc.multiplier if cyc.exists else None,
+                         cycle_half_multiplier=cyc.half_multiplier if cyc.exists else None,
+                         unstable_u=cyc.unstable_fixed_point if cyc.exists else None,
+                         cycle_curve=curve, cycle_modes=modes, study=study, automaton_u=automaton_u,
+                         region=region, region_check=region_check, samples=samples, dt=problem.dt)
+
+
+# --------------------------------------------------------------------------------------------
+# the figure
+# --------------------------------------------------------------------------------------------
+
+def _fmt(v, digits=4) -> str:
+    return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{float(v):.{digits}g}"
+
+
+def _switch_arrows(ax, x, mode, colors, every=1):
+    """Arrowheads where the recorded trajectory changes mode (pointing along the motion)."""
+    idx = np.flatnonzero(np.diff(mode) != 0) + 1
+    for j in idx[::every]:
+        if j < 1 or not np.isfinite(x[j]).all():
+            continue
+        p0, p1 = x[j - 1], x[j]
+        if np.allclose(p0, p1):
+            continue
+        ax.annotate("", xy=p1, xytext=p0 - 1e-6 * (p1 - p0),
+                    arrowprops=dict(arrowstyle="-|>", color=colors.get(int(mode[j - 1]), "0.3"), lw=0,
+                                    mutation_scale=13, shrinkA=0, shrinkB=0), zorder=5)
+
+
+def _identity(xy):
+    return np.asarray(xy, dtype=np.float64)
+
+
+def _strip_coords(xy):
+    """(x1, x2) -> ((x1 + x2) / 2, x2 - x1): along the control line, across the strip."""
+    xy = np.asarray(xy, dtype=np.float64)
+    return np.stack([0.5 * (xy[..., 0] + xy[..., 1]), xy[..., 1] - xy[..., 0]], axis=-1)
+
+
+def _draw_portrait(ax, pp: PhasePortrait, tf, xlim, ylim, *, labels: bool):
+    """Barriers, R, sample trajectories, cycle and equilibria on ``ax`` in coordinates ``tf(x)``."""
+    p = pp.pair
+    e, c = p.e, p.c
+    colors = {p.lower_patch: LOW_COLOR, p.upper_patch: HIGH_COLOR}
+    big = 10.0 * max(abs(xlim[0]), abs(xlim[1]), abs(ylim[0]), abs(ylim[1]), c)
+    line = np.linspace(-big, big, 3)
+    diag = tf(np.column_stack([line, line]))
+    ax.plot(diag[:, 0], diag[:, 1], color="0.7", lw=0.8, ls=":", zorder=0)
+    for off, col in ((e, HIGH_COLOR), (-e, LOW_COLOR)):
+        pts = tf(np.column_stack([line, line + off]))
+        ax.plot(pts[:, 0], pts[:, 1], color=col, lw=1.4, ls="--", zorder=1)
+    reg = pp.region
+    if reg.exists:
+        ax.add_patch(Polygon(tf(reg.polygon), closed=True, fc=REGION_COLOR, ec="none",
+                             alpha=0.25 if reg.trapping else 0.10, zorder=1, hatch=None if reg.trapping else "//"))
+        for w in (reg.w_plus, reg.w_minus):
+            q = tf(w)
+            ax.plot(q[:, 0], q[:, 1], color="#9a6700", lw=1.0, zorder=2)
+        for pt, name, off in (((0.0, e), "(0, e)", (-30, 5)), ((0.0, -e), "(0, −e)", (5, -12))):
+            q = tf(pt)
+            ax.plot(*q, marker="o", ms=4, color="#9a6700", zorder=3)
+            if labels:
+                ax.annotate(name, q, xytext=off, textcoords="offset points", fontsize="x-small", color="#9a6700")
+    for tr in pp.samples:
+        q = tf(tr.x)
+        colored_line(ax, q[:, 0], q[:, 1], tr.mode, colors, lw=1.0, zorder=3)
+        _switch_arrows(ax, q, tr.mode, colors)
+        ax.plot(*q[0], marker="o", ms=5, mfc="white", mec="0.2", zorder=4)
+    if pp.cycle_curve is not None:
+        q = tf(pp.cycle_curve)
+        ax.plot(q[:, 0], q[:, 1], color=CYCLE_COLOR, lw=2.4, zorder=4)
+        _switch_arrows(ax, q, pp.cycle_modes, {p.lower_patch: "k", p.upper_patch: "k"})
+        xs = p.on_upper(pp.cycle_u)
+        for pt in (xs, -xs):
+            ax.plot(*tf(pt), marker="D", ms=6, color="k", mec="white", zorder=6)
+    for sign, col, name in ((1.0, LOW_COLOR, "(c, c)"), (-1.0, HIGH_COLOR, "(−c, −c)")):
+        q = tf([sign * c, sign * c])
+        ax.plot(*q, marker="P", ms=11, color=col, mec="white", ls="none", zorder=6)
+        ax.annotate(name, q, xytext=(7, 5), textcoords="offset points", fontsize="small", color=col)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+
+
+def phase_figure(pp: PhasePortrait) -> Figure:
+    """The Fig. 1-like portrait: (a) the plane, (b) the strip magnified across, (c) the return map."""
+    p = pp.pair
+    e, c = p.e, p.c
+    fig = Figure(figsize=(15.0, 10.6), layout="constrained", dpi=_DPI)
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(3, 2, width_ratios=[1.0, 1.05], height_ratios=[1.0, 1.25, 0.34])
+    ax = fig.add_subplot(gs[0:2, 0])
+    axs = fig.add_subplot(gs[0, 1])
+    axr = fig.add_subplot(gs[1, 1])
+    axt = fig.add_subplot(gs[2, :])
+    axt.set_axis_off()
+
+    half = 1.3 * c
+    _draw_portrait(ax, pp, _identity, (-half, half), (-half, half), labels=True)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x1")
+    ax.set_ylabel("x2")
+    ax.set_title("(a) the plane (x1, x2): arrows where trajectories switch", fontsize="medium")
+    for off, col, name in ((e, HIGH_COLOR, "L+ : x2 − x1 = +e"), (-e, LOW_COLOR, "L− : x2 − x1 = −e")):
+        at = 0.62 * half
+        ax.annotate(name, (at - off / 2, at + off / 2), xytext=(0, 10 if off > 0 else -16),
+                    textcoords="offset points", fontsize="small", color=col, rotation=45,
+                    rotation_mode="anchor", ha="center", transform_rotates_text=True)
+
+    _draw_portrait(axs, pp, _strip_coords, (-half, half), (-1.6 * e, 1.6 * e), labels=False)
+    axs.set_xlabel("(x1 + x2) / 2   (along the control line)")
+    axs.set_ylabel("x2 − x1   (across the strip)")
+    axs.set_title("(b) the same, stretched across the strip: L± are the lines x2 − x1 = ±e", fontsize="medium")
+    axs.set_yticks([-e, 0.0, e], ["−e", "0", "+e"])
+
+    reg = pp.region
+    handles = [
+        Line2D([], [], color=LOW_COLOR, lw=1.5, label=f"patch {p.lower_patch}: control +c (entered at L−)"),
+        Line2D([], [], color=HIGH_COLOR, lw=1.5, label=f"patch {p.upper_patch}: control −c (entered at L+)"),
+        Line2D([], [], color="0.3", lw=1.4, ls="--", label="barrier lines L± (colour: patch entered)"),
+    ]
+    if pp.cycle_curve is not None:
+        handles.append(Line2D([], [], color=CYCLE_COLOR, lw=2.4, marker="D", ms=5, mec="white",
+                              label="limit cycle (◆ its switch points)"))
+    if reg.exists:
+        handles.append(Patch(fc=REGION_COLOR, alpha=0.35 if reg.trapping else 0.12, ec="#9a6700",
+                             label="trapping region R (Cor. 2.1), bounded by W± and s±" if reg.trapping
+                             else "region R of Cor. 2.1 (NOT trapping at this c/e)"))
+    handles += [Line2D([], [], marker="P", ms=9, color="0.3", ls="none", label="equilibria (±c, ±c) of the patches"),
+                Line2D([], [], marker="o", ms=5, mfc="white", mec="0.2", ls="none", label="starts of sample runs")]
+    ax.legend(handles=handles, loc="upper left", fontsize="x-small", framealpha=0.92)
+
+    # (c) the return map on L+
+    s = pp.study
+    lo_u = -(reg.a1 / e) if reg.exists else (pp.unstable_u if pp.unstable_u is not None else -0.9 * p.c_over_e)
+    uu = np.linspace(max(lo_u - 0.35 * abs(lo_u), -p.c_over_e + 1e-3), 0.3, 400)
+    half_lib = np.array([_lib_half(u, p) for u in uu])
+    lib = np.array([_lib_half(hv, p) if math.isfinite(hv) else np.nan for hv in half_lib])
+    lib[~np.isfinite(lib)] = np.nan
+    half_lib[~np.isfinite(half_lib)] = np.nan
+    axr.plot(uu, uu, color="0.6", lw=0.9, ls=":", label="u (fixed points on this line)")
+    axr.plot(uu, half_lib, color="0.45", lw=1.0, ls="--",
+             label="half map H (L+ → L−, mirrored), design library")
+    axr.plot(uu, lib, color="k", lw=1.4, label="return map P = H∘H, design library (closed form)")
+    if s is not None:
+        axr.plot(s.u_grid, s.half_sim, "s", ms=3.0, mfc="none", mec="#0072B2",
+                 label="H by simulation (run_trajectory: L+ → L−)")
+        axr.plot(s.u_grid, s.P_sim, "o", ms=4.5, mfc="none", mec="#d55e00",
+                 label="P by simulation (run_trajectory: L+ → L− → L+)")
+    if reg.exists:
+        axr.axvspan(-reg.a1 / e, 0.0, color=REGION_COLOR, alpha=0.15, label="segment s+ (R on L+)")
+    if pp.cycle_exists:
+        axr.plot([pp.cycle_u], [pp.cycle_u], "D", color="k", ms=7, mec="white", zorder=5,
+                 label="stable fixed point u* (the cycle)")
+        if pp.unstable_u is not None and uu[0] <= pp.unstable_u:
+            axr.plot([pp.unstable_u], [pp.unstable_u], "o", color="k", mfc="white", ms=7, zorder=5,
+                     label="unstable fixed point (orbits left of it escape)")
+    axr.set_ylim(uu[0] - 0.35 * np.ptp(uu), 0.5)
+    axr.set_xlim(uu[0], uu[-1])
+    axr.set_xlabel("u = x1 / e where a trajectory enters the −c patch on L+")
+    axr.set_ylabel("P(u): its next entry on L+;  H(u)")
+    axr.set_title("(c) return map P and half map H on L+", fontsize="medium")
+    axr.grid(True, lw=0.4, color="0.9")
+    axr.legend(loc="lower right", fontsize="x-small", framealpha=0.92)
+
+    # the numbers
+    lines = []
+    if pp.cycle_exists:
+        xs = p.on_upper(pp.cycle_u)
+        lines.append(f"Cycle (design library, barrier_cycle): enters L+ at ({xs[0]:.5f}, {xs[1]:.5f}), period "
+                     f"T = {pp.cycle_period:.6f}, multiplier P'(u*) = {pp.cycle_multiplier:.6f}; "
+                     f"unstable partner at u = {pp.unstable_u:.4f}.")
+        if s is not None and s.fixed_point is not None:
+            lim = s.limits[np.isfinite(s.limits)]
+            spread = f"{np.ptp(lim):.1e}" if lim.size else "—"
+            lines.append(f"Simulation (run_trajectory, RK4 dt = {_fmt(pp.dt)}): u* = {s.fixed_point:.8f} "
+                         f"(library {pp.cycle_u:.8f}), T = {s.period:.6f}, multiplier {s.multiplier:.6f}; "
+                         f"P(u) − u changes sign {s.sign_changes}× on s+, slope of P in "
+                         f"[{s.slope_range[0]:.3f}, {s.slope_range[1]:.3f}]; iterates from {lim.size} starts "
+                         f"on s+ agree to {spread}.")
+        if pp.automaton_u.size:
+            d = pp.automaton_u - pp.cycle_u
+            lines.append(f"One continuous fixed-step run (switch at the first step past a line) jitters about "
+                         f"the cycle: its L+ entries lie within u* {d.min():+.3f} … {d.max():+.3f} (O(dt)).")
+    else:
+        lines.append(f"NO attracting barrier cycle: c/e = {p.c_over_e:.3f} is below the threshold "
+                     f"{pp.threshold:.3f} (saddle-node of the return map): the half map H lies below u everywhere, "
+                     "so every orbit through the barriers escapes (only the source equilibria stay).")
+    rc = pp.region_check
+    if rc is not None:
+        lines.append(f"R check (t ≤ {rc.horizon:g}): {rc.n_tube} starts in the flow tubes of s± in their tube's patch "
+                     f"stay in R (worst {rc.tube_worst_steps:.2f} RK4 steps outside: switch overshoot); "
+                     f"{rc.any_leaving} of {rc.n_any} uniform starts in R in the nearest-level patch leave R "
+                     f"before their first switch (by ≤ {rc.any_worst_distance:.2f})"
+                     + (", yet all end on the cycle." if rc.any_all_bounded else "; NOT all end on the cycle."))
+    if not reg.exists:
+        lines.append("The region R of Corollary 2.1 does not exist at this c/e.")
+    elif not reg.trapping:
+        lines.append("The region R of Corollary 2.1 is not trapping at this c/e (the half map leaves s+); "
+                     "shaded lightly, hatched.")
+    axt.text(0.0, 1.0, "\n".join(lines), transform=axt.transAxes, va="top", ha="left", fontsize="small",
+             wrap=True)
+    fig.suptitle(f"{p.name}: normal form (§II) x_i' = λ_i (x_i − c) with one barrier pair "
+                 f"h = {_fmt(p.k)}·(x2 − x1) = ±{_fmt(abs(p.k) * e)}\n"
+                 f"λ = λ1/λ2 = {_fmt(p.lam)} (λ1 = {_fmt(p.lambda1)}, λ2 = {_fmt(p.lambda2)}), e = {_fmt(e)}, "
+                 f"c = {_fmt(c)}:  c/e = {p.c_over_e:.3f}  vs  Table I bound {pp.bound:.3f} (sufficient)  and "
+                 f"threshold {pp.threshold:.3f} (least c/e with a cycle)", fontsize="medium")
+    return fig
+
+
+def plot_phase(path, pp: PhasePortrait):
+    """Write :func:`phase_figure` of ``pp`` as a PNG at ``path``, atomically."""
+    return save_png(phase_figure(pp), path)

@@ -1,0 +1,257 @@
+"""Parameter sweeps (``hybridstab sweep``): one survey per combination of config overrides.
+
+``--vary KEY=V1,V2,...`` gives the values of one key by dotted path (as ``--set``); several
+``--vary`` flags give their cartesian product (the first key varies slowest). The values are
+parsed as one YAML flow sequence, ``[V1,V2,...]``, so commas inside brackets or braces do not split:
+``controller.barriers.controls=[5,3,1,-1,-3,-5],[4,2,1,-1,-2,-4]`` is two lists. Each
+combination runs in this process (the compiled kernel is shared) at a reduced grid resolution
+(every grid axis gets ``n = resolution`` points) and its captured fraction and outcome counts
+form one row of the table. With exactly two varied keys the table is also drawn as a heat map.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import math
+import os
+import re
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import yaml
+
+from .config import ConfigError, load_experiment
+from .kernel import OUTCOME_NAMES
+from .results import atomic_write_text
+
+_KEY = re.compile(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*")
+
+
+def parse_vary(text: str) -> tuple[str, list[Any]]:
+    """``'a.b=1,[2,3],x'`` -> ``('a.b', [1, [2, 3], 'x'])`` (a YAML flow sequence of the values)."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not _KEY.fullmatch(key):
+        raise ConfigError(f"--vary {text!r}: expected KEY=V1,V2,... with KEY a dotted path such as "
+                          "controller.barriers.controls.")
+    try:
+        values = yaml.safe_load(f"[{raw}]")
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError(f"--vary {text!r}: the values are not a valid comma-separated YAML list "
+                          f"({problem}); quote the flag for the shell and balance brackets.") from None
+    if not isinstance(values, list) or not values:
+        raise ConfigError(f"--vary {text!r}: expected at least one value after '='.")
+    return key, values
+
+
+def override_text(key: str, value: Any) -> str:
+    """A ``--set`` string that parses back to exactly ``value``."""
+    text = yaml.safe_dump(value, default_flow_style=True, width=math.inf)
+    text = text.removesuffix("\n").removesuffix("\n...")        # a scalar's document end marker
+    return f"{key}={text}"
+
+
+def value_label(value: Any) -> str:
+    """Short text for a value in tables and on axes: ``5``, ``0.25``, ``[5, 3, 1]``, ``auto``."""
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, separators=(", ", ": "))
+
+
+def resolution_overrides(config: str | Path, overrides: Sequence[str], resolution: int | None) -> list[str]:
+    """``overrides`` plus ``grid.axes.<axis>.n=resolution`` for every grid axis (after ``overrides``)."""
+    overrides = list(overrides)
+    if resolution is None:
+        return overrides
+    if resolution < 2:
+        raise ConfigError(f"--resolution: expected an integer >= 2 (points per grid axis), got {resolution}.")
+    axes = load_experiment(config, overrides).experiment.grid.axes
+    return overrides + [f"grid.axes.{a}.n={int(resolution)}" for a in axes]
+
+
+@dataclass
+class SweepRow:
+    index: int
+    values: dict[str, Any]
+    name: str
+    n_points: int
+    counts: dict[str, int]
+    captured_fraction: float
+    wall_seconds: float
+    config_sha256: str
+    output: str | None = None
+
+
+@dataclass
+class SweepResult:
+    config: str
+    name: str
+    keys: list[str]
+    values: dict[str, list[Any]]
+    resolution: int | None
+    rows: list[SweepRow] = field(default_factory=list)
+    wall_seconds: float = 0.0
+
+    def to_json(self) -> dict:
+        return {
+            "config": self.config, "name": self.name, "resolution": self.resolution,
+            "vary": {k: self.values[k] for k in self.keys}, "n_combinations": len(self.rows),
+            "wall_seconds": self.wall_seconds,
+            "rows": [{"index": r.index, "values": r.values, "name": r.name, "n_points": r.n_points,
+                      "counts": r.counts, "captured_fraction": r.captured_fraction,
+                      "wall_seconds": r.wall_seconds, "config_sha256": r.config_sha256, "output": r.output}
+                     for r in self.rows],
+        }
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["index", *self.keys, "n_points", "captured_fraction", *OUTCOME_NAMES, "wall_seconds"])
+        for r in self.rows:
+            w.writerow([r.index, *[value_label(r.values[k]) for k in self.keys], r.n_points,
+                        repr(r.captured_fraction), *[r.counts[k] for k in OUTCOME_NAMES], f"{r.wall_seconds:.3f}"])
+        return buf.getvalue()
+
+    def fraction_grid(self) -> np.ndarray:
+        """Captured fraction as an array over the varied keys' values (first key first)."""
+        shape = tuple(len(self.values[k]) for k in self.keys)
+        return np.array([r.captured_fraction for r in self.rows]).reshape(shape)
+
+
+def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | None = None):
+    """Parse ``vary`` and load (validate) every combination before anything runs.
+
+    Returns ``(keys, values, [(combination, LoadedConfig), ...])``; a combination that does not
+    validate is a :class:`ConfigError` naming it.
+    """
+    if not vary:
+        raise ConfigError("sweep: give at least one --vary KEY=V1,V2,...")
+    parsed = [parse_vary(v) for v in vary]
+    keys = [k for k, _ in parsed]
+    dup = sorted({k for k in keys if keys.count(k) > 1})
+    if dup:
+        raise ConfigError(f"--vary: key {dup[0]} is given more than once; list all its values in one --vary.")
+    values = dict(parsed)
+    runs = []
+    for combo in itertools.product(*(values[k] for k in keys)):
+        combination = dict(zip(keys, combo))
+        overrides = [override_text(k, v) for k, v in combination.items()]
+        try:
+            loaded = load_experiment(config, resolution_overrides(config, overrides, resolution))
+        except ConfigError as exc:
+            what = ", ".join(f"{k}={value_label(v)}" for k, v in combination.items())
+            raise ConfigError(f"sweep combination {what}: {exc}") from None
+        runs.append((combination, loaded))
+    return keys, values, runs
+
+
+def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None = None,
+              threads: int | None = None, progress_factory: Callable[[int], Callable[[int], None]] | None = None,
+              save_dir: str | Path | None = None) -> SweepResult:
+    """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``."""
+    from .results import write_result
+    from .survey import make_grid, run_survey, set_threads
+
+    keys, values, runs = prepare_sweep(config, vary, resolution)
+    set_threads(threads)
+    name = runs[0][1].experiment.name
+    sweep = SweepResult(config=str(config), name=name, keys=keys, values=values, resolution=resolution)
+    total = sum(make_grid(loaded.experiment).n_points for _, loaded in runs)
+    progress = progress_factory(total) if progress_factory else None
+    t0 = time.perf_counter()
+    for index, (combination, loaded) in enumerate(runs):
+        result = run_survey(loaded, threads=threads, progress=progress)
+        output = None
+        if save_dir is not None:
+            output = str(write_result(Path(save_dir) / f"{name}_sweep" / f"{index:03d}.h5", result, force=True,
+                                      extra_summary={"sweep_values": combination}))
+        sweep.rows.append(SweepRow(index=index, values=combination, name=result.name,
+                                   n_points=int(result.outcome.size), counts=result.counts,
+                                   captured_fraction=result.captured_fraction,
+                                   wall_seconds=result.wall_seconds, config_sha256=result.config_sha256,
+                                   output=output))
+    sweep.wall_seconds = time.perf_counter() - t0
+    return sweep
+
+
+def write_sweep(sweep: SweepResult, out_dir: str | Path, stem: str | None = None) -> dict[str, Path | None]:
+    """Write ``<stem>.csv``, ``<stem>.json`` and, with two varied keys, ``<stem>.png`` in ``out_dir``."""
+    out_dir = Path(out_dir)
+    stem = stem or f"{sweep.name}_sweep"
+    paths: dict[str, Path | None] = {"csv": out_dir / f"{stem}.csv", "json": out_dir / f"{stem}.json",
+                                     "figure": out_dir / f"{stem}.png" if len(sweep.keys) == 2 else None}
+    if paths["figure"] is not None:
+        plot_heatmap(paths["figure"], sweep)
+    doc = sweep.to_json() | {"csv": str(paths["csv"]),
+                             "figure": None if paths["figure"] is None else str(paths["figure"])}
+    atomic_write_text(paths["csv"], sweep.to_csv())
+    atomic_write_text(paths["json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    return paths
+
+
+def _short(label: str, limit: int = 22) -> str:
+    return label if len(label) <= limit else label[: limit - 1] + "…"
+
+
+def heatmap_figure(sweep: SweepResult):
+    """Captured fraction over the two varied keys (first key across, second up), one Agg Figure."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if len(sweep.keys) != 2:
+        raise ValueError(f"a heat map needs exactly two varied keys, got {len(sweep.keys)}")
+    kx, ky = sweep.keys
+    data = sweep.fraction_grid()                 # [ix, iy]
+    nx, ny = data.shape
+    fig = Figure(layout="constrained", dpi=150)
+    FigureCanvasAgg(fig)
+    fig.set_size_inches(max(4.5, 1.1 * nx + 2.8), max(3.5, 0.6 * ny + 2.0))
+    ax = fig.add_subplot()
+    mesh = ax.pcolormesh(np.arange(nx + 1) - 0.5, np.arange(ny + 1) - 0.5, data.T, cmap="viridis",
+                         vmin=0.0, vmax=1.0, shading="flat")
+    for ix in range(nx):
+        for iy in range(ny):
+            v = data[ix, iy]
+            label = "<0.1%" if 0 < v < 0.0005 else f"{100 * v:.1f}%"
+            ax.text(ix, iy, label, ha="center", va="center", fontsize="small",
+                    color="black" if v > 0.6 else "white")
+    ax.set_xticks(range(nx), [_short(value_label(v)) for v in sweep.values[kx]],
+                  rotation=30 if nx > 3 else 0, ha="right" if nx > 3 else "center")
+    ax.set_yticks(range(ny), [_short(value_label(v)) for v in sweep.values[ky]])
+    ax.set_xlabel(kx)
+    ax.set_ylabel(ky)
+    res = f", {sweep.resolution} points per axis" if sweep.resolution else ""
+    ax.set_title(f"{sweep.name}: captured fraction{res}", fontsize="medium")
+    fig.colorbar(mesh, ax=ax, label="captured fraction")
+    return fig
+
+
+def plot_heatmap(path: str | Path, sweep: SweepResult) -> Path:
+    """Write :func:`heatmap_figure` as a PNG at ``path`` (temporary file + rename)."""
+    path = Path(path)
+    fig = heatmap_figure(sweep)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=150)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+__all__ = ["SweepResult", "SweepRow", "parse_vary", "prepare_sweep", "run_sweep", "write_sweep",
+           "override_text", "value_label", "resolution_overrides", "heatmap_figure", "plot_heatmap"]
