@@ -400,7 +400,8 @@ def _format_validation(err: ValidationError, sources: _Sources) -> str:
         elif e["type"] == "missing":
             msg = "required key is missing"
         got = e.get("input")
-        got_text = "" if e["type"] in ("missing",) or isinstance(got, dict) else f" (got {got!r})"
+        quiet = e["type"] == "missing" or isinstance(got, dict) or "got " in msg
+        got_text = "" if quiet else f" (got {got!r})"
         lines.append(f"{sources.origin(loc)}: key {key}: {msg}{got_text}.")
     uniq = list(dict.fromkeys(lines))
     return " ".join(uniq[:6]) + (f" ... and {len(uniq) - 6} more." if len(uniq) > 6 else "")
