@@ -177,11 +177,18 @@ class IntegratorConfig(_Model):
 
 
 class AxisConfig(_Model):
-    """One swept coordinate: ``n`` evenly spaced values from ``min`` to ``max`` inclusive."""
+    """One swept axis: ``n`` evenly spaced values from ``min`` to ``max`` inclusive.
+
+    Without ``along`` the axis is the state coordinate it is named after. With ``along`` (a
+    direction in state coordinates, e.g. ``{q1: 1, q2: -1}``, normalized to unit length) it is a
+    line through the fixed/target state: value s starts at base + s * along / |along|; its name is
+    then a free label (not a state coordinate), e.g. the distance across the diagonal.
+    """
 
     min: float = Field(allow_inf_nan=False)
     max: float = Field(allow_inf_nan=False)
     n: int = Field(ge=2)
+    along: dict[str, float] | None = None
 
     @model_validator(mode="after")
     def _nondegenerate(self) -> "AxisConfig":
@@ -422,9 +429,20 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
         errors += [("plant.params", m) for m in plant.check_params(merged)]
     if exp.target is not None and len(exp.target) != plant.n_states:
         errors.append(("target", f"expected {plant.n_states} values ({known}), got {len(exp.target)}"))
-    for axis in exp.grid.axes:
-        if axis not in names:
-            errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known}"))
+    for axis, spec in exp.grid.axes.items():
+        if spec.along is None and axis not in names:
+            errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known} "
+                                                "(or give the axis a direction with along: {...})"))
+        elif spec.along is not None:
+            if axis in names:
+                errors.append((f"grid.axes.{axis}", "an axis with along: needs a name that is not a state coordinate"))
+            for k in spec.along:
+                if k not in names:
+                    errors.append((f"grid.axes.{axis}.along.{k}", f"not a state coordinate; expected one of {known}"))
+                elif k in exp.grid.axes and exp.grid.axes[k].along is None:
+                    errors.append((f"grid.axes.{axis}.along.{k}", "is also a swept coordinate axis"))
+            if not any(v != 0 for v in spec.along.values()):
+                errors.append((f"grid.axes.{axis}.along", "expected a nonzero direction"))
     for k in exp.grid.fixed:
         if k not in names:
             errors.append((f"grid.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))

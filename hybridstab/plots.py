@@ -353,9 +353,13 @@ def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
 def plot_result(path, result) -> pathlib.Path:
     """Write the basin map of a :class:`~hybridstab.survey.SurveyResult` as a PNG at ``path``."""
     names, grid = result.state_names, result.grid
-    swept = set(grid.names)
+    swept = {names[j] for j in grid.axis_index if j >= 0}
     fixed = {n: float(v) for n, v in zip(names, grid.base_state) if n not in swept}
+    title = result.name
+    for name, j, u in zip(grid.names, grid.axis_index, grid.directions):
+        if j < 0:        # a line axis: say along which direction, from the fixed state
+            title += f"\n{name} along (" + ", ".join(f"{w:+.3g} {n}" for n, w in zip(names, u) if w) + ")"
     return plot_basin(path, result.outcome, dict(zip(grid.names, grid.values)),
-                      units=dict(zip(names, result.state_units)),
-                      target=dict(zip(names, map(float, result.target))),
-                      title=result.name, captured_fraction=result.captured_fraction, fixed=fixed)
+                      units=dict(zip(grid.names, grid.units)),
+                      target=grid.target_on_axes(result.target),
+                      title=title, captured_fraction=result.captured_fraction, fixed=fixed)

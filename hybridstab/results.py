@@ -96,8 +96,10 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
             for i, (name, values) in enumerate(zip(result.grid.names, result.grid.values)):
                 ds_ax = axes.create_dataset(name, data=np.asarray(values, dtype=np.float64))
                 ds_ax.make_scale(name)
-                unit = result.state_units[result.state_names.index(name)]
-                ds_ax.attrs["units"] = unit
+                ds_ax.attrs["units"] = result.grid.units[i]
+                if result.grid.axis_index[i] < 0:
+                    ds_ax.attrs["along"] = result.grid.directions[i]
+                    ds_ax.attrs["along_state_names"] = list(result.state_names)
                 for ds in (ds_out, ds_t, ds_fs, basin["final_mode"], basin["switches"], basin["steps"]):
                     ds.dims[i].attach_scale(ds_ax)
                     ds.dims[i].label = name

@@ -26,12 +26,18 @@ DEFAULT_TILE = 2048
 
 @dataclass(frozen=True)
 class Grid:
-    """Swept axes (names and values, config order), the fixed state values and the shape."""
+    """Swept axes (names and values, config order), the fixed state values and the shape.
+
+    ``directions[k]`` is the unit vector (in state coordinates) of axis k: a coordinate axis sets
+    that coordinate to its value, a line axis (``along``) adds value * direction to the base state.
+    """
 
     names: tuple[str, ...]
     values: tuple[np.ndarray, ...]
     base_state: np.ndarray
-    axis_index: tuple[int, ...]
+    axis_index: tuple[int, ...]          # state index of a coordinate axis, -1 for a line axis
+    directions: tuple[np.ndarray, ...] = ()
+    units: tuple[str, ...] = ()
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -48,8 +54,26 @@ class Grid:
         idx = np.unravel_index(flat, self.shape)
         x0 = np.tile(self.base_state, (len(flat), 1))
         for k, (j, vals) in enumerate(zip(self.axis_index, self.values)):
-            x0[:, j] = vals[idx[k]]
+            if j >= 0:
+                x0[:, j] = vals[idx[k]]
+        for k, (j, vals) in enumerate(zip(self.axis_index, self.values)):
+            if j < 0:
+                x0 += vals[idx[k]][:, None] * self.directions[k][None, :]
         return np.ascontiguousarray(x0)
+
+    def target_on_axes(self, target: np.ndarray) -> dict[str, float]:
+        """Axis coordinates of ``target`` for the axes on which it can be placed: a coordinate
+        axis always; a line axis when target - base lies along it."""
+        out = {}
+        for name, j, u in zip(self.names, self.axis_index, self.directions):
+            if j >= 0:
+                out[name] = float(target[j])
+            else:
+                d = np.asarray(target, dtype=float) - self.base_state
+                s = float(d @ u)
+                if np.allclose(d, s * u, atol=1e-12):
+                    out[name] = s
+        return out
 
 
 def make_grid(exp: Experiment) -> Grid:
@@ -59,8 +83,24 @@ def make_grid(exp: Experiment) -> Grid:
     base.update(exp.grid.fixed)
     names = tuple(exp.grid.axes)
     values = tuple(np.linspace(a.min, a.max, a.n) for a in exp.grid.axes.values())
+    index, directions, units = [], [], []
+    for name, a in exp.grid.axes.items():
+        u = np.zeros(plant.n_states)
+        if a.along is None:
+            j = plant.state_names.index(name)
+            u[j] = 1.0
+            index.append(j)
+            units.append(plant.state_units[j])
+        else:
+            for k, w in a.along.items():
+                u[plant.state_names.index(k)] = w
+            u /= np.linalg.norm(u)
+            index.append(-1)
+            involved = {plant.state_units[j] for j in np.flatnonzero(u)}
+            units.append(involved.pop() if len(involved) == 1 else "")
+        directions.append(u)
     return Grid(names, values, np.array([base[s] for s in plant.state_names], dtype=float),
-                tuple(plant.state_names.index(nm) for nm in names))
+                tuple(index), tuple(directions), tuple(units))
 
 
 @dataclass(frozen=True)

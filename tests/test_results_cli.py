@@ -122,3 +122,32 @@ def test_run_and_show_cli(tmp_path, tiny_pendulum_config):
     assert text.exit_code == 0 and "tiny: 20 points" in text.stdout
     bad = runner.invoke(cli, ["show", str(tiny_pendulum_config)])
     assert bad.exit_code == 2 and "not a hybridstab result" in bad.stderr
+
+
+def test_line_axis_along_a_direction(tmp_path):
+    from .conftest import PAPER_CONFIGS
+    loaded = load_experiment(PAPER_CONFIGS / "linear_band_width.yaml",
+                             ["grid.axes.across.n=5", "grid.axes.across.min=-0.2", "grid.axes.across.max=0.2"])
+    grid = make_grid(loaded.experiment)
+    assert grid.axis_index == (-1,) and grid.units == ("rad",)
+    pts = grid.points()
+    s = np.linspace(-0.2, 0.2, 5)
+    np.testing.assert_allclose(pts[:, 0] - np.pi, s / np.sqrt(2), atol=1e-15)
+    np.testing.assert_allclose(pts[:, 1] - np.pi, -s / np.sqrt(2), atol=1e-15)
+    np.testing.assert_allclose(np.hypot(pts[:, 0] - np.pi, pts[:, 1] - np.pi), np.abs(s), atol=1e-15)
+    assert grid.target_on_axes(np.array([np.pi, np.pi, 0, 0])) == {"across": 0.0}
+    result = run_survey(loaded, threads=1)
+    path = write_result(tmp_path / "line.h5", result)
+    with h5py.File(path, "r") as f:
+        np.testing.assert_allclose(f["axes/across"].attrs["along"], [2 ** -0.5, -(2 ** -0.5), 0, 0])
+        assert f["axes/across"].attrs["units"] == "rad"
+
+
+def test_line_axis_validation():
+    from hybridstab.config import ConfigError
+    from .conftest import PAPER_CONFIGS
+    for override, words in [("grid.axes.across.along={q9: 1}", "grid.axes.across.along.q9"),
+                            ("grid.axes.across.along={q1: 0}", "nonzero direction"),
+                            ("grid.axes={q1: {min: 0, max: 1, n: 3, along: {q2: 1}}}", "not a state coordinate")]:
+        with pytest.raises(ConfigError, match=words.replace(".", r"\.")):
+            load_experiment(PAPER_CONFIGS / "linear_band_width.yaml", [override])
