@@ -20,7 +20,8 @@ def design_from_experiment(exp: Experiment) -> dict:
         else:
             kwargs["gains"] = lin.gains
     if bar is not None:
-        kwargs.update(normal=bar.normal, levels=bar.levels, controls=bar.controls)
+        from .problem import resolve_normal   # "auto" resolved exactly as the kernel will use it
+        kwargs.update(normal=list(resolve_normal(exp)), levels=bar.levels, controls=bar.controls)
     try:
         return design_report(plant, dict(exp.plant.params), target=list(state_defaults(exp).values()), **kwargs)
     except ValueError as exc:

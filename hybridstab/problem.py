@@ -96,17 +96,24 @@ def resolve_gains(exp: Experiment) -> np.ndarray | None:
 
 
 def resolve_normal(exp: Experiment) -> np.ndarray | None:
-    """Normal n of the switching function h = n . (x - target), or None without barriers."""
+    """Normal n of the switching function h = n . (x - target), or None without barriers.
+
+    ``normal: auto`` is computed from the linearization (§II remark 2: n annihilates the stable
+    eigenspace and the control-curve tangent) and scaled so that h = X2 - X1 in the normal-form
+    coordinates of the unstable pair (equilibrium under constant alpha at (alpha, alpha)): the
+    levels are then the normal form's +-e and |control| / |level| is the c/e of Table I. (The
+    paper's h is this h / 6 for the double pendulum.)
+    """
     bar = exp.controller.barriers
     if bar is None:
         return None
     if bar.normal != "auto":
         return _f(bar.normal)
-    from .design import switching_normal
+    from .design import normal_form
 
     A, v = linearization(exp)
     try:
-        return _f(switching_normal(A, v).normal)   # unit length, oriented n . v > 0
+        return _f(normal_form(A, v).switching_covector)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ConfigError(f"key controller.barriers.normal: auto: {exc}.") from None
 
