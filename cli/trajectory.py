@@ -135,4 +135,11 @@ def phase_command(config, overrides, png, force, as_json):
     reg = summary["trapping_region"]
     click.echo("  trapping region R (Cor. 2.1): " + ("trapping" if reg["trapping"] else
                                                    "exists, NOT trapping" if reg["exists"] else "does not exist"))
+    rc = reg["check"]
+    if rc is not None:
+        click.echo(f"  R by simulation (t <= {rc['horizon']:g}): {rc['n_tube']} starts in the flow tubes of s+/s- stay "
+                   f"in R (worst {rc['tube_worst_steps']:.2f} steps outside); {rc['any_leaving']} of {rc['n_any']} "
+                   f"uniform starts in R (initial_patch: {rc['rule']}) leave it by up to "
+                   f"{rc['any_worst_distance']:.3f} before their first switch; "
+                   + ("all end on the cycle" if rc["any_all_bounded"] else "NOT all end on the cycle"))
     click.echo(f"wrote {png}")

@@ -27,6 +27,10 @@ What is computed (:func:`phase_portrait_data`):
   the segment s- of L- from its end to (0, -e), W- (the +c trajectory from (0, -e) to L+) and the
   segment s+ of L+ back to (0, e), from the closed-form flows x_i(t) = c + e^{lambda_i t}(x_i(0) - c).
   R is reported as trapping when the half map sends s+ into itself (checked on samples).
+  Invariance is a statement about hybrid states: a start in the flow tube of s+ in the -c patch
+  (or of s- in the +c patch) stays in R, but R also contains points whose *other* patch carries
+  them across W+ or W- before their first switch (e.g. (2.65, 2.35) in the +c patch for c/e = 7):
+  :func:`check_region` measures both readings.
 
 Below the threshold c/e < b_sn there is no bounded orbit through the barriers (every orbit of the
 half map decreases until it escapes): the portrait is drawn without a cycle and says so.
@@ -457,6 +461,7 @@ class RegionCheck:
     any_worst_distance: float
     any_all_bounded: bool
     horizon: float
+    rule: str
 
 
 def _excursion(tr, polygon) -> tuple[float, float]:
@@ -499,7 +504,9 @@ def check_region(problem: Problem, pair: NormalFormPair, region: TrappingRegion,
         bounded &= tr.outcome == engine.BOUNDED
     return RegionCheck(n_tube=2 * (n_tube // 2), tube_worst_steps=worst_tube, tube_starts_inside=inside,
                        n_any=n_any, any_leaving=int(leaving), any_worst_steps=worst_steps,
-                       any_worst_distance=worst_d, any_all_bounded=bool(bounded), horizon=n_steps * problem.dt)
+                       any_worst_distance=worst_d, any_all_bounded=bool(bounded), horizon=n_steps * problem.dt,
+                       rule={engine.RULE_NEAREST: "nearest", engine.RULE_LOWER: "lower",
+                             engine.RULE_UPPER: "upper"}[int(problem.rule)])
 
 
 # --------------------------------------------------------------------------------------------
@@ -529,6 +536,10 @@ class PhasePortrait:
     dt: float
 
     def summary(self) -> dict:
+        """JSON-ready numbers (non-finite values become None)."""
+        return _json_clean(self._summary())
+
+    def _summary(self) -> dict:
         p, s = self.pair, self.study
         sim = None
         if s is not None:
@@ -565,6 +576,20 @@ class PhasePortrait:
         }
 
 
+def _json_clean(obj):
+    if isinstance(obj, dict):
+        return {k: _json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
 def default_sample_points(pair: NormalFormPair) -> list[np.ndarray]:
     """A handful of starts: the origin, points inside and outside the strip, one that escapes."""
     e, c = pair.e, pair.c
@@ -594,7 +619,7 @@ def phase_portrait_data(exp: Experiment, *, simulate: bool = True, sample_points
     if cyc.exists:
         period = cyc.period / pair.lambda2
         # draw one period with a fine step (the automaton switches at the first step past a line)
-        fine_dt = min(problem.dt, period / 4000.0)
+        fine_dt = min(problem.dt, period / 20000.0)
         fine = dataclasses.replace(_section_problem(problem, pair), dt=fine_dt)
         tr = run_trajectory(fine, pair.on_upper(cyc.fixed_point), n_steps=int(math.ceil(period / fine_dt)))
         curve, modes = tr.x, tr.mode
@@ -809,7 +834,7 @@ def phase_figure(pp: PhasePortrait) -> Figure:
     if rc is not None:
         lines.append(f"R check (t ≤ {rc.horizon:g}): {rc.n_tube} starts in the flow tubes of s± in their tube's patch "
                      f"stay in R (worst {rc.tube_worst_steps:.2f} RK4 steps outside: switch overshoot); "
-                     f"{rc.any_leaving} of {rc.n_any} uniform starts in R in the nearest-level patch leave R "
+                     f"{rc.any_leaving} of {rc.n_any} uniform starts in R in the patch of initial_patch: {rc.rule} leave R "
                      f"before their first switch (by ≤ {rc.any_worst_distance:.2f})"
                      + (", yet all end on the cycle." if rc.any_all_bounded else "; NOT all end on the cycle."))
     if not reg.exists:

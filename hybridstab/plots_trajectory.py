@@ -95,10 +95,6 @@ def _fmt(v: float, digits: int = 4) -> str:
     return f"{float(v):.{digits}g}"
 
 
-def _vec(values) -> str:
-    return "(" + ", ".join(_fmt(v) for v in values) + ")"
-
-
 def _label(name: str, unit: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
@@ -229,9 +225,10 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
         inside = ((np.abs(rec.x[:, 0] - tx) <= half) & (np.abs(rec.x[:, 1] - ty) <= half)).any()
         if not inside:
             dmin = np.nanmin(np.hypot(rec.x[:, 0] - tx, rec.x[:, 1] - ty))
-            ax.text(0.5, 0.5, f"the trajectory does not enter this window\n"
-                              f"(closest projected approach {_fmt(dmin, 3)})",
-                    transform=ax.transAxes, ha="center", va="center", fontsize="small",
+            ax.text(0.5, 0.06, f"the trajectory does not enter this window\n"
+                               f"(closest approach |x − target| = {_fmt(np.nanmin(rec.distance), 3)}, "
+                               f"in this plane {_fmt(dmin, 3)})",
+                    transform=ax.transAxes, ha="center", va="bottom", fontsize="x-small",
                     bbox=dict(boxstyle="round", fc="white", ec="0.7"))
         ax.ticklabel_format(useOffset=False)
         if factor < 1:
@@ -296,8 +293,8 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
     ax_d.set_ylim(min(lo_hi) / 2.0, max(lo_hi) * 2.0)
     ax_d.set_ylabel("|x − target|")
     wrap = " (angles wrapped)" if rec.wrap_angles else ""
-    ax_d.set_title(f"distance to the target{wrap}, with the linear patch's enter/exit radii",
-                   fontsize="small", loc="left")
+    radii = ", with the linear patch's enter/exit radii" if math.isfinite(r_enter) else ""
+    ax_d.set_title(f"distance to the target{wrap}{radii}", fontsize="small", loc="left")
 
     modes_present = sorted(labels)
     ax_m.step(t, rec.mode, where="post", color="0.5", lw=0.8, zorder=1)
@@ -324,10 +321,14 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
     else:
         verdict = f"diverged at t = {_fmt(t[-1])}"
     x0_text = ", ".join(f"{n} = {_fmt(v)}" for n, v in zip(names, rec.x0))
-    fig.suptitle(f"{rec.name}: trajectory from {x0_text} — {verdict}\n"
-                 f"{rec.n_patches} barrier patches" + (" + linear patch" if rec.has_linear else "")
-                 + f"; RK4 dt = {_fmt(rec.dt)}; final |x − target| = {_fmt(rec.final_distance, 3)}",
-                 fontsize="medium")
+    if rec.n_patches and rec.has_linear:
+        ctrl_text = f"{rec.n_patches} barrier patches + linear patch"
+    elif rec.n_patches:
+        ctrl_text = f"{rec.n_patches} barrier patches, no linear patch"
+    else:
+        ctrl_text = "linear controller everywhere" if rec.has_linear else "open loop (no controller)"
+    fig.suptitle(f"{rec.name}: trajectory from {x0_text} — {verdict}\n{ctrl_text}; RK4 dt = {_fmt(rec.dt)}; "
+                 f"final |x − target| = {_fmt(rec.final_distance, 3)}", fontsize="medium")
     return fig
 
 
