@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_BAD_INPUT, echo_json, user_errors
+from .common import echo_json, user_errors
 
 
 def _vec(values, fmt="{:+.4f}") -> str:

@@ -318,6 +318,23 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
     return fig
 
 
+def save_png(fig: Figure, path) -> pathlib.Path:
+    """Render ``fig`` as a PNG at ``path`` atomically: a temporary file in the same folder, then
+    ``os.replace``, so a reader never sees a partial image. Returns the path written."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".png", delete=False)
+    try:
+        with tmp:
+            fig.savefig(tmp, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
+        os.chmod(tmp.name, 0o644)  # NamedTemporaryFile creates 0600; a result image is for sharing
+        os.replace(tmp.name, path)
+    except BaseException:
+        pathlib.Path(tmp.name).unlink(missing_ok=True)
+        raise
+    return path
+
+
 def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
                outcome_names: Sequence[str] = OUTCOME_NAMES,
                units: Mapping[str, str] | None = None,
@@ -333,21 +350,7 @@ def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
     path = pathlib.Path(path)
     fig = basin_figure(outcome, axes, outcome_names=outcome_names, units=units, target=target,
                        title=title, captured_fraction=captured_fraction, fixed=fixed)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".png",
-                                      delete=False)
-    try:
-        with tmp:
-            fig.savefig(tmp, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
-        os.chmod(tmp.name, 0o644)  # NamedTemporaryFile creates 0600; a result image is for sharing
-        os.replace(tmp.name, path)
-    except BaseException:
-        try:
-            os.unlink(tmp.name)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    return save_png(fig, path)
 
 
 def plot_result(path, result) -> pathlib.Path:

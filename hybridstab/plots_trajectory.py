@@ -15,9 +15,7 @@ canvas (no pyplot state), PNGs written atomically.
 from __future__ import annotations
 
 import math
-import os
 import pathlib
-import tempfile
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -26,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
+from .plots import save_png
 from .trajectory import TrajectoryRecord
 
 __all__ = ["LINEAR_COLOR", "OPEN_LOOP_COLOR", "mode_colors", "plot_trajectory", "save_png",
@@ -66,25 +65,6 @@ def mode_colors(n_patches: int) -> dict[int, str]:
     colors[k] = LINEAR_COLOR
     colors[-1] = OPEN_LOOP_COLOR
     return colors
-
-
-def save_png(fig: Figure, path) -> pathlib.Path:
-    """Render ``fig`` to a temporary file next to ``path`` and move it into place (``os.replace``)."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".png", delete=False)
-    try:
-        with tmp:
-            fig.savefig(tmp, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
-        os.chmod(tmp.name, 0o644)
-        os.replace(tmp.name, path)
-    except BaseException:
-        try:
-            os.unlink(tmp.name)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
 
 
 # --------------------------------------------------------------------------------------------
@@ -196,7 +176,7 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
     """The Fig. 4-like figure of ``rec`` (see the module docstring)."""
     colors = mode_colors(rec.n_patches)
     labels = rec.mode_labels()
-    names, units = rec.state_names, rec.state_units
+    names = rec.state_names
     tx, ty = float(rec.target[0]), float(rec.target[1])
     r_exit = math.sqrt(rec.exit_radius2) if math.isfinite(rec.exit_radius2) else math.nan
     r_enter = math.sqrt(rec.enter_radius2) if math.isfinite(rec.enter_radius2) else math.nan

@@ -16,9 +16,7 @@ import io
 import itertools
 import json
 import math
-import os
 import re
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -236,21 +234,9 @@ def heatmap_figure(sweep: SweepResult):
 
 def plot_heatmap(path: str | Path, sweep: SweepResult) -> Path:
     """Write :func:`heatmap_figure` as a PNG at ``path`` (temporary file + rename)."""
-    path = Path(path)
-    fig = heatmap_figure(sweep)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=150)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    from .plots import save_png
+
+    return save_png(heatmap_figure(sweep), path)
 
 
 __all__ = ["SweepResult", "SweepRow", "parse_vary", "prepare_sweep", "run_sweep", "write_sweep",

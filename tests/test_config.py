@@ -1,16 +1,15 @@
 """Config loading: shipped configs validate; every kind of bad input exits 2 naming file and key."""
 
 import copy
-from pathlib import Path
 
 import pytest
 import yaml
 from click.testing import CliRunner
 
 from cli.main import cli
-from hybridstab.config import ConfigError, load_experiment, parse_override
+from hybridstab.config import load_experiment, parse_override
 
-from .conftest import PAPER_CONFIGS, REPO, write_yaml
+from .conftest import PAPER_CONFIGS, write_yaml
 
 GOOD = {
     "name": "nf",

@@ -5,7 +5,6 @@ import json
 import h5py
 import numpy as np
 import pytest
-import yaml
 from click.testing import CliRunner
 
 from cli.main import cli

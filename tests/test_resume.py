@@ -9,7 +9,6 @@ signal after polling the partial file's done count.
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
