@@ -150,3 +150,20 @@ def test_line_axis_validation():
                             ("grid.axes={q1: {min: 0, max: 1, n: 3, along: {q2: 1}}}", "not a state coordinate")]:
         with pytest.raises(ConfigError, match=words.replace(".", r"\.")):
             load_experiment(PAPER_CONFIGS / "linear_band_width.yaml", [override])
+
+
+def test_three_axis_survey_shape_and_layout(tmp_path):
+    from .conftest import PAPER_CONFIGS
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_literal.yaml", [
+        "integrator.t_max=1.0", "grid.fixed={p2: 0.0}",
+        "grid.axes={q1: {min: 3.0, max: 3.2, n: 3}, q2: {min: 3.0, max: 3.2, n: 2}, p1: {min: -0.1, max: 0.1, n: 4}}"])
+    result = run_survey(loaded, threads=2)
+    assert result.outcome.shape == (3, 2, 4) and result.final_state.shape == (3, 2, 4, 4)
+    # point (i, j, k) started at (q1_i, q2_j, p1_k, 0): its first state is recoverable from the grid
+    pts = make_grid(loaded.experiment).points().reshape(3, 2, 4, 4)
+    np.testing.assert_allclose(pts[2, 1, 3], [3.2, 3.2, 0.1, 0.0])
+    path = write_result(tmp_path / "three.h5", result)
+    with h5py.File(path, "r") as f:
+        assert [d.label for d in f["basin/outcome"].dims] == ["q1", "q2", "p1"]
+    from hybridstab.plots import plot_result
+    assert plot_result(tmp_path / "three.png", result).read_bytes()[:4] == b"\x89PNG"
