@@ -1,0 +1,40 @@
+"""Smoke test of benchmarks/run.py: the whole benchmark (C reference and lanes builds, kernel,
+numpy, solve_ivp, part-3 prototypes, agreement checks) executes on a tiny workload (4 x 4 grid,
+50 steps) and the implementations that should be bitwise equal to the kernel are. No timing
+assertions: the numbers depend on the machine and its load."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import REPO
+
+
+def _has_cc() -> bool:
+    return any(shutil.which(c) for c in ("cc", "gcc"))
+
+
+@pytest.mark.skipif(not _has_cc(), reason="no C compiler: the benchmark's C reference cannot be built")
+def test_benchmark_runs_on_a_tiny_workload(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / "run.py"), "--smoke", "--json", str(out)],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "ns per RK4 step per trajectory" in proc.stdout
+    log = json.loads(out.read_text())
+    names = {r["name"] for r in log["rows"]}
+    assert {"hybridstab kernel", "C -O3 -march=native", "C -O3 -march=native OpenMP",
+            "numpy, vectorized over trajectories"} <= names
+    assert any(r["name"].startswith("solve_ivp") for r in log["rows"])
+    short = {a["name"]: a for a in log["agreement_short"]}
+    for name in ("kernel, all threads", "c_nofma", "numpy", "proto direct", "proto libm"):
+        assert short[name]["bitwise"] == short[name]["n"], name          # same operations, same bits
+    for name in ("c_nofma", "numpy"):
+        assert short[name]["mode_seq_eq"] == short[name]["n"], name      # same mode every step
+    for a in log["agreement_short"]:                                     # everyone: same automaton path
+        assert a["mode_eq"] == a["n"] and a["switch_eq"] == a["n"] and a["max_abs"] < 1e-9, a["name"]
+    assert log["reference"]["early_exits"] == 0 and log["reference"]["nonfinite"] == 0
+    assert all(line.startswith(("PASS", "FAIL")) for line in log["targets"])
