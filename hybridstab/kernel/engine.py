@@ -2,7 +2,9 @@
 
 Every function here is plain numba over arrays. All jitted pieces of the kernel live in this one
 file on purpose: numba's cache checks only the source file of the function it caches, so helpers
-kept in other modules could be edited without the cached kernel noticing. The plant is not
+kept in other modules could be edited without the cached kernel noticing. Everything uses
+numba's ``error_model="numpy"`` (a division by zero gives inf/NaN, classified as diverged, instead
+of raising inside ``prange``), never ``fastmath`` (the NaN checks must stay). The plant is not
 compiled in: it arrives as a first-class function value of type ``RHS_TYPE``, so one compiled
 kernel serves every plant and its cache holds one entry.
 
@@ -18,8 +20,8 @@ d(x) = x - target (angle coordinates wrapped into [-pi, pi) when ``wrap`` is set
   (hysteresis, §IV: 0.002 / 0.005); there alpha = gains . f(x) with features f = d(x)
   (identity) or f_i = sin(x_i - target_i) on angle coordinates (sine: = -sin q at q = pi);
 * a state in the overlap of two patches (at the start, or on leaving the linear patch) gets the
-  patch chosen by ``rule``: 0 nearest (the patch whose own level l_i is nearest h), 1 lower,
-  2 upper.
+  patch chosen by ``rule``: 0 nearest (the patch whose own level l_i is nearest h; an exact tie,
+  e.g. h = 0 midway between -l and +l, goes to the lower patch), 1 lower, 2 upper.
 
 Without barriers (K = 0) and with a linear law, the linear law acts everywhere (enter_r2 = inf).
 Without either, u = 0. Modes are updated from the state at the start of each step and the
@@ -46,7 +48,7 @@ FEATURES_IDENTITY, FEATURES_SINE = 0, 1
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def splitmix64(state):
     """One step of SplitMix64 (Steele, Lea, Flood 2014): returns (next state, 64 random bits)."""
     state = state + np.uint64(0x9E3779B97F4A7C15)
@@ -56,7 +58,7 @@ def splitmix64(state):
     return state, z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stream_seed(seed, index):
     """Initial RNG state of the stream of point ``index`` under ``seed``: a hash of both, so
     every initial condition has its own reproducible stream whatever the threads or tiles."""
@@ -65,7 +67,7 @@ def stream_seed(seed, index):
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def standard_normal_pair(state):
     """Two independent N(0, 1) variates by Box-Muller from two 53-bit uniforms; (state, z0, z1)."""
     state, a = splitmix64(state)
@@ -76,7 +78,7 @@ def standard_normal_pair(state):
     return state, r * math.cos(TWO_PI * u2), r * math.sin(TWO_PI * u2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal_stream(seed, index, n_pairs):
     """The first 2 n_pairs normals of the stream of point ``index`` (as the kernel draws them)."""
     state = stream_seed(seed, index)
@@ -86,13 +88,13 @@ def normal_stream(seed, index, n_pairs):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_angle(a):
     """a mapped into [-pi, pi)."""
     return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def deviation(x, target, wrap_mask, wrap, out):
     """out = x - target, angle coordinates wrapped into [-pi, pi) when ``wrap``."""
     for j in range(x.shape[0]):
@@ -102,7 +104,7 @@ def deviation(x, target, wrap_mask, wrap, out):
         out[j] = d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def select_patch(h, levels, rule):
     """Patch for a state with switching value h, among the (at most two) patches containing it.
 
@@ -125,7 +127,7 @@ def select_patch(h, levels, rule):
     return j
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule):
     """The mode after the automaton sees (h, r2) in ``mode``; returns (mode, number of switches)."""
     k = levels.shape[0]
@@ -147,7 +149,7 @@ def next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule):
     return mode, n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def initial_mode(h, r2, levels, has_linear, enter_r2, rule):
     """Mode of an initial state: linear inside enter_r2 (or everywhere without barriers)."""
     k = levels.shape[0]
@@ -158,7 +160,7 @@ def initial_mode(h, r2, levels, has_linear, enter_r2, rule):
     return select_patch(h, levels, rule)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls):
     """alpha in ``mode``: gains . features in the linear patch, the patch constant otherwise."""
     k = controls.shape[0]
@@ -175,7 +177,7 @@ def control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls)
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_step(rhs, t, x, u, params, dt, k1, k2, k3, k4, tmp):
     """One classical RK4 step of x' = F(t, x, u), u held constant; x is updated in place."""
     n = x.shape[0]
@@ -193,7 +195,7 @@ def rk4_step(rhs, t, x, u, params, dt, k1, k2, k3, k4, tmp):
         x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def classify_state(x, target, escape_r2, lower, upper):
     """DIVERGED if x is not finite, ESCAPED if outside the bounds, else -1."""
     r2 = 0.0
@@ -208,7 +210,7 @@ def classify_state(x, target, escape_r2, lower, upper):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
               gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
               escape_r2, lower, upper, sigma, has_noise, rng_state, hold_steps, rec_x, rec_mode, rec_u):
@@ -220,7 +222,9 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     ``hold_steps >= 0``, in the linear patch for hold_steps consecutive steps (the rule that makes
     sense under noise), the time to capture being the start of that final stay.
 
-    Returns (outcome, time to capture or NaN, final mode, number of switches, steps taken).
+    Returns (outcome, time to capture or NaN, final mode, number of switches, steps taken). The
+    final mode is the automaton's mode after it has seen the final state (so at the horizon it may
+    differ from the mode held over the last step, and the switch count includes that update).
     When ``rec_x`` has n_steps + 1 rows, the state before each step is recorded in it, and the
     mode and control held over that step in ``rec_mode`` / ``rec_u`` (pass 0-row arrays otherwise).
     """
@@ -310,7 +314,7 @@ SWEEP_SIGNATURE = void(
 )
 
 
-@njit(SWEEP_SIGNATURE, cache=True, parallel=True)
+@njit(SWEEP_SIGNATURE, cache=True, parallel=True, error_model="numpy")
 def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
           gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
           lower, upper, sigma, has_noise, seed, hold_steps, first_index,
@@ -350,7 +354,7 @@ TRAJECTORY_SIGNATURE = void(
 )
 
 
-@njit(TRAJECTORY_SIGNATURE, cache=True)
+@njit(TRAJECTORY_SIGNATURE, cache=True, error_model="numpy")
 def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
                lower, upper, sigma, has_noise, seed, hold_steps, index,

@@ -1,7 +1,9 @@
 """The plant interface: one fixed numba signature for every right-hand side.
 
 A plant is the vector field ``dx/dt = F(t, x, u; params)`` of a controlled system. Its
-right-hand side is an ``@njit(RHS_SIGNATURE, cache=True)`` function
+right-hand side is an ``@njit(RHS_SIGNATURE, cache=True, error_model="numpy")`` function (numpy's
+error model: a division by zero yields inf/NaN, which the kernel classifies as diverged, instead of
+an exception that could not cross the kernel's ``prange``)
 
     rhs(t, x, u, params, dxdt) -> None      (writes F into ``dxdt``)
 

@@ -29,7 +29,7 @@ PARAM_NAMES = ("l1", "l2", "m1", "m2")
 DEFAULT_PARAMS = {"l1": 0.5, "l2": 0.75, "m1": 2.0, "m2": 1.0}
 
 
-@njit(RHS_SIGNATURE, cache=True)
+@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def double_pendulum_rhs(t, x, u, params, dxdt):
     """Write the §IV vector field at state ``x = (q1, q2, p1, p2)`` and control ``u = (alpha,)``."""
     l1 = params[0]

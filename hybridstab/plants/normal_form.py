@@ -13,7 +13,7 @@ from numba import njit
 from .base import RHS_SIGNATURE, Plant
 
 
-@njit(RHS_SIGNATURE, cache=True)
+@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def normal_form_rhs(t, x, u, params, dxdt):
     """Write (lambda1 (x1 - c), lambda2 (x2 - c)) for ``u = (c,)``, ``params = (lambda1, lambda2)``."""
     c = u[0]
