@@ -9,6 +9,7 @@ from hybridstab import __version__
 from .batch import batch_command
 from .check import check_command
 from .design import bound_command, design_command
+from .reproduce import reproduce_command
 from .run import run_command, show_command
 from .sweep import sweep_command
 from .trajectory import phase_command, trajectory_command
@@ -29,6 +30,7 @@ cli.add_command(phase_command)
 cli.add_command(batch_command)
 cli.add_command(sweep_command)
 cli.add_command(check_command)
+cli.add_command(reproduce_command)
 
 
 def main() -> None:
