@@ -151,3 +151,15 @@ def test_fmt_value_round_trips_through_yaml(x):
     text = fmt_value(x)
     assert "e" not in text.lower()
     assert float(yaml.safe_load(text)) == x
+
+
+def test_design_neighbourhood_is_scale_invariant_on_its_diagonal(quick):
+    """Scaling levels and controls together keeps every pair's c/e (the normal form is invariant
+    under (c, e) -> (k c, k e)): the inner pair's reported c/e is equal along the diagonal."""
+    nbh = quick["doc"]["claims"]["design_neighbourhood"]
+    scales = nbh["scales"]
+    assert len(nbh["rows"]) == len(scales) ** 2
+    diag = [r["inner_c_over_e"] for r in nbh["rows"] if r["level_scale"] == r["control_scale"]]
+    assert len(diag) == len(scales) and max(diag) - min(diag) < 1e-9
+    nominal = next(r for r in nbh["rows"] if r["level_scale"] == r["control_scale"] == 1.0)
+    assert nominal["captured_fraction"] == 1.0

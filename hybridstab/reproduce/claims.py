@@ -56,6 +56,8 @@ NOISE_SIGMAS = (0.0, 0.001, 0.003, 0.01, 0.03)
 C8_DT_REFINEMENTS = (2, 5, 10)
 #: robustness: relative perturbation of each plant parameter, one at a time.
 PLANT_PERTURBATION = 0.10
+#: design neighbourhood: the working design's levels and controls each scaled by these factors.
+DESIGN_SCALES = (0.5, 0.75, 1.0, 1.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -651,6 +653,35 @@ def robustness(ctx: Context, plan: Plan, c6: dict, c10: dict) -> dict:
             "commands": [r["run"]["command"] for r in rows]}
 
 
+def design_neighbourhood(ctx: Context, plan: Plan) -> dict:
+    """``hybridstab sweep`` of the working design's levels and controls, each scaled by
+    DESIGN_SCALES (all pairs together): how the captured fraction depends on the barrier geometry
+    (levels) and strength (controls), with the Table I verdict of the scaled inner pair."""
+    from ..design_config import design_from_experiment
+
+    exp = load_experiment(ctx.config(CONFIGS["hybrid"])).experiment
+    bar = exp.controller.barriers
+    def scaled(values, f):
+        return [round(v * f, 10) for v in values]
+    level_values = [scaled(bar.levels, f) for f in DESIGN_SCALES]
+    control_values = [scaled(bar.controls, f) for f in DESIGN_SCALES]
+    vary = [vary_text("controller.barriers.levels", level_values),
+            vary_text("controller.barriers.controls", control_values)]
+    doc = run_sweep_step(ctx, CONFIGS["hybrid"], vary, plan.sweep_resolution, out=ctx.out / "design_neighbourhood")
+    inner = design_from_experiment(exp)["barrier_pairs"][-1]
+    rows = []
+    for row in doc["rows"]:
+        lv, cs = row["values"]["controller.barriers.levels"], row["values"]["controller.barriers.controls"]
+        fl = next(f for f in DESIGN_SCALES if np.allclose(lv, np.array(bar.levels) * f))
+        fc = next(f for f in DESIGN_SCALES if np.allclose(cs, np.array(bar.controls) * f))
+        rows.append({"level_scale": fl, "control_scale": fc, "captured_fraction": row["captured_fraction"],
+                     "counts": row["counts"], "inner_c_over_e": inner["c_over_e"] * fc / fl})
+    full = [r for r in rows if r["captured_fraction"] == 1.0]
+    return {"id": "design_neighbourhood", "resolution": plan.sweep_resolution, "scales": list(DESIGN_SCALES),
+            "rows": rows, "n_full": len(full), "bound": inner["bound"], "threshold": inner["threshold"],
+            "command": doc["command"], "figure": doc.get("figure")}
+
+
 def run_all(ctx: Context, plan: Plan) -> tuple[dict, dict]:
     """Every claim in order; returns (claims by id, in-memory runs needed for the figures)."""
     ctx.log("C1 Table I")
@@ -675,9 +706,12 @@ def run_all(ctx: Context, plan: Plan) -> tuple[dict, dict]:
     c11 = claim_c11(ctx)
     ctx.log("robustness of the working design")
     rob = robustness(ctx, plan, c6, c10)
+    ctx.log("design neighbourhood")
+    nbh = design_neighbourhood(ctx, plan)
     memory = {"linear_big": c5["_big"], "literal_big": c6["_lit_big"], "hybrid_big": c6["_hyb_big"]}
     claims = {c["id"]: public(c) for c in (c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11)}
     claims["robustness"] = public(rob)
+    claims["design_neighbourhood"] = public(nbh)
     return claims, memory
 
 

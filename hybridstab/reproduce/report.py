@@ -538,6 +538,29 @@ def sec_robustness(r: dict, rd: Path) -> list[str]:
     return body
 
 
+def sec_design_neighbourhood(c: dict, rd: Path) -> list[str]:
+    scales = c["scales"]
+    by = {(r["level_scale"], r["control_scale"]): r for r in c["rows"]}
+    table = ["| levels × \\ controls × | " + " | ".join(f"{f:g}" for f in scales) + " |",
+             "|---|" + "---|" * len(scales)]
+    for fl in scales:
+        cells = []
+        for fc in scales:
+            r = by[(fl, fc)]
+            mark = "**" if fl == fc == 1.0 else ""
+            cells.append(f"{mark}{pct(r['captured_fraction'])}{mark} (c/e {r['inner_c_over_e']:.1f})")
+        table.append(f"| {fl:g} | " + " | ".join(cells) + " |")
+    body = [
+        "## Design neighbourhood of the working design", "",
+        f"The working design's levels and controls, each scaled (all pairs together), on a {c['resolution']} × "
+        f"{c['resolution']} grid of the square: captured fraction, and the inner pair's c/e (Table I bound "
+        f"{c['bound']:.3f}, actual threshold {c['threshold']:.3f}). The design itself in bold. "
+        f"{c['n_full']} of {len(c['rows'])} combinations capture every point.", "", *table, "",
+        image(c.get("figure"), rd, "heat map of the design neighbourhood"), "",
+        "Regenerate:", "", code_block([c["command"]]), ""]
+    return body
+
+
 # --------------------------------------------------------------------------------------------
 # the whole report
 # --------------------------------------------------------------------------------------------
@@ -609,6 +632,8 @@ def render_report(doc: dict, report_path: str | Path) -> str:
         else:
             lines += renderers[cid](claims[cid], rd)
     lines += sec_robustness(rob, rd)
+    if "design_neighbourhood" in claims:
+        lines += sec_design_neighbourhood(claims["design_neighbourhood"], rd)
     lines += ["## Runtime", "",
               f"Total {meta['total_seconds']:.1f} s on {meta['threads']} thread(s); the slowest steps: "
               + ", ".join(f"{t['step']} {t['seconds']:.1f} s" for t in
