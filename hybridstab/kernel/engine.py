@@ -105,6 +105,18 @@ def deviation(x, target, wrap_mask, wrap, out):
 
 
 @njit(cache=True, error_model="numpy")
+def switching_coordinates(x, target, wrap_mask, wrap, normal, d):
+    """(h, r2) = (normal . d, |d|^2) with d = deviation(x) written into ``d``."""
+    deviation(x, target, wrap_mask, wrap, d)
+    h = 0.0
+    r2 = 0.0
+    for j in range(x.shape[0]):
+        h += normal[j] * d[j]
+        r2 += d[j] * d[j]
+    return h, r2
+
+
+@njit(cache=True, error_model="numpy")
 def select_patch(h, levels, rule):
     """Patch for a state with switching value h, among the (at most two) patches containing it.
 
@@ -237,12 +249,7 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     tmp = np.empty(n)
     u = np.zeros(1)
     record = rec_x.shape[0] > 0
-    deviation(x, target, wrap_mask, wrap, d)
-    h = 0.0
-    r2 = 0.0
-    for j in range(n):
-        h += normal[j] * d[j]
-        r2 += d[j] * d[j]
+    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
     mode = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
     switches = 0
     outcome = BOUNDED
@@ -256,12 +263,7 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
         if status >= 0:
             outcome = status
             break
-        deviation(x, target, wrap_mask, wrap, d)
-        h = 0.0
-        r2 = 0.0
-        for j in range(n):
-            h += normal[j] * d[j]
-            r2 += d[j] * d[j]
+        h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
         mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
         switches += ns
         if mode == k:
