@@ -38,3 +38,10 @@ baselines:
   counts: {captured: 0, bounded: 57, escaped: 384, diverged: 0}
   config_sha256: bea64677e70eb2cad307c5e209ea6ab949a53f0ad0631bdc243c8d859ccc47b2
   hybridstab_version: 0.1.0
+- config: ../configs/paper/double_pendulum_hybrid.yaml
+  resolution: 21
+  set: {}
+  n_points: 441
+  counts: {captured: 441, bounded: 0, escaped: 0, diverged: 0}
+  config_sha256: 369fa2dac85d1f9ea5be3a8ae888d93d3b839552eeb0fa27c434f7c4521d5a5f
+  hybridstab_version: 0.1.0

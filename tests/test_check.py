@@ -20,7 +20,7 @@ from .conftest import REPO
 
 BASELINES = REPO / "results" / "baselines.yaml"
 PAPER = ["configs/paper/double_pendulum_linear.yaml", "configs/paper/double_pendulum_literal.yaml",
-         "configs/paper/normal_form.yaml"]
+         "configs/paper/normal_form.yaml", "configs/paper/double_pendulum_hybrid.yaml"]
 
 
 def test_the_baselines_file_covers_the_paper_configs():
