@@ -22,21 +22,21 @@ baselines:
   set: {}
   n_points: 441
   counts: {captured: 16, bounded: 0, escaped: 425, diverged: 0}
-  config_sha256: 147f1ff05a5af494e9a4da2dee01d47465334b23b43397e68ec9cca099246f91
+  config_sha256: f964d40177bf836b5e3a2211ef393448b7612f7d9e2600d6e46eb5137407544d
   hybridstab_version: 0.1.0
 - config: ../configs/paper/double_pendulum_literal.yaml
   resolution: 21
   set: {}
   n_points: 441
   counts: {captured: 1, bounded: 0, escaped: 440, diverged: 0}
-  config_sha256: 301568b37681870556f43f4f5ca0456179deac08022f048f4136815ae31bd09f
+  config_sha256: cfd49e63f6bdf05dd82fef7a3fdc829e056a31d8211cc373310bdf3051c731c3
   hybridstab_version: 0.1.0
 - config: ../configs/paper/normal_form.yaml
   resolution: 21
   set: {}
   n_points: 441
   counts: {captured: 0, bounded: 57, escaped: 384, diverged: 0}
-  config_sha256: bea64677e70eb2cad307c5e209ea6ab949a53f0ad0631bdc243c8d859ccc47b2
+  config_sha256: 1053ca6dec92028ea611d4d20f4e6ab57338caccc14cf464f2fd8c339cbaf255
   hybridstab_version: 0.1.0
 - config: ../configs/paper/double_pendulum_hybrid.yaml
   resolution: 21

@@ -44,7 +44,8 @@ def test_allowed_deviation_is_the_binomial_bound():
 def test_check_passes_on_the_committed_baselines():
     res = CliRunner().invoke(cli, ["check", "--baselines", str(BASELINES), "--threads", "2"])
     assert res.exit_code == 0, res.output
-    assert "ok: 3 config(s), 12 counts within tolerance" in res.stdout
+    n = len(PAPER)
+    assert f"ok: {n} config(s), {4 * n} counts within tolerance" in res.stdout
 
 
 def _altered_copy(tmp_path, edit) -> tuple:
