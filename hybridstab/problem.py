@@ -48,6 +48,7 @@ class Problem:
     sigma: np.ndarray
     seed: int
     hold_steps: int
+    kernel: str = "reference"
 
     @property
     def has_noise(self) -> bool:
@@ -122,6 +123,9 @@ def build_problem(exp: Experiment) -> Problem:
     """Kernel arrays for ``exp`` (gains and normal resolved)."""
     plant = exp.plant_model
     n = plant.n_states
+    if exp.integrator.kernel == "lanes" and plant.rhs_lanes is None:
+        raise ConfigError(f"key integrator.kernel: plant {plant.name} has no lanes right-hand side; "
+                          "expected kernel: reference.")
     lin, bar = exp.controller.linear, exp.controller.barriers
     gains = resolve_gains(exp)
     normal = resolve_normal(exp)
@@ -166,4 +170,5 @@ def build_problem(exp: Experiment) -> Problem:
         sigma=sigma,
         seed=exp.noise.seed,
         hold_steps=-1 if hold is None else int(round(hold / exp.integrator.dt)),
+        kernel=exp.integrator.kernel,
     )

@@ -37,9 +37,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import float64, int8, int32, int64, njit, prange, uint8, void
+from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
 
-from ..plants.base import RHS_TYPE
+from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
 OUTCOME_NAMES = ("captured", "bounded", "escaped", "diverged")
@@ -222,6 +222,52 @@ def classify_state(x, target, escape_r2, lower, upper):
     return -1
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def automaton_step(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels,
+                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
+                   capture_r2, escape_r2, lower, upper, hold_steps):
+    """The automaton at the start of step ``step``, state ``x`` (``d`` is scratch for x - target).
+
+    Classifies the state, updates the mode, applies the capture rule (``hold_steps < 0``: in the
+    linear patch with r2 < capture_r2; else in it for hold_steps consecutive steps, the time to
+    capture being the start of that stay) and the horizon. Returns
+    (verdict, mode, linear_since, switches added, time to capture, control): verdict -1 means
+    "take the step with this control"; otherwise it is the outcome code and the trajectory ends.
+    """
+    status = classify_state(x, target, escape_r2, lower, upper)
+    if status >= 0:
+        return status, mode, linear_since, 0, np.nan, 0.0
+    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
+    mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
+    if mode == levels.shape[0]:
+        if linear_since < 0:
+            linear_since = step
+        if hold_steps < 0:
+            if r2 < capture_r2:
+                return CAPTURED, mode, linear_since, ns, step * dt, 0.0
+        elif step - linear_since >= hold_steps:
+            return CAPTURED, mode, linear_since, ns, linear_since * dt, 0.0
+    else:
+        linear_since = -1
+    if step >= n_steps:
+        return BOUNDED, mode, linear_since, ns, np.nan, 0.0
+    return -1, mode, linear_since, ns, np.nan, control_value(mode, x, d, target, angle_mask, gains,
+                                                            feature_kind, controls)
+
+
+@njit(cache=True, error_model="numpy")
+def add_noise(x, sigma, sqdt, rng_state):
+    """x_j += sigma_j sqrt(dt) N(0, 1) for every coordinate (normals in pairs from ``rng_state``);
+    returns the advanced stream state."""
+    n = x.shape[0]
+    for j in range(0, n, 2):
+        rng_state, z0, z1 = standard_normal_pair(rng_state)
+        x[j] += sigma[j] * sqdt * z0
+        if j + 1 < n:
+            x[j + 1] += sigma[j + 1] * sqdt * z1
+    return rng_state
+
+
 @njit(cache=True, error_model="numpy")
 def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
               gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
@@ -255,34 +301,19 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     outcome = BOUNDED
     t_capture = np.nan
     step = 0
-    k = levels.shape[0]
-    linear_since = 0 if mode == k else -1
+    linear_since = 0 if mode == levels.shape[0] else -1
     sqdt = math.sqrt(dt)
     while True:
-        status = classify_state(x, target, escape_r2, lower, upper)
-        if status >= 0:
-            outcome = status
-            break
-        h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
-        mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
+        verdict, mode, linear_since, ns, tc, u0 = automaton_step(
+            x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels, controls,
+            rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
+            lower, upper, hold_steps)
         switches += ns
-        if mode == k:
-            if linear_since < 0:
-                linear_since = step
-            if hold_steps < 0:
-                if r2 < capture_r2:
-                    outcome = CAPTURED
-                    t_capture = step * dt
-                    break
-            elif step - linear_since >= hold_steps:
-                outcome = CAPTURED
-                t_capture = linear_since * dt
-                break
-        else:
-            linear_since = -1
-        if step >= n_steps:
+        if verdict >= 0:
+            outcome = verdict
+            t_capture = tc
             break
-        u[0] = control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls)
+        u[0] = u0
         if record:
             for j in range(n):
                 rec_x[step, j] = x[j]
@@ -290,11 +321,7 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
             rec_u[step] = u[0]
         rk4_step(rhs, step * dt, x, u, params, dt, k1, k2, k3, k4, tmp)
         if has_noise:
-            for j in range(0, n, 2):
-                rng_state, z0, z1 = standard_normal_pair(rng_state)
-                x[j] += sigma[j] * sqdt * z0
-                if j + 1 < n:
-                    x[j + 1] += sigma[j + 1] * sqdt * z1
+            rng_state = add_noise(x, sigma, sqdt, rng_state)
         step += 1
     if record:
         for j in range(n):
@@ -378,3 +405,131 @@ def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, lev
     info_i[2] = s
     info_i[3] = k
     info_f[0] = tc
+
+
+# ------------------------------------------------------------------------- lanes of trajectories
+#
+# The same automaton and the same RK4, integrating a block of L trajectories in lockstep: the
+# automaton runs per lane (scalar, shared with ``integrate`` through ``automaton_step``), the RK4
+# stages run over all lanes at once through the plant's ``rhs_lanes`` (signature
+# RHS_LANES_SIGNATURE), whose loop over lanes the compiler can vectorize when the plant's
+# arithmetic is branch-free (the double pendulum's uses a polynomial sin/cos for that). Exited
+# lanes are masked: their state is frozen. With an ``rhs_lanes`` that computes exactly what ``rhs``
+# computes (linear_2d, normal_form) the results are bitwise those of ``sweep``.
+
+LANES = 64
+
+
+@njit(cache=True, error_model="numpy")
+def rk4_lanes(rhs_lanes, t, X, U, params, dt, K1, K2, K3, K4, T, active):
+    """One RK4 step of every lane of X (shape (n, L)) with the controls U held; lanes with
+    active == 0 keep their state."""
+    n, L = X.shape
+    h2 = 0.5 * dt
+    rhs_lanes(t, X, U, params, K1)
+    for j in range(n):
+        for i in range(L):
+            T[j, i] = X[j, i] + h2 * K1[j, i]
+    rhs_lanes(t + h2, T, U, params, K2)
+    for j in range(n):
+        for i in range(L):
+            T[j, i] = X[j, i] + h2 * K2[j, i]
+    rhs_lanes(t + h2, T, U, params, K3)
+    for j in range(n):
+        for i in range(L):
+            T[j, i] = X[j, i] + dt * K3[j, i]
+    rhs_lanes(t + dt, T, U, params, K4)
+    for j in range(n):
+        for i in range(L):
+            new = X[j, i] + dt / 6.0 * (K1[j, i] + 2.0 * K2[j, i] + 2.0 * K3[j, i] + K4[j, i])
+            X[j, i] = new if active[i] != 0 else X[j, i]
+
+
+RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
+
+SWEEP_LANES_SIGNATURE = void(
+    RHS_LANES_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, int64,
+    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1],
+)
+
+
+@njit(SWEEP_LANES_SIGNATURE, cache=True, parallel=True, error_model="numpy")
+def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
+                gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
+                lower, upper, sigma, has_noise, seed, hold_steps, first_index, lanes,
+                outcome, t_capture, final_state, final_mode, switches, steps):
+    """``sweep``'s contract (same arguments and outputs, plus ``lanes``), in blocks of ``lanes``
+    trajectories integrated in lockstep. Each point draws noise from its own stream, as in sweep."""
+    n_points, n = x0.shape
+    k = levels.shape[0]
+    sqdt = math.sqrt(dt)
+    n_blocks = (n_points + lanes - 1) // lanes
+    for b in prange(n_blocks):
+        i0 = b * lanes
+        m = min(lanes, n_points - i0)
+        X = np.empty((n, lanes))
+        K1 = np.empty((n, lanes))
+        K2 = np.empty((n, lanes))
+        K3 = np.empty((n, lanes))
+        K4 = np.empty((n, lanes))
+        T = np.empty((n, lanes))
+        U = np.zeros(lanes)
+        active = np.zeros(lanes, dtype=np.uint8)
+        mode = np.zeros(lanes, dtype=np.int64)
+        since = np.full(lanes, -1, dtype=np.int64)
+        sw = np.zeros(lanes, dtype=np.int64)
+        rng = np.zeros(lanes, dtype=np.uint64)
+        x = np.empty(n)
+        d = np.empty(n)
+        for i in range(lanes):
+            src = i0 + min(i, m - 1)          # padding lanes repeat the last point, inactive
+            for j in range(n):
+                X[j, i] = x0[src, j]
+        for i in range(m):
+            for j in range(n):
+                x[j] = X[j, i]
+            h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
+            mode[i] = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
+            since[i] = 0 if mode[i] == k else -1
+            rng[i] = stream_seed(seed, first_index + i0 + i)
+            active[i] = 1
+        step = 0
+        while True:
+            live = 0
+            for i in range(m):
+                if active[i] == 0:
+                    continue
+                for j in range(n):
+                    x[j] = X[j, i]
+                verdict, md, sn, ns, tc, u0 = automaton_step(
+                    x, d, step, mode[i], since[i], target, wrap_mask, angle_mask, wrap, normal, levels,
+                    controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
+                    capture_r2, escape_r2, lower, upper, hold_steps)
+                mode[i] = md
+                since[i] = sn
+                sw[i] += ns
+                if verdict >= 0:
+                    p = i0 + i
+                    outcome[p] = verdict
+                    t_capture[p] = tc
+                    for j in range(n):
+                        final_state[p, j] = x[j]
+                    final_mode[p] = md
+                    switches[p] = sw[i]
+                    steps[p] = step
+                    active[i] = 0
+                else:
+                    U[i] = u0
+                    live += 1
+            if live == 0:
+                break
+            rk4_lanes(rhs_lanes, step * dt, X, U, params, dt, K1, K2, K3, K4, T, active)
+            if has_noise:
+                for i in range(m):
+                    if active[i] != 0:
+                        for j in range(n):
+                            x[j] = X[j, i]
+                        rng[i] = add_noise(x, sigma, sqdt, rng[i])
+                        for j in range(n):
+                            X[j, i] = x[j]
+            step += 1

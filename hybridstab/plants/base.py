@@ -23,6 +23,9 @@ from numba import float64, types, void
 
 RHS_SIGNATURE = void(float64, float64[::1], float64[::1], float64[::1], float64[::1])
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
+#: rhs_lanes(t, X, U, params, DX): the right-hand side of L trajectories at once, X and DX of
+#: shape (n_states, L) (one row per coordinate), U of length L (one control per lane).
+RHS_LANES_SIGNATURE = void(float64, float64[:, ::1], float64[::1], float64[::1], float64[:, ::1])
 
 
 @dataclass(frozen=True)
@@ -41,6 +44,8 @@ class Plant:
     upright : function ``params -> target state`` (the equilibrium the paper stabilizes).
     check_params : function ``params -> list of messages`` (empty when valid).
     jacobian : optional analytic ``(x, u, params) -> (A, B)`` with ``A = dF/dx``, ``B = dF/du``.
+    rhs_lanes : optional jitted right-hand side of L trajectories at once (RHS_LANES_SIGNATURE),
+        used by the lanes kernel (``integrator.kernel: lanes``).
     """
 
     name: str
@@ -55,6 +60,7 @@ class Plant:
     upright: Callable[[np.ndarray], np.ndarray]
     check_params: Callable[[Mapping[str, float]], list[str]] = field(default=lambda p: [])
     jacobian: Callable | None = None
+    rhs_lanes: Callable | None = None
 
     @property
     def n_states(self) -> int:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .base import RHS_SIGNATURE, Plant
+from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant
 
 
 @njit(RHS_SIGNATURE, cache=True, error_model="numpy")
@@ -17,6 +17,14 @@ def linear_rhs(t, x, u, params, dxdt):
     """Write A x + b u with A = [[a11, a12], [a21, a22]], b = (b1, b2) read from ``params``."""
     dxdt[0] = params[0] * x[0] + params[1] * x[1] + params[4] * u[0]
     dxdt[1] = params[2] * x[0] + params[3] * x[1] + params[5] * u[0]
+
+
+@njit(RHS_LANES_SIGNATURE, cache=True, error_model="numpy")
+def linear_rhs_lanes(t, X, U, params, DX):
+    """``linear_rhs`` for every lane (column) of X, the same arithmetic in the same order."""
+    for i in range(X.shape[1]):
+        DX[0, i] = params[0] * X[0, i] + params[1] * X[1, i] + params[4] * U[i]
+        DX[1, i] = params[2] * X[0, i] + params[3] * X[1, i] + params[5] * U[i]
 
 
 def _jacobian(x, u, params):
@@ -36,4 +44,5 @@ LINEAR_2D = Plant(
     rhs=linear_rhs,
     upright=lambda params: np.zeros(2),
     jacobian=_jacobian,
+    rhs_lanes=linear_rhs_lanes,
 )

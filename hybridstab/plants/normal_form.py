@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .base import RHS_SIGNATURE, Plant
+from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant
 
 
 @njit(RHS_SIGNATURE, cache=True, error_model="numpy")
@@ -19,6 +19,14 @@ def normal_form_rhs(t, x, u, params, dxdt):
     c = u[0]
     dxdt[0] = params[0] * (x[0] - c)
     dxdt[1] = params[1] * (x[1] - c)
+
+
+@njit(RHS_LANES_SIGNATURE, cache=True, error_model="numpy")
+def normal_form_rhs_lanes(t, X, U, params, DX):
+    """``normal_form_rhs`` for every lane (column) of X, the same arithmetic."""
+    for i in range(X.shape[1]):
+        DX[0, i] = params[0] * (X[0, i] - U[i])
+        DX[1, i] = params[1] * (X[1, i] - U[i])
 
 
 def _jacobian(x, u, params):
@@ -45,4 +53,5 @@ NORMAL_FORM = Plant(
     upright=lambda params: np.zeros(2),
     check_params=_check,
     jacobian=_jacobian,
+    rhs_lanes=normal_form_rhs_lanes,
 )

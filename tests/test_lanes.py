@@ -1,0 +1,88 @@
+"""The lanes kernel (integrator.kernel: lanes) against the reference kernel."""
+
+import dataclasses
+
+import numpy as np
+from numba import njit
+
+from hybridstab.config import load_experiment
+from hybridstab.kernel import run_batch
+from hybridstab.plants.double_pendulum import sincos
+from hybridstab.problem import build_problem
+from hybridstab.survey import make_grid, run_survey, set_threads
+
+from .conftest import PAPER_CONFIGS, linear_tree, problem
+
+
+@njit(cache=False)
+def _sincos_many(x, s, c):
+    for i in range(x.shape[0]):
+        s[i], c[i] = sincos(x[i])
+
+
+def _ulps(a, ref):
+    return np.abs(a - ref) / np.spacing(np.maximum(np.abs(ref), 1e-300))
+
+
+def test_branch_free_sincos_is_within_two_ulp_of_numpy():
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-1e5, 1e5, 100_000), rng.uniform(-7, 7, 100_000),
+                        np.linspace(-1e-6, 1e-6, 1001), np.arange(-40, 41) * np.pi / 4])
+    s, c = np.empty_like(x), np.empty_like(x)
+    _sincos_many(x, s, c)
+    ref_s, ref_c = np.sin(x), np.cos(x)
+    big_s, big_c = np.abs(ref_s) > 1e-3, np.abs(ref_c) > 1e-3      # relative ulps where not near a zero
+    assert _ulps(s, ref_s)[big_s].max() <= 2 and _ulps(c, ref_c)[big_c].max() <= 2
+    assert np.abs(s - ref_s).max() < 4e-16 * 1e5 and np.abs(c - ref_c).max() < 4e-16 * 1e5
+
+
+def _both(pb, x0):
+    return run_batch(pb, x0), run_batch(dataclasses.replace(pb, kernel="lanes"), x0)
+
+
+FIELDS = ("outcome", "t_capture", "final_state", "final_mode", "switches", "steps")
+
+
+def test_lanes_are_bitwise_the_reference_for_plants_with_the_same_arithmetic():
+    """linear_2d and normal_form compute exactly the same in rhs and rhs_lanes: every output equal,
+    with barriers, hand-over, noise and the hold rule, on 150 points (not a multiple of 64)."""
+    rng = np.random.default_rng(1)
+    trees = [
+        linear_tree(a=(0.2, 1.0, -1.0, 0.1), b=(0.0, 1.0), integrator={"dt": 0.01, "t_max": 30.0},
+                    controller={"barriers": {"normal": [0.0, 1.0], "levels": [-0.3, -0.1, 0.1, 0.3],
+                                             "controls": [2.0, 1.0, -1.0, -2.0]},
+                                "linear": {"gains": [-1.0, -1.5], "enter_radius2": 0.01, "exit_radius2": 0.04}},
+                    noise={"sigma": 0.05, "seed": 4}, classify={"hold_time": 2.0}),
+        {"name": "nf", "plant": {"model": "normal_form"},
+         "controller": {"barriers": {"normal": [-1, 1], "levels": [-1, 1], "controls": [7, -7]}},
+         "integrator": {"dt": 0.01, "t_max": 20.0}, "grid": {"axes": {"x1": {"min": -1, "max": 1, "n": 3}}},
+         "classify": {"escape_radius": 50.0}},
+    ]
+    for tree in trees:
+        pb = problem(tree)
+        x0 = rng.uniform(-3, 3, (150, 2))
+        ref, lanes = _both(pb, x0)
+        for name in FIELDS:
+            np.testing.assert_array_equal(getattr(ref, name), getattr(lanes, name), err_msg=name)
+        assert len(set(ref.outcome.tolist())) > 1            # the test exercises several outcomes
+
+
+def test_lanes_on_the_pendulum_agree_with_the_reference():
+    """A few-ulp sin/cos: over a short horizon the states agree to 1e-9 and every outcome is equal."""
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_literal.yaml",
+                             ["grid.axes.q1.n=9", "grid.axes.q2.n=9", "integrator.t_max=2.0"])
+    pb = build_problem(loaded.experiment)
+    ref, lanes = _both(pb, make_grid(loaded.experiment).points())
+    np.testing.assert_array_equal(ref.outcome, lanes.outcome)
+    np.testing.assert_allclose(lanes.final_state, ref.final_state, rtol=0, atol=1e-9)
+
+
+def test_lanes_kernel_from_the_config_is_deterministic_across_threads():
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml",
+                             ["integrator.kernel=lanes", "grid.axes.q1.n=10", "grid.axes.q2.n=7",
+                              "integrator.t_max=20.0"])
+    a = run_survey(loaded, threads=1)
+    b = run_survey(loaded, threads=2, tile_size=33)
+    for name in ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    set_threads(None)
