@@ -608,6 +608,12 @@ def main(argv=None) -> int:
             ("C -O3 -march=native", 1): best[("C -O3 -march=native", 1)],
             ("C -O3 -march=native OpenMP", T): best[("C -O3 -march=native OpenMP", T)]}
     full[("C -O3 -march=native -ffp-contract=off", 1)] = W.run_c(exe["c_nofma"], pb, x0)
+    import dataclasses
+
+    pb_lanes = dataclasses.replace(pb, kernel="lanes")       # integrator.kernel: lanes
+    for thr in (1, T):
+        wait_quiet(args.wait_quiet)
+        full[("hybridstab kernel, lanes", thr)] = W.run_kernel(pb_lanes, x0, thr)
     if "numpy" not in skip:
         import impl_numpy
 
@@ -699,6 +705,10 @@ def main(argv=None) -> int:
         line = f"{'PASS' if ok else 'FAIL'}: {text}"
         LOG["targets"].append(line)
         say(line)
+    lanes1 = full[("hybridstab kernel, lanes", 1)].seconds
+    target(lanes1 <= 1.2 * best[("C -O3 -march=native", 1)].seconds,
+           f"lanes kernel (integrator.kernel: lanes) within 1.2x of the scalar C reference on one thread: "
+           f"{lanes1 / best[('C -O3 -march=native', 1)].seconds:.2f}x")
 
     rk1, rc1 = ref, best[("C -O3 -march=native", 1)]
     rkT, rcT = best[("hybridstab kernel", T)], best[("C -O3 -march=native OpenMP", T)]
