@@ -151,15 +151,12 @@ def _main_window(rec: TrajectoryRecord, grid_box):
 
 def _grid_box(rec: TrajectoryRecord):
     """The config's survey square when its first two axes are the plotted coordinates."""
-    try:
-        import yaml
+    import yaml
 
-        grid = yaml.safe_load(rec.config_yaml)["grid"]["axes"]
-        a, b = rec.state_names[:2]
-        if a in grid and b in grid:
-            return (grid[a]["min"], grid[a]["max"]), (grid[b]["min"], grid[b]["max"])
-    except Exception:  # noqa: BLE001 - decoration only
-        pass
+    grid = (yaml.safe_load(rec.config_yaml) or {}).get("grid", {}).get("axes", {})
+    a, b = rec.state_names[:2]
+    if a in grid and b in grid:
+        return (grid[a]["min"], grid[a]["max"]), (grid[b]["min"], grid[b]["max"])
     return None
 
 
