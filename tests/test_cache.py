@@ -31,10 +31,16 @@ SCRIPT = textwrap.dedent("""
                           "grid": {"axes": {"x1": {"min": -1, "max": 1, "n": 3}}}})
     pb = build_problem(exp)
     res = run_batch(pb, np.zeros((4, 2)))
-    hits = sum(engine.sweep.stats.cache_hits.values())
-    misses = sum(engine.sweep.stats.cache_misses.values())
-    print(json.dumps({"hits": hits, "misses": misses, "seconds": time.perf_counter() - t0,
-                      "outcomes": res.outcome.tolist()}))
+    seconds = time.perf_counter() - t0
+    import dataclasses
+    from hybridstab.kernel import run_trajectory
+    lanes = run_batch(dataclasses.replace(pb, kernel="lanes"), np.zeros((4, 2)))
+    run_trajectory(pb, np.zeros(2), n_steps=3)
+    stats = {name: (sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()))
+             for name, k in (("sweep", engine.sweep), ("sweep_lanes", engine.sweep_lanes.get()),
+                             ("trajectory", engine.trajectory.get()), ("rhs_lanes", pb.plant.rhs_lanes.get()))}
+    print(json.dumps({"hits": stats["sweep"][0], "misses": stats["sweep"][1], "seconds": seconds,
+                      "stats": stats, "outcomes": res.outcome.tolist(), "lanes": lanes.outcome.tolist()}))
 """)
 
 
@@ -51,6 +57,10 @@ def test_second_process_hits_the_cache(tmp_path):
     warm = _run(tmp_path, "normal_form")
     assert cold["misses"] == 1 and cold["hits"] == 0
     assert warm["hits"] == 1 and warm["misses"] == 0
-    assert warm["outcomes"] == [1, 1, 1, 1]
+    assert warm["outcomes"] == [1, 1, 1, 1] and warm["lanes"] == warm["outcomes"]
+    # the lazily compiled kernels (lanes sweep, recorded trajectory) are cached the same way;
+    # the lanes right-hand side is the second process's own plant, compiled there for the first time
+    for name in ("sweep_lanes", "trajectory"):
+        assert cold["stats"][name] == [0, 1] and warm["stats"][name] == [1, 0], name
     print(f"cold start {cold['seconds']:.1f} s, warm start {warm['seconds']:.1f} s")
     assert warm["seconds"] < cold["seconds"]

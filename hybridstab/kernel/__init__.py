@@ -40,7 +40,7 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> BatchResult:
     )
     outputs = (out.outcome, out.t_capture, out.final_state, out.final_mode, out.switches, out.steps)
     if problem.kernel == "lanes":
-        engine.sweep_lanes(problem.plant.rhs_lanes, x0, *problem.kernel_args(), int(first_index), engine.LANES,
+        engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, *problem.kernel_args(), int(first_index), engine.LANES,
                            *outputs)
     else:
         engine.sweep(problem.plant.rhs, x0, *problem.kernel_args(), int(first_index), *outputs)

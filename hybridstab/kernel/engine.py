@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
 
-from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
+from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE, lazy_njit
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
 OUTCOME_NAMES = ("captured", "bounded", "escaped", "diverged")
@@ -383,7 +383,7 @@ TRAJECTORY_SIGNATURE = void(
 )
 
 
-@njit(TRAJECTORY_SIGNATURE, cache=True, error_model="numpy")
+@lazy_njit(TRAJECTORY_SIGNATURE, error_model="numpy")
 def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
                lower, upper, sigma, has_noise, seed, hold_steps, index,
@@ -453,7 +453,7 @@ SWEEP_LANES_SIGNATURE = void(
 )
 
 
-@njit(SWEEP_LANES_SIGNATURE, cache=True, parallel=True, error_model="numpy")
+@lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, error_model="numpy")
 def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                 gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
                 lower, upper, sigma, has_noise, seed, hold_steps, first_index, lanes,

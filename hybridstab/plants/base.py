@@ -19,13 +19,39 @@ from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
 import numpy as np
-from numba import float64, types, void
+from numba import float64, njit, types, void
 
 RHS_SIGNATURE = void(float64, float64[::1], float64[::1], float64[::1], float64[::1])
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 #: rhs_lanes(t, X, U, params, DX): the right-hand side of L trajectories at once, X and DX of
 #: shape (n_states, L) (one row per coordinate), U of length L (one control per lane).
 RHS_LANES_SIGNATURE = void(float64, float64[:, ::1], float64[::1], float64[::1], float64[:, ::1])
+
+
+class lazy_njit:
+    """``@lazy_njit(signature, **options)``: compile with ``njit(signature, cache=True, ...)`` on
+    first use instead of at import (an explicit signature otherwise compiles eagerly), for code
+    that only some runs need. ``.get()`` returns the compiled dispatcher (to pass into jitted code
+    as a first-class function); calling the object calls it. The function stays in its own source
+    file, so numba's on-disk cache works as for ``njit``."""
+
+    def __init__(self, signature, **options):
+        self.signature, self.options = signature, {"cache": True, **options}
+        self.py_func = None
+        self._compiled = None
+
+    def __call__(self, *args):
+        if self.py_func is None:                 # decorating
+            self.py_func = args[0]
+            self.__doc__ = self.py_func.__doc__
+            self.__name__ = self.py_func.__name__
+            return self
+        return self.get()(*args)
+
+    def get(self):
+        if self._compiled is None:
+            self._compiled = njit(self.signature, **self.options)(self.py_func)
+        return self._compiled
 
 
 @dataclass(frozen=True)
@@ -44,8 +70,8 @@ class Plant:
     upright : function ``params -> target state`` (the equilibrium the paper stabilizes).
     check_params : function ``params -> list of messages`` (empty when valid).
     jacobian : optional analytic ``(x, u, params) -> (A, B)`` with ``A = dF/dx``, ``B = dF/du``.
-    rhs_lanes : optional jitted right-hand side of L trajectories at once (RHS_LANES_SIGNATURE),
-        used by the lanes kernel (``integrator.kernel: lanes``).
+    rhs_lanes : optional ``lazy_njit`` right-hand side of L trajectories at once
+        (RHS_LANES_SIGNATURE), used by the lanes kernel (``integrator.kernel: lanes``).
     """
 
     name: str

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant
+from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant, lazy_njit
 
 PARAM_NAMES = ("l1", "l2", "m1", "m2")
 DEFAULT_PARAMS = {"l1": 0.5, "l2": 0.75, "m1": 2.0, "m2": 1.0}
@@ -91,7 +91,7 @@ def sincos(x):
     return ss, cc
 
 
-@njit(RHS_LANES_SIGNATURE, cache=True, error_model="numpy")
+@lazy_njit(RHS_LANES_SIGNATURE, error_model="numpy")
 def double_pendulum_rhs_lanes(t, X, U, params, DX):
     """``double_pendulum_rhs`` for every lane (column) of X, with the branch-free ``sincos``
     instead of libm's (so the loop vectorizes; results differ from ``rhs`` by a few ulp)."""

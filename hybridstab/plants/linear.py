@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant
+from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant, lazy_njit
 
 
 @njit(RHS_SIGNATURE, cache=True, error_model="numpy")
@@ -19,7 +19,7 @@ def linear_rhs(t, x, u, params, dxdt):
     dxdt[1] = params[2] * x[0] + params[3] * x[1] + params[5] * u[0]
 
 
-@njit(RHS_LANES_SIGNATURE, cache=True, error_model="numpy")
+@lazy_njit(RHS_LANES_SIGNATURE, error_model="numpy")
 def linear_rhs_lanes(t, X, U, params, DX):
     """``linear_rhs`` for every lane (column) of X, the same arithmetic in the same order."""
     for i in range(X.shape[1]):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant
+from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant, lazy_njit
 
 
 @njit(RHS_SIGNATURE, cache=True, error_model="numpy")
@@ -21,7 +21,7 @@ def normal_form_rhs(t, x, u, params, dxdt):
     dxdt[1] = params[1] * (x[1] - c)
 
 
-@njit(RHS_LANES_SIGNATURE, cache=True, error_model="numpy")
+@lazy_njit(RHS_LANES_SIGNATURE, error_model="numpy")
 def normal_form_rhs_lanes(t, X, U, params, DX):
     """``normal_form_rhs`` for every lane (column) of X, the same arithmetic."""
     for i in range(X.shape[1]):
