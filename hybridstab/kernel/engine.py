@@ -88,13 +88,13 @@ def normal_stream(seed, index, n_pairs):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def wrap_angle(a):
     """a mapped into [-pi, pi)."""
     return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def deviation(x, target, wrap_mask, wrap, out):
     """out = x - target, angle coordinates wrapped into [-pi, pi) when ``wrap``."""
     for j in range(x.shape[0]):
@@ -104,7 +104,7 @@ def deviation(x, target, wrap_mask, wrap, out):
         out[j] = d
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def switching_coordinates(x, target, wrap_mask, wrap, normal, d):
     """(h, r2) = (normal . d, |d|^2) with d = deviation(x) written into ``d``."""
     deviation(x, target, wrap_mask, wrap, d)
@@ -116,7 +116,7 @@ def switching_coordinates(x, target, wrap_mask, wrap, normal, d):
     return h, r2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def select_patch(h, levels, rule):
     """Patch for a state with switching value h, among the (at most two) patches containing it.
 
@@ -139,7 +139,7 @@ def select_patch(h, levels, rule):
     return j
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule):
     """The mode after the automaton sees (h, r2) in ``mode``; returns (mode, number of switches)."""
     k = levels.shape[0]
@@ -161,7 +161,7 @@ def next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule):
     return mode, n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def initial_mode(h, r2, levels, has_linear, enter_r2, rule):
     """Mode of an initial state: linear inside enter_r2 (or everywhere without barriers)."""
     k = levels.shape[0]
@@ -172,7 +172,7 @@ def initial_mode(h, r2, levels, has_linear, enter_r2, rule):
     return select_patch(h, levels, rule)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls):
     """alpha in ``mode``: gains . features in the linear patch, the patch constant otherwise."""
     k = controls.shape[0]
@@ -207,7 +207,7 @@ def rk4_step(rhs, t, x, u, params, dt, k1, k2, k3, k4, tmp):
         x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def classify_state(x, target, escape_r2, lower, upper):
     """DIVERGED if x is not finite, ESCAPED if outside the bounds, else -1."""
     r2 = 0.0
