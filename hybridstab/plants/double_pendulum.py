@@ -29,6 +29,19 @@ PARAM_NAMES = ("l1", "l2", "m1", "m2")
 DEFAULT_PARAMS = {"l1": 0.5, "l2": 0.75, "m1": 2.0, "m2": 1.0}
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def accelerations(s1, c1, s2, c2, p1, p2, alpha, l1, l2, mu):
+    """(p1', p2') of the module docstring from sin / cos of q1, q2 (one formula for both RHS)."""
+    sd = s1 * c2 - c1 * s2
+    cd = c1 * c2 + s1 * s2
+    den = mu - cd * cd
+    pp1 = p1 * p1
+    pp2 = p2 * p2
+    num1 = s2 * cd - mu * s1 - (l2 * pp2 + l1 * pp1 * cd) * sd + alpha * (c2 * cd - mu * c1)
+    num2 = mu * (s1 * cd - s2) + (mu * l1 * pp1 + l2 * pp2 * cd) * sd + alpha * mu * (c1 * cd - c2)
+    return num1 / (l1 * den), num2 / (l2 * den)
+
+
 @njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def double_pendulum_rhs(t, x, u, params, dxdt):
     """Write the §IV vector field at state ``x = (q1, q2, p1, p2)`` and control ``u = (alpha,)``."""
@@ -40,21 +53,10 @@ def double_pendulum_rhs(t, x, u, params, dxdt):
     p1 = x[2]
     p2 = x[3]
     alpha = u[0]
-    s1 = math.sin(q1)
-    c1 = math.cos(q1)
-    s2 = math.sin(q2)
-    c2 = math.cos(q2)
-    sd = s1 * c2 - c1 * s2
-    cd = c1 * c2 + s1 * s2
-    den = mu - cd * cd
-    pp1 = p1 * p1
-    pp2 = p2 * p2
-    num1 = s2 * cd - mu * s1 - (l2 * pp2 + l1 * pp1 * cd) * sd + alpha * (c2 * cd - mu * c1)
-    num2 = mu * (s1 * cd - s2) + (mu * l1 * pp1 + l2 * pp2 * cd) * sd + alpha * mu * (c1 * cd - c2)
     dxdt[0] = p1
     dxdt[1] = p2
-    dxdt[2] = num1 / (l1 * den)
-    dxdt[3] = num2 / (l2 * den)
+    dxdt[2], dxdt[3] = accelerations(math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2), p1, p2, alpha,
+                                     l1, l2, mu)
 
 
 # fdlibm's __kernel_sin / __kernel_cos coefficients (|x| <= pi/4, polynomial error <= 2^-58) and
@@ -103,18 +105,11 @@ def double_pendulum_rhs_lanes(t, X, U, params, DX):
         s2, c2 = sincos(X[1, i])
         p1 = X[2, i]
         p2 = X[3, i]
-        alpha = U[i]
-        sd = s1 * c2 - c1 * s2
-        cd = c1 * c2 + s1 * s2
-        den = mu - cd * cd
-        pp1 = p1 * p1
-        pp2 = p2 * p2
-        num1 = s2 * cd - mu * s1 - (l2 * pp2 + l1 * pp1 * cd) * sd + alpha * (c2 * cd - mu * c1)
-        num2 = mu * (s1 * cd - s2) + (mu * l1 * pp1 + l2 * pp2 * cd) * sd + alpha * mu * (c1 * cd - c2)
+        a1, a2 = accelerations(s1, c1, s2, c2, p1, p2, U[i], l1, l2, mu)
         DX[0, i] = p1
         DX[1, i] = p2
-        DX[2, i] = num1 / (l1 * den)
-        DX[3, i] = num2 / (l2 * den)
+        DX[2, i] = a1
+        DX[3, i] = a2
 
 
 def _upright(params: np.ndarray) -> np.ndarray:
