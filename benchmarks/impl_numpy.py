@@ -1,8 +1,9 @@
 """The hybrid automaton of engine.integrate vectorized with numpy over all trajectories (masks).
 
 Every floating-point expression is written in the order of the Python source of the kernel and
-the plant, and numpy's float64 sin/cos are those of libm on this machine (run.py checks), so the
-results are bitwise those of the kernel while no trajectory exits; exited trajectories are frozen
+the plant (the plant's branch-free sincos included, vectorized with np.floor / np.where; the
+controller's sine features use numpy's sin, which is libm's on this machine: run.py checks), so
+the results are bitwise those of the kernel while no trajectory exits; exited trajectories are frozen
 (their state is no longer updated), like the kernel's early return.
 """
 
@@ -11,6 +12,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
+from hybridstab.plants.double_pendulum import (_C1, _C2, _C3, _C4, _C5, _C6, _INV_PIO2, _PIO2_1, _PIO2_2,
+                                               _PIO2_2T, _S1, _S2, _S3, _S4, _S5, _S6)
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
 
@@ -28,15 +32,29 @@ def select_patch(h, levels, rule):
     return out
 
 
+def sincos(x):
+    """hybridstab.plants.double_pendulum.sincos over arrays, same constants and expression order."""
+    kf = np.floor(x * _INV_PIO2 + 0.5)
+    r = ((x - kf * _PIO2_1) - kf * _PIO2_2) - kf * _PIO2_2T
+    z = r * r
+    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    q = np.nan_to_num(kf).astype(np.int64) & 3
+    odd = (q & 1) == 1
+    ss = np.where(odd, c, s)
+    cc = np.where(odd, s, c)
+    return np.where((q & 2) != 0, -ss, ss), np.where(((q + 1) & 2) != 0, -cc, cc)
+
+
 def rhs(x, alpha, params):
     l1 = params[0]
     l2 = params[1]
     mu = 1.0 + params[2] / params[3]
     q1, q2, p1, p2 = x
-    s1 = np.sin(q1)
-    c1 = np.cos(q1)
-    s2 = np.sin(q2)
-    c2 = np.cos(q2)
+    s1, c1 = sincos(q1)
+    s2, c2 = sincos(q2)
     sd = s1 * c2 - c1 * s2
     cd = c1 * c2 + s1 * s2
     den = mu - cd * cd

@@ -10,7 +10,9 @@ is evaluated:
              inline it) instead of through a first-class function value: measures the cost of
              the indirection. Bitwise equal to the kernel.
 ``libm``     trajectories in blocks ("lanes") of B per inner loop, scalar locals, masks for
-             exited lanes; libm sin/cos (4 per stage): bitwise equal to the kernel.
+             exited lanes; libm sin/cos (4 per stage): bitwise equal to the kernel as it was when
+             these prototypes were written (libm sin/cos in the plant's rhs); the kernel now uses
+             ``poly``'s sin/cos, so this variant differs from it by rounding.
 ``rot``      (a) fewer transcendental calls: sin/cos of q1, q2 by libm once per step (stage 1);
              stages 2-4 rotate them by the stage increment d = q_stage - q (exact subtraction):
              sin(q + d) = s cos d + c sin d, with sin d, cos d by the polynomial of ``poly``
@@ -20,7 +22,8 @@ is evaluated:
              B lanes (AVX2 / AVX-512 on this machine). Error bound: see ``poly_error``.
 ``rotpoly``  ``poly`` at stage 1 and the rotation of ``rot`` at stages 2-4 (all vectorizable).
 
-Results of ``rot`` / ``poly`` / ``rotpoly`` differ from the kernel's by rounding (a few ulp per
+``poly`` became the plant's ``sincos`` (both kernels). Results of ``libm`` / ``rot`` / ``rotpoly``
+(and of ``poly`` if its sin/cos is not bitwise the plant's) differ from the kernel's by rounding (a few ulp per
 sin/cos), which the chaotic hybrid dynamics amplifies over 10,000 steps; run.py compares their
 final modes with the kernel's and explains each difference by the sensitivity of that point.
 The numba cache of this module lives in benchmarks/__pycache__ and is keyed on this file only.
@@ -33,7 +36,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from hybridstab.plants.double_pendulum import double_pendulum_rhs
+from hybridstab.plants.double_pendulum import double_pendulum_rhs as _lazy_rhs
+
+double_pendulum_rhs = _lazy_rhs.get()      # the compiled dispatcher (the plant compiles its rhs lazily)
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
 TWO_PI = 2.0 * math.pi

@@ -7,8 +7,12 @@
  * more after the last step (so the final mode / switch count include that look), the same
  * capture rules (r2 < capture_r2, or hold_steps steps in the linear patch; no noise), the same
  * right-hand side (4 sin/cos, sin and cos of q1 - q2 by the angle-difference identities), with
- * every floating-point expression written in the same order as the Python source so that, built
- * with -ffp-contract=off, the results are bitwise those of the numba kernel.
+ * every floating-point expression written in the same order as the Python source.
+ *
+ * sin / cos: by default libm's (what a C programmer would write: the speed reference). Built with
+ * -DKERNEL_SINCOS they come from kernel_sincos below, a line-by-line port of the plant's
+ * branch-free `sincos` (fdlibm kernels, Cody-Waite reduction); then, built with
+ * -ffp-contract=off, the results are bitwise those of the numba kernel.
  *
  * Usage: ref IN OUT [REPEATS [MODES_OUT]]
  *   IN  : 8-byte magic "HSBIN001" then float64 values (see read_input / benchmarks/run.py)
@@ -102,12 +106,46 @@ static double control_value(const Problem *P, long mode, const double *x, const 
     return a;
 }
 
+#ifdef KERNEL_SINCOS
+/* hybridstab/plants/double_pendulum.py: sincos, same constants and expression order */
+static const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+                    S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+                    S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+static const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+                    C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+                    C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+static const double PIO2_1 = 1.57079632673412561417e+00, PIO2_2 = 6.07710050630396597660e-11,
+                    PIO2_2T = 2.02226624879595063154e-21, INV_PIO2 = 6.36619772367581382433e-01;
+
+static inline void kernel_sincos(double x, double *sin_out, double *cos_out) {
+    double kf = floor(x * INV_PIO2 + 0.5);
+    double r = ((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_2T;
+    double z = r * r;
+    double s = r + z * r * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    double hz = 0.5 * z;
+    double w = 1.0 - hz;
+    double c = w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))));
+    int64_t q = (int64_t)kf & 3;
+    int odd = (q & 1) == 1;
+    double ss = odd ? c : s;
+    double cc = odd ? s : c;
+    *sin_out = (q & 2) != 0 ? -ss : ss;
+    *cos_out = ((q + 1) & 2) != 0 ? -cc : cc;
+}
+#endif
+
 /* hybridstab/plants/double_pendulum.py: double_pendulum_rhs, same expression order */
 static inline void rhs(const double *x, double alpha, const double *params, double *dxdt) {
     double l1 = params[0], l2 = params[1];
     double mu = 1.0 + params[2] / params[3];
     double q1 = x[0], q2 = x[1], p1 = x[2], p2 = x[3];
+#ifdef KERNEL_SINCOS
+    double s1, c1, s2, c2;
+    kernel_sincos(q1, &s1, &c1);
+    kernel_sincos(q2, &s2, &c2);
+#else
     double s1 = sin(q1), c1 = cos(q1), s2 = sin(q2), c2 = cos(q2);
+#endif
     double sd = s1 * c2 - c1 * s2;
     double cd = c1 * c2 + s1 * s2;
     double den = mu - cd * cd;

@@ -17,6 +17,7 @@ targets, and the part-3 measurements (prototypes in proto_numba.py and lanes.c).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -126,9 +127,9 @@ def short_horizon(args, pb, x0, exe, protos_ok):
 
     pbS = W.with_steps(pb, args.check_steps)
     say(f"\n== agreement after a short horizon: {args.check_steps} steps, all {len(x0)} points ==")
-    say("  reference: hybridstab kernel, 1 thread. bitwise = final state identical in all 4 "
-        "coordinates;\n  mode seq = the mode held over every step identical (kernel: "
-        "run_trajectory's rec_mode per point)")
+    say("  reference: hybridstab kernel (the default, integrator.kernel: lanes), 1 thread. bitwise = final\n"
+        "  state identical in all 4 coordinates; mode seq = the mode held over every step identical\n"
+        "  (kernel: run_trajectory's rec_mode per point). c_nofma / c_ksc: ref.c with the kernel's sincos")
     ref = W.run_kernel(pbS, x0, 1)
     t0 = time.perf_counter()
     ref_modes = np.stack([run_trajectory(pbS, x).mode for x in x0])
@@ -137,7 +138,8 @@ def short_horizon(args, pb, x0, exe, protos_ok):
         f"{'final mode':>11} {'switches':>11} {'exit':>4}")
     results = {}
     results["kernel, all threads"] = W.run_kernel(pbS, x0, W.threads_all())
-    for name in ("c_nofma", "c", "c_omp", "c_lanes4", "c_lanes8"):
+    results["reference kernel"] = W.run_kernel(dataclasses.replace(pbS, kernel="reference"), x0, 1)
+    for name in ("c_nofma", "c_ksc", "c", "c_omp", "c_lanes4", "c_lanes8"):
         if name in exe:
             results[name] = W.run_c(exe[name], pbS, x0, record=name in ("c_nofma", "c"))
     results["numpy"] = impl_numpy.run(pbS, x0, record=True)
@@ -385,45 +387,63 @@ def startup_section(args):
     return out
 
 
+CLI_CONFIGS = (("hybrid", "configs/paper/double_pendulum_hybrid.yaml"),
+               ("literal", "configs/paper/double_pendulum_literal.yaml"))
+
+
+def _cli_once(base, cfg, tmp):
+    t0 = time.perf_counter()
+    p = subprocess.run(base + ["run", cfg, "--out", tmp, "--force", "--quiet", "--json"], cwd=W.REPO,
+                       capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise RuntimeError(p.stderr[-2000:])
+    return wall, json.loads(p.stdout[p.stdout.index("{"): p.stdout.rindex("}") + 1])
+
+
 def cli_section(args):
-    """``hybridstab run`` of the paper's literal config (41 x 41) end to end, warm cache."""
-    say("\n== hybridstab run configs/paper/double_pendulum_literal.yaml (41 x 41 paper square), warm cache ==")
+    """``hybridstab run`` of the two 41 x 41 paper configs end to end, warm cache, best of 3: the
+    working hybrid design (README's quick start: every point is captured, after up to ~100 time
+    units) and the paper's literal numbers (nearly every point escapes within seconds)."""
     exe = Path(sys.executable).parent / "hybridstab"
     base = [str(exe)] if exe.exists() else [sys.executable, "-m", "hybridstab"]
-    cfg = "configs/paper/double_pendulum_literal.yaml"
+    out = {}
     with tempfile.TemporaryDirectory(prefix="hsb_cli_") as tmp:
-        cmd = base + ["run", cfg, "--out", tmp, "--force", "--quiet", "--json"]
-        t0 = time.perf_counter()
-        p = subprocess.run(cmd, cwd=W.REPO, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        p2 = subprocess.run(base + ["run", cfg, "--out", tmp, "--force", "--quiet"], cwd=W.REPO,
-                            capture_output=True, text=True)
-        wall2 = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        subprocess.run(base + ["--help"], cwd=W.REPO, capture_output=True, text=True)
-        wall_help = time.perf_counter() - t0
-    if p.returncode != 0:
-        say(f"  FAILED ({p.returncode}): {p.stderr[-2000:]}")
-        LOG["cli"] = {"error": p.stderr[-2000:]}
-        return None
-    try:
-        summary = json.loads(p.stdout)
-    except ValueError:
-        text = p.stdout[p.stdout.index("{"): p.stdout.rindex("}") + 1]
-        summary = json.loads(text)
-    integ = float(summary["wall_seconds"])
-    info = {"end_to_end": wall, "end_to_end_plain": wall2 if p2.returncode == 0 else None,
-            "integration": integ, "other": wall - integ, "help": wall_help,
-            "rk4_steps": summary.get("rk4_steps"), "threads": summary.get("threads"),
-            "counts": summary.get("counts")}
-    LOG["cli"] = info
-    say(f"  end to end {wall:.2f} s (--json run; the plain --quiet run: {wall2:.2f} s) = integration "
-        f"(wall_seconds) {integ:.2f} s + start-up/IO/plot {wall - integ:.2f} s "
-        f"({100 * integ / wall:.0f}% integration); `hybridstab --help` alone {wall_help:.2f} s")
-    say(f"  {summary.get('rk4_steps')} RK4 steps on {summary.get('threads')} threads "
-        f"({integ / summary['rk4_steps'] * 1e9:.0f} ns wall per step), counts {summary.get('counts')}")
-    return info
+        help_wall = min(_timed(lambda: subprocess.run(base + ["--help"], cwd=W.REPO, capture_output=True))
+                        for _ in range(3))
+        pass_wall = min(_timed(lambda: subprocess.run([sys.executable, "-c", "pass"], capture_output=True))
+                        for _ in range(3))
+        for key, cfg in CLI_CONFIGS:
+            say(f"\n== hybridstab run {cfg} (41 x 41 paper square), warm cache, best of 3 ==")
+            try:
+                _cli_once(base, cfg, tmp)                              # warm numba's cache for this run
+                runs = [_cli_once(base, cfg, tmp) for _ in range(3)]
+            except RuntimeError as e:
+                say(f"  FAILED: {e}")
+                LOG["cli"] = {"error": str(e)}
+                return None
+            wall, summary = min(runs, key=lambda r: r[0])
+            integ = float(summary["wall_seconds"])
+            tm = summary.get("timings", {})
+            info = {"config": cfg, "end_to_end": wall, "integration": integ, "other": wall - integ,
+                    "timings": tm, "rk4_steps": summary.get("rk4_steps"), "threads": summary.get("threads"),
+                    "counts": summary.get("counts")}
+            out[key] = info
+            parts = ", ".join(f"{k} {v:.2f} s" for k, v in tm.items() if k != "integration")
+            say(f"  end to end {wall:.2f} s = integration {integ:.2f} s ({100 * integ / wall:.0f}%) + the rest "
+                f"{wall - integ:.2f} s" + (f" ({parts}; the remainder is interpreter start and imports)" if parts else ""))
+            say(f"  {summary.get('rk4_steps')} RK4 steps on {summary.get('threads')} threads "
+                f"({integ / summary['rk4_steps'] * 1e9:.0f} ns wall per step), counts {summary.get('counts')}")
+    say(f"  for scale: `python -c pass` {pass_wall:.2f} s, `hybridstab --help` {help_wall:.2f} s")
+    out["help"], out["python"] = help_wall, pass_wall
+    LOG["cli"] = out
+    return out
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 COUNT_SCRIPT = textwrap.dedent("""
@@ -607,13 +627,14 @@ def main(argv=None) -> int:
     full = {("hybridstab kernel", T): best[("hybridstab kernel", T)],
             ("C -O3 -march=native", 1): best[("C -O3 -march=native", 1)],
             ("C -O3 -march=native OpenMP", T): best[("C -O3 -march=native OpenMP", T)]}
-    full[("C -O3 -march=native -ffp-contract=off", 1)] = W.run_c(exe["c_nofma"], pb, x0)
-    import dataclasses
-
-    pb_lanes = dataclasses.replace(pb, kernel="lanes")       # integrator.kernel: lanes
+    wait_quiet(args.wait_quiet)
+    full[("C, kernel's sincos", 1)] = W.run_c(exe["c_ksc"], pb, x0)
+    wait_quiet(args.wait_quiet)
+    full[("C, kernel's sincos, -ffp-contract=off", 1)] = W.run_c(exe["c_nofma"], pb, x0)
+    pb_ref = dataclasses.replace(pb, kernel="reference")     # integrator.kernel: reference
     for thr in (1, T):
         wait_quiet(args.wait_quiet)
-        full[("hybridstab kernel, lanes", thr)] = W.run_kernel(pb_lanes, x0, thr)
+        full[("hybridstab reference kernel", thr)] = W.run_kernel(pb_ref, x0, thr)
     if "numpy" not in skip:
         import impl_numpy
 
@@ -705,11 +726,6 @@ def main(argv=None) -> int:
         line = f"{'PASS' if ok else 'FAIL'}: {text}"
         LOG["targets"].append(line)
         say(line)
-    lanes1 = full[("hybridstab kernel, lanes", 1)].seconds
-    target(lanes1 <= 1.2 * best[("C -O3 -march=native", 1)].seconds,
-           f"lanes kernel (integrator.kernel: lanes) within 1.2x of the scalar C reference on one thread: "
-           f"{lanes1 / best[('C -O3 -march=native', 1)].seconds:.2f}x")
-
     rk1, rc1 = ref, best[("C -O3 -march=native", 1)]
     rkT, rcT = best[("hybridstab kernel", T)], best[("C -O3 -march=native OpenMP", T)]
 
@@ -725,15 +741,22 @@ def main(argv=None) -> int:
                                f"(C with OpenMP: {c1 / comp:.2f}x)" + busy((rk1, 1), (rkT, T), (rc1, 1), (rcT, T)))
     else:
         say(f"SKIP: speed-up on 2 threads (only {T} thread available)")
+    r1 = full[("hybridstab reference kernel", 1)]
+    say(f"info: the reference kernel (integrator.kernel: reference, one trajectory at a time, same results) "
+        f"on one thread: {r1.seconds / c1:.2f}x the scalar C reference, {r1.seconds / k1:.2f}x the default kernel")
     if ivp_ns is not None:
         target(ivp_ns / (k1 / steps_total * 1e9) >= 100,
                f">= 100x faster than solve_ivp (kernel on 1 thread vs solve_ivp on 1 core, per trajectory-step): "
                f"{ivp_ns / (k1 / steps_total * 1e9):.0f}x")
     if cli is not None:
-        target(cli["integration"] > 0.5 * cli["end_to_end"],
-               f"warm `hybridstab run` of the 41 x 41 square dominated by integration: {cli['integration']:.2f} s "
-               f"integration of {cli['end_to_end']:.2f} s end to end ({100 * cli['integration'] / cli['end_to_end']:.0f}%),"
-               f" start-up/IO/plot {cli['other']:.2f} s")
+        h, lit = cli["hybrid"], cli["literal"]
+        target(h["integration"] > 0.5 * h["end_to_end"],
+               f"warm `hybridstab run` of the 41 x 41 square (README's paper experiment, "
+               f"double_pendulum_hybrid) dominated by integration: {h['integration']:.2f} s integration of "
+               f"{h['end_to_end']:.2f} s end to end ({100 * h['integration'] / h['end_to_end']:.0f}%), the rest "
+               f"{h['other']:.2f} s")
+        say(f"info: the literal config (1679 of 1681 points escape within seconds): {lit['integration']:.2f} s "
+            f"integration of {lit['end_to_end']:.2f} s ({100 * lit['integration'] / lit['end_to_end']:.0f}%)")
     LOG["total_seconds"] = time.perf_counter() - t_start
     LOG["waited_for_quiet"] = WAIT_BUDGET["waited"]
     LOG["workload"]["load_end"] = os.getloadavg()

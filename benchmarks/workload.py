@@ -90,8 +90,9 @@ C_BUILDS = {
     # name: (source, flags)
     "c": ("ref.c", ["-O3", "-march=native"]),
     "c_omp": ("ref.c", ["-O3", "-march=native", "-fopenmp"]),
-    "c_nofma": ("ref.c", ["-O3", "-march=native", "-ffp-contract=off"]),
-    "c_nofma_omp": ("ref.c", ["-O3", "-march=native", "-ffp-contract=off", "-fopenmp"]),
+    "c_ksc": ("ref.c", ["-O3", "-march=native", "-DKERNEL_SINCOS"]),
+    "c_nofma": ("ref.c", ["-O3", "-march=native", "-ffp-contract=off", "-DKERNEL_SINCOS"]),
+    "c_nofma_omp": ("ref.c", ["-O3", "-march=native", "-ffp-contract=off", "-DKERNEL_SINCOS", "-fopenmp"]),
     "c_lanes4": ("lanes.c", ["-O3", "-march=native", "-DLANES=4"]),
     "c_lanes8": ("lanes.c", ["-O3", "-march=native", "-DLANES=8"]),
     "c_lanes8_omp": ("lanes.c", ["-O3", "-march=native", "-DLANES=8", "-fopenmp"]),

@@ -161,15 +161,15 @@ class ControllerConfig(_Model):
 class IntegratorConfig(_Model):
     """``integrator``: fixed-step classical RK4 with step ``dt`` up to the horizon ``t_max``.
 
-    ``kernel``: ``reference`` integrates one trajectory at a time with the plant's libm-based
-    right-hand side (bitwise equal to the C reference in benchmarks/); ``lanes`` integrates blocks
-    of 64 trajectories in lockstep through the plant's vectorizable ``rhs_lanes`` (several times
-    faster; for the double pendulum its sin/cos differs from libm's by up to 2 ulp, which changes
-    the outcome of chaos-sensitive points: see README).
+    ``kernel`` says how the same arithmetic is scheduled, not what is computed: ``lanes`` (the
+    default) integrates blocks of 64 trajectories in lockstep through the plant's vectorizable
+    ``rhs_lanes``; ``reference`` integrates one trajectory at a time through ``rhs``. Every plant's
+    ``rhs_lanes`` computes exactly what its ``rhs`` computes, so both give bitwise the same
+    results (tests/test_lanes.py); ``lanes`` is several times faster.
     """
 
     method: Literal["rk4"] = "rk4"
-    kernel: Literal["reference", "lanes"] = "reference"
+    kernel: Literal["lanes", "reference"] = "lanes"
     dt: float = Field(gt=0, allow_inf_nan=False)
     t_max: float = Field(gt=0, allow_inf_nan=False)
 

@@ -26,11 +26,11 @@ def test_benchmark_runs_on_a_tiny_workload(tmp_path):
     assert "ns per RK4 step per trajectory" in proc.stdout
     log = json.loads(out.read_text())
     names = {r["name"] for r in log["rows"]}
-    assert {"hybridstab kernel", "C -O3 -march=native", "C -O3 -march=native OpenMP",
-            "numpy, vectorized over trajectories"} <= names
+    assert {"hybridstab kernel", "hybridstab reference kernel", "C -O3 -march=native", "C -O3 -march=native OpenMP",
+            "C, kernel's sincos", "numpy, vectorized over trajectories"} <= names
     assert any(r["name"].startswith("solve_ivp") for r in log["rows"])
     short = {a["name"]: a for a in log["agreement_short"]}
-    for name in ("kernel, all threads", "c_nofma", "numpy", "proto direct", "proto libm"):
+    for name in ("kernel, all threads", "reference kernel", "c_nofma", "numpy", "proto direct", "proto poly"):
         assert short[name]["bitwise"] == short[name]["n"], name          # same operations, same bits
     for name in ("c_nofma", "numpy"):
         assert short[name]["mode_seq_eq"] == short[name]["n"], name      # same mode every step

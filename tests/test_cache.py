@@ -37,7 +37,7 @@ SCRIPT = textwrap.dedent("""
     lanes = run_batch(dataclasses.replace(pb, kernel="lanes"), np.zeros((4, 2)))
     run_trajectory(pb, np.zeros(2), n_steps=3)
     stats = {name: (sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()))
-             for name, k in (("sweep", engine.sweep), ("sweep_lanes", engine.sweep_lanes.get()),
+             for name, k in (("sweep", engine.sweep.get()), ("sweep_lanes", engine.sweep_lanes.get()),
                              ("trajectory", engine.trajectory.get()), ("rhs_lanes", pb.plant.rhs_lanes.get()))}
     print(json.dumps({"hits": stats["sweep"][0], "misses": stats["sweep"][1], "seconds": seconds,
                       "stats": stats, "outcomes": res.outcome.tolist(), "lanes": lanes.outcome.tolist()}))

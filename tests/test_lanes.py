@@ -1,4 +1,4 @@
-"""The lanes kernel (integrator.kernel: lanes) against the reference kernel."""
+"""The lanes kernel (integrator.kernel: lanes, the default) against the reference kernel."""
 
 import dataclasses
 
@@ -37,14 +37,15 @@ def test_branch_free_sincos_is_within_two_ulp_of_numpy():
 
 
 def _both(pb, x0):
-    return run_batch(pb, x0), run_batch(dataclasses.replace(pb, kernel="lanes"), x0)
+    return (run_batch(dataclasses.replace(pb, kernel="reference"), x0),
+            run_batch(dataclasses.replace(pb, kernel="lanes"), x0))
 
 
 FIELDS = ("outcome", "t_capture", "final_state", "final_mode", "switches", "steps")
 
 
-def test_lanes_are_bitwise_the_reference_for_plants_with_the_same_arithmetic():
-    """linear_2d and normal_form compute exactly the same in rhs and rhs_lanes: every output equal,
+def test_lanes_are_bitwise_the_reference_for_every_plant():
+    """Every plant's rhs_lanes computes exactly what its rhs computes, so every output is equal,
     with barriers, hand-over, noise and the hold rule, on 150 points (not a multiple of 64)."""
     rng = np.random.default_rng(1)
     trees = [
@@ -67,14 +68,19 @@ def test_lanes_are_bitwise_the_reference_for_plants_with_the_same_arithmetic():
         assert len(set(ref.outcome.tolist())) > 1            # the test exercises several outcomes
 
 
-def test_lanes_on_the_pendulum_agree_with_the_reference():
-    """A few-ulp sin/cos: over a short horizon the states agree to 1e-9 and every outcome is equal."""
-    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_literal.yaml",
-                             ["grid.axes.q1.n=9", "grid.axes.q2.n=9", "integrator.t_max=2.0"])
-    pb = build_problem(loaded.experiment)
-    ref, lanes = _both(pb, make_grid(loaded.experiment).points())
-    np.testing.assert_array_equal(ref.outcome, lanes.outcome)
-    np.testing.assert_allclose(lanes.final_state, ref.final_state, rtol=0, atol=1e-9)
+def test_lanes_are_bitwise_the_reference_on_the_pendulum():
+    """The working hybrid design over a horizon where points are captured after hundreds of
+    switches, and the literal design, where most escape: every output bitwise equal, although
+    the pendulum's hand-over time changes under a one-ulp nudge of the initial state."""
+    for name, t_max, expected in (("double_pendulum_hybrid.yaml", 60.0, {0, 1}),
+                                  ("double_pendulum_literal.yaml", 20.0, {2})):
+        loaded = load_experiment(PAPER_CONFIGS / name,
+                                 ["grid.axes.q1.n=9", "grid.axes.q2.n=9", f"integrator.t_max={t_max}"])
+        pb = build_problem(loaded.experiment)
+        ref, lanes = _both(pb, make_grid(loaded.experiment).points())
+        for field in FIELDS:
+            np.testing.assert_array_equal(getattr(ref, field), getattr(lanes, field), err_msg=f"{name} {field}")
+        assert set(ref.outcome.tolist()) == expected and ref.switches.max() > 8, name
 
 
 def test_lanes_kernel_from_the_config_is_deterministic_across_threads():

@@ -1,9 +1,10 @@
 """The plant interface: one fixed numba signature for every right-hand side.
 
 A plant is the vector field ``dx/dt = F(t, x, u; params)`` of a controlled system. Its
-right-hand side is an ``@njit(RHS_SIGNATURE, cache=True, error_model="numpy")`` function (numpy's
-error model: a division by zero yields inf/NaN, which the kernel classifies as diverged, instead of
-an exception that could not cross the kernel's ``prange``)
+right-hand side is a ``@lazy_njit(RHS_SIGNATURE, error_model="numpy")`` function (compiled, or
+loaded from numba's cache, on first use; ``.get()`` gives the dispatcher). numpy's error model: a
+division by zero yields inf/NaN, which the kernel classifies as diverged, instead of an exception
+that could not cross the kernel's ``prange``.
 
     rhs(t, x, u, params, dxdt) -> None      (writes F into ``dxdt``)
 
@@ -66,12 +67,14 @@ class Plant:
         ``wrap`` options and mapped through ``sin`` by the linear controller's sine features).
     control_names : one entry per control input, in the order of ``u``.
     param_names : order of the parameter array; ``default_params`` gives every value.
-    rhs : jitted right-hand side of signature ``RHS_SIGNATURE``.
+    rhs : ``lazy_njit`` right-hand side of signature ``RHS_SIGNATURE`` (``.get()`` is the dispatcher).
     upright : function ``params -> target state`` (the equilibrium the paper stabilizes).
     check_params : function ``params -> list of messages`` (empty when valid).
     jacobian : optional analytic ``(x, u, params) -> (A, B)`` with ``A = dF/dx``, ``B = dF/du``.
     rhs_lanes : optional ``lazy_njit`` right-hand side of L trajectories at once
-        (RHS_LANES_SIGNATURE), used by the lanes kernel (``integrator.kernel: lanes``).
+        (RHS_LANES_SIGNATURE), used by the lanes kernel (``integrator.kernel: lanes``, the
+        default); it must compute exactly what ``rhs`` computes, lane by lane, so both kernels
+        give bitwise the same results.
     """
 
     name: str

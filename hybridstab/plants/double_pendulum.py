@@ -13,7 +13,9 @@ fulcrum's horizontal acceleration):
             + alpha (-mu cos q2 + mu cos q1 cos(q1-q2)) ] / (l2 D)
 
 The right-hand side evaluates four transcendental functions, not six: sin and cos of q1 - q2
-follow from those of q1 and q2 by the angle-difference identities.
+follow from those of q1 and q2 by the angle-difference identities. They come from a branch-free
+sin/cos of our own (fdlibm's kernel polynomials, within 2 ulp of libm), not from libm: the same
+code then serves one trajectory at a time and lanes of trajectories, and vectorizes in the latter.
 """
 
 from __future__ import annotations
@@ -40,23 +42,6 @@ def accelerations(s1, c1, s2, c2, p1, p2, alpha, l1, l2, mu):
     num1 = s2 * cd - mu * s1 - (l2 * pp2 + l1 * pp1 * cd) * sd + alpha * (c2 * cd - mu * c1)
     num2 = mu * (s1 * cd - s2) + (mu * l1 * pp1 + l2 * pp2 * cd) * sd + alpha * mu * (c1 * cd - c2)
     return num1 / (l1 * den), num2 / (l2 * den)
-
-
-@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
-def double_pendulum_rhs(t, x, u, params, dxdt):
-    """Write the §IV vector field at state ``x = (q1, q2, p1, p2)`` and control ``u = (alpha,)``."""
-    l1 = params[0]
-    l2 = params[1]
-    mu = 1.0 + params[2] / params[3]
-    q1 = x[0]
-    q2 = x[1]
-    p1 = x[2]
-    p2 = x[3]
-    alpha = u[0]
-    dxdt[0] = p1
-    dxdt[1] = p2
-    dxdt[2], dxdt[3] = accelerations(math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2), p1, p2, alpha,
-                                     l1, l2, mu)
 
 
 # fdlibm's __kernel_sin / __kernel_cos coefficients (|x| <= pi/4, polynomial error <= 2^-58) and
@@ -93,10 +78,28 @@ def sincos(x):
     return ss, cc
 
 
+@lazy_njit(RHS_SIGNATURE, error_model="numpy")
+def double_pendulum_rhs(t, x, u, params, dxdt):
+    """Write the §IV vector field at state ``x = (q1, q2, p1, p2)`` and control ``u = (alpha,)``.
+
+    sin / cos come from the branch-free ``sincos`` below, the same as in ``rhs_lanes``, so the
+    reference and lanes kernels compute bitwise the same trajectories."""
+    l1 = params[0]
+    l2 = params[1]
+    mu = 1.0 + params[2] / params[3]
+    s1, c1 = sincos(x[0])
+    s2, c2 = sincos(x[1])
+    p1 = x[2]
+    p2 = x[3]
+    dxdt[0] = p1
+    dxdt[1] = p2
+    dxdt[2], dxdt[3] = accelerations(s1, c1, s2, c2, p1, p2, u[0], l1, l2, mu)
+
+
 @lazy_njit(RHS_LANES_SIGNATURE, error_model="numpy")
 def double_pendulum_rhs_lanes(t, X, U, params, DX):
-    """``double_pendulum_rhs`` for every lane (column) of X, with the branch-free ``sincos``
-    instead of libm's (so the loop vectorizes; results differ from ``rhs`` by a few ulp)."""
+    """``double_pendulum_rhs`` for every lane (column) of X (the same arithmetic; the branch-free
+    ``sincos`` lets the loop over lanes vectorize)."""
     l1 = params[0]
     l2 = params[1]
     mu = 1.0 + params[2] / params[3]
@@ -124,6 +127,48 @@ def _check(params) -> list[str]:
     return errors
 
 
+def _jacobian(x, u, params):
+    """(A, B) = (dF/dx, dF/dalpha) of the module docstring's field, analytically (plain numpy).
+
+    With a_i = num_i / (l_i D) the accelerations of ``accelerations``: d a_i = (d num_i - a_i l_i dD) / (l_i D),
+    where d sin(q1-q2) = cos(q1-q2) (dq1 - dq2), d cos(q1-q2) = -sin(q1-q2) (dq1 - dq2) and
+    dD = -2 cos(q1-q2) d cos(q1-q2). tests/test_design_linearize.py checks it against finite
+    differences and sympy.
+    """
+    l1, l2, m1, m2 = (float(v) for v in params[:4])
+    mu = 1.0 + m1 / m2
+    q1, q2, p1, p2 = (float(v) for v in x[:4])
+    alpha = float(u[0])
+    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+    sd = s1 * c2 - c1 * s2                     # sin(q1 - q2)
+    cd = c1 * c2 + s1 * s2                     # cos(q1 - q2)
+    den = mu - cd * cd
+    pp1, pp2 = p1 * p1, p2 * p2
+    k1 = l2 * pp2 + l1 * pp1 * cd              # p1' numerator: ... - k1 sd ...
+    k2 = mu * l1 * pp1 + l2 * pp2 * cd         # p2' numerator: ... + k2 sd ...
+    num1 = s2 * cd - mu * s1 - k1 * sd + alpha * (c2 * cd - mu * c1)
+    num2 = mu * (s1 * cd - s2) + k2 * sd + alpha * mu * (c1 * cd - c2)
+    a1, a2 = num1 / (l1 * den), num2 / (l2 * den)
+    # derivatives with respect to q1 (d/dq2 of sd, cd, D is minus these)
+    dsd, dcd = cd, -sd
+    dden = -2.0 * cd * dcd
+    n1_q1 = s2 * dcd - mu * c1 - (l1 * pp1 * dcd) * sd - k1 * dsd + alpha * (c2 * dcd + mu * s1)
+    n1_q2 = c2 * cd - s2 * dcd + (l1 * pp1 * dcd) * sd + k1 * dsd + alpha * (-s2 * cd - c2 * dcd)
+    n2_q1 = mu * (c1 * cd + s1 * dcd) + (l2 * pp2 * dcd) * sd + k2 * dsd + alpha * mu * (-s1 * cd + c1 * dcd)
+    n2_q2 = mu * (-s1 * dcd - c2) - (l2 * pp2 * dcd) * sd - k2 * dsd + alpha * mu * (-c1 * dcd + s2)
+    n1_p1, n1_p2 = -2.0 * l1 * p1 * cd * sd, -2.0 * l2 * p2 * sd
+    n2_p1, n2_p2 = 2.0 * mu * l1 * p1 * sd, 2.0 * l2 * p2 * cd * sd
+    n1_al, n2_al = c2 * cd - mu * c1, mu * (c1 * cd - c2)
+    A = np.zeros((4, 4))
+    A[0, 2] = A[1, 3] = 1.0
+    A[2] = [(n1_q1 - a1 * l1 * dden) / (l1 * den), (n1_q2 + a1 * l1 * dden) / (l1 * den),
+            n1_p1 / (l1 * den), n1_p2 / (l1 * den)]
+    A[3] = [(n2_q1 - a2 * l2 * dden) / (l2 * den), (n2_q2 + a2 * l2 * dden) / (l2 * den),
+            n2_p1 / (l2 * den), n2_p2 / (l2 * den)]
+    B = np.array([[0.0], [0.0], [n1_al / (l1 * den)], [n2_al / (l2 * den)]])
+    return A, B
+
+
 DOUBLE_PENDULUM = Plant(
     name="double_pendulum_cart",
     description="inverted double pendulum on a zero-mass cart, control = fulcrum acceleration (paper §IV)",
@@ -136,5 +181,6 @@ DOUBLE_PENDULUM = Plant(
     rhs=double_pendulum_rhs,
     upright=_upright,
     check_params=_check,
+    jacobian=_jacobian,
     rhs_lanes=double_pendulum_rhs_lanes,
 )

@@ -7,12 +7,11 @@ integrator's order and the switching logic against exact solutions.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant, lazy_njit
 
 
-@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+@lazy_njit(RHS_SIGNATURE, error_model="numpy")
 def linear_rhs(t, x, u, params, dxdt):
     """Write A x + b u with A = [[a11, a12], [a21, a22]], b = (b1, b2) read from ``params``."""
     dxdt[0] = params[0] * x[0] + params[1] * x[1] + params[4] * u[0]

@@ -8,12 +8,11 @@ The origin, the equilibrium for c = 0, is the target.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant, lazy_njit
 
 
-@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+@lazy_njit(RHS_SIGNATURE, error_model="numpy")
 def normal_form_rhs(t, x, u, params, dxdt):
     """Write (lambda1 (x1 - c), lambda2 (x2 - c)) for ``u = (c,)``, ``params = (lambda1, lambda2)``."""
     c = u[0]
