@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from hybridstab.config import load_experiment
-from hybridstab.kernel import run_batch
+from hybridstab.kernel import run_batch, run_trajectory
 from hybridstab.plants.double_pendulum import sincos
 from hybridstab.problem import build_problem
 from hybridstab.survey import make_grid, run_survey, set_threads
@@ -92,3 +92,21 @@ def test_lanes_kernel_from_the_config_is_deterministic_across_threads():
     for name in ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     set_threads(None)
+
+
+def test_a_recorded_trajectory_reproduces_the_survey_at_its_grid_point():
+    """`hybridstab trajectory` (one trajectory through rhs) and the default lanes survey agree
+    exactly: outcome, time to capture, switches, steps and final state at every point."""
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml",
+                             ["grid.axes.q1.n=4", "grid.axes.q2.n=3", "integrator.t_max=80.0"])
+    pb = build_problem(loaded.experiment)
+    assert pb.kernel == "lanes"
+    x0 = make_grid(loaded.experiment).points()
+    survey = run_batch(pb, x0)
+    assert (survey.outcome == 0).sum() >= 3
+    for i, x in enumerate(x0):
+        tr = run_trajectory(pb, x)
+        assert (tr.outcome, tr.switches, tr.steps, tr.final_mode) == (
+            survey.outcome[i], survey.switches[i], survey.steps[i], survey.final_mode[i]), i
+        np.testing.assert_array_equal(tr.x[-1], survey.final_state[i])
+        np.testing.assert_array_equal(tr.t_capture, survey.t_capture[i])

@@ -151,14 +151,17 @@ def next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule):
         return mode, 0
     if has_linear and r2 < enter_r2:
         return k, 1
-    n = 0
-    while mode < k - 1 and h > levels[mode + 1]:
-        mode += 1
-        n += 1
-    while mode > 0 and h < levels[mode - 1]:
-        mode -= 1
-        n += 1
-    return mode, n
+    # Patch i is left upward while h > l_{i+1}, downward while h < l_{i-1}. With the levels strictly
+    # increasing, l_m < h iff m < below and l_m <= h iff m < at_or_below, so the upward walk ends at
+    # max(mode, below - 1) and the downward walk at min(that, at_or_below): counted without branches.
+    below = 0
+    at_or_below = 0
+    for i in range(k):
+        below += levels[i] < h
+        at_or_below += levels[i] <= h
+    up = max(mode, below - 1)
+    new = min(up, at_or_below)
+    return new, (up - mode) + (up - new)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -189,7 +192,7 @@ def control_value(mode, x, d, target, angle_mask, gains, feature_kind, controls)
     return a
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rk4_step(rhs, t, x, u, params, dt, k1, k2, k3, k4, tmp):
     """One classical RK4 step of x' = F(t, x, u), u held constant; x is updated in place."""
     n = x.shape[0]
@@ -223,36 +226,48 @@ def classify_state(x, target, escape_r2, lower, upper):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def automaton_step(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels,
-                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
-                   capture_r2, escape_r2, lower, upper, hold_steps):
-    """The automaton at the start of step ``step``, state ``x`` (``d`` is scratch for x - target).
-
-    Classifies the state, updates the mode, applies the capture rule (``hold_steps < 0``: in the
+def automaton_decide(h, r2, step, mode, linear_since, levels, rule, has_linear, enter_r2, exit_r2, dt, n_steps,
+                     capture_r2, hold_steps):
+    """The automaton at the start of step ``step`` for a state inside the bounds with switching
+    coordinates (h, r2): updates the mode, applies the capture rule (``hold_steps < 0``: in the
     linear patch with r2 < capture_r2; else in it for hold_steps consecutive steps, the time to
     capture being the start of that stay) and the horizon. Returns
-    (verdict, mode, linear_since, switches added, time to capture, control): verdict -1 means
-    "take the step with this control"; otherwise it is the outcome code and the trajectory ends.
-    """
-    status = classify_state(x, target, escape_r2, lower, upper)
-    if status >= 0:
-        return status, mode, linear_since, 0, np.nan, 0.0
-    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
+    (verdict, mode, linear_since, switches added, time to capture); verdict -1 means "take the
+    step", otherwise it is the outcome code and the trajectory ends."""
     mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
     if mode == levels.shape[0]:
         if linear_since < 0:
             linear_since = step
         if hold_steps < 0:
             if r2 < capture_r2:
-                return CAPTURED, mode, linear_since, ns, step * dt, 0.0
+                return CAPTURED, mode, linear_since, ns, step * dt
         elif step - linear_since >= hold_steps:
-            return CAPTURED, mode, linear_since, ns, linear_since * dt, 0.0
+            return CAPTURED, mode, linear_since, ns, linear_since * dt
     else:
         linear_since = -1
     if step >= n_steps:
-        return BOUNDED, mode, linear_since, ns, np.nan, 0.0
-    return -1, mode, linear_since, ns, np.nan, control_value(mode, x, d, target, angle_mask, gains,
-                                                            feature_kind, controls)
+        return BOUNDED, mode, linear_since, ns, np.nan
+    return -1, mode, linear_since, ns, np.nan
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def automaton_step(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels,
+                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
+                   capture_r2, escape_r2, lower, upper, hold_steps):
+    """The automaton at the start of step ``step``, state ``x`` (``d`` is scratch for x - target):
+    classify the state, then ``automaton_decide``. Returns (verdict, mode, linear_since, switches
+    added, time to capture, control to hold over the step)."""
+    status = classify_state(x, target, escape_r2, lower, upper)
+    if status >= 0:
+        return status, mode, linear_since, 0, np.nan, 0.0
+    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
+    verdict, mode, linear_since, ns, tc = automaton_decide(h, r2, step, mode, linear_since, levels, rule,
+                                                           has_linear, enter_r2, exit_r2, dt, n_steps,
+                                                           capture_r2, hold_steps)
+    if verdict >= 0:
+        return verdict, mode, linear_since, ns, tc, 0.0
+    return -1, mode, linear_since, ns, tc, control_value(mode, x, d, target, angle_mask, gains, feature_kind,
+                                                         controls)
 
 
 @njit(cache=True, error_model="numpy")
@@ -420,6 +435,40 @@ def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, lev
 LANES = 64
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, raw, status):
+    """``classify_state`` and ``switching_coordinates`` of every lane (column) of X at once, in
+    the same arithmetic, written branch-free over lanes so the loops vectorize: status[i] is
+    DIVERGED / ESCAPED / -1 exactly as classify_state (the first offending coordinate decides),
+    (H[i], R2[i]) the switching coordinates (meaningful where status[i] == -1); ``raw`` is scratch
+    for classify_state's unwrapped |x - target|^2."""
+    n, L = X.shape
+    for i in range(L):
+        raw[i] = 0.0
+        H[i] = 0.0
+        R2[i] = 0.0
+        status[i] = -1
+    for j in range(n):
+        tj = target[j]
+        nj = normal[j]
+        wj = wrap and wrap_mask[j] != 0
+        lo = lower[j]
+        up = upper[j]
+        for i in range(L):
+            xv = X[j, i]
+            st = status[i]
+            st = DIVERGED if st < 0 and not math.isfinite(xv) else st
+            st = ESCAPED if st < 0 and (xv < lo or xv > up) else st
+            status[i] = st
+            raw[i] += (xv - tj) ** 2
+            dv = xv - tj
+            dv = wrap_angle(dv) if wj else dv
+            H[i] += nj * dv
+            R2[i] += dv * dv
+    for i in range(L):
+        status[i] = ESCAPED if status[i] < 0 and raw[i] > escape_r2 else status[i]
+
+
 @njit(cache=True, error_model="numpy")
 def rk4_lanes(rhs_lanes, t, X, U, params, dt, K1, K2, K3, K4, T, active):
     """One RK4 step of every lane of X (shape (n, L)) with the controls U held; lanes with
@@ -475,6 +524,10 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
         T = np.empty((n, lanes))
         U = np.zeros(lanes)
         active = np.zeros(lanes, dtype=np.uint8)
+        H = np.empty(lanes)
+        R2 = np.empty(lanes)
+        RAW = np.empty(lanes)
+        status = np.empty(lanes, dtype=np.int64)
         mode = np.zeros(lanes, dtype=np.int64)
         since = np.full(lanes, -1, dtype=np.int64)
         sw = np.zeros(lanes, dtype=np.int64)
@@ -495,16 +548,18 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
             active[i] = 1
         step = 0
         while True:
+            observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, RAW, status)
             live = 0
             for i in range(m):
                 if active[i] == 0:
                     continue
-                for j in range(n):
-                    x[j] = X[j, i]
-                verdict, md, sn, ns, tc, u0 = automaton_step(
-                    x, d, step, mode[i], since[i], target, wrap_mask, angle_mask, wrap, normal, levels,
-                    controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
-                    capture_r2, escape_r2, lower, upper, hold_steps)
+                md, sn = mode[i], since[i]
+                if status[i] >= 0:
+                    verdict, ns, tc = status[i], 0, np.nan
+                else:
+                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step, md, sn, levels, rule, has_linear,
+                                                               enter_r2, exit_r2, dt, n_steps, capture_r2,
+                                                               hold_steps)
                 mode[i] = md
                 since[i] = sn
                 sw[i] += ns
@@ -513,13 +568,17 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
                     outcome[p] = verdict
                     t_capture[p] = tc
                     for j in range(n):
-                        final_state[p, j] = x[j]
+                        final_state[p, j] = X[j, i]
                     final_mode[p] = md
                     switches[p] = sw[i]
                     steps[p] = step
                     active[i] = 0
                 else:
-                    U[i] = u0
+                    if md == k:                   # the linear law needs the state itself
+                        for j in range(n):
+                            x[j] = X[j, i]
+                        deviation(x, target, wrap_mask, wrap, d)
+                    U[i] = control_value(md, x, d, target, angle_mask, gains, feature_kind, controls)
                     live += 1
             if live == 0:
                 break
