@@ -68,7 +68,7 @@ def _f(values) -> np.ndarray:
 
 def linearization(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     """(A, v): Jacobians of the plant at the target with zero control."""
-    from .design import linearize
+    from .design.linearize import linearize
 
     plant = exp.plant_model
     target = np.array(list(state_defaults(exp).values()))
@@ -83,7 +83,7 @@ def resolve_gains(exp: Experiment) -> np.ndarray | None:
         return None
     if lin.gains is not None:
         return _f(lin.gains)
-    from .design import lqr_gains, place_poles_paper
+    from .design.gains import lqr_gains, place_poles_paper
 
     A, v = linearization(exp)
     try:
@@ -110,7 +110,7 @@ def resolve_normal(exp: Experiment) -> np.ndarray | None:
         return None
     if bar.normal != "auto":
         return _f(bar.normal)
-    from .design import normal_form
+    from .design.normal_form import normal_form
 
     A, v = linearization(exp)
     try:

@@ -50,10 +50,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from .table1 import table1_bound
 
+# scipy.optimize is imported inside the functions that use it: importing it takes ~0.3 s, which
+# importing hybridstab.design (as every survey run does, for its gains) should not pay.
 _XTOL = 1e-15
 _RTOL = 4 * np.finfo(float).eps
 
@@ -93,6 +94,8 @@ def flight_time(a: float, lam: float) -> float:
     Bracket: with ``x = (lam - 1) s``, ``a(s) > a`` at ``x = log1p(1/a)`` and ``a(s) < a`` at
     ``x = log1p(2/a)`` (because ``1 < 1 + e^-s < 2``).
     """
+    from scipy.optimize import brentq
+
     lo = math.log1p(1.0 / a) / (lam - 1.0)
     hi = math.log1p(2.0 / a) / (lam - 1.0)
     return brentq(lambda s: a_of_s(s, lam) - a, lo, hi, xtol=_XTOL * max(1.0, hi), rtol=_RTOL, maxiter=200)
@@ -118,6 +121,8 @@ def _half_map_slope(s: float, lam: float) -> float:
 
 def _phi_minimum(lam: float) -> tuple[float, float]:
     """``(s_min, Phi(s_min))``: grid in ``x = (lam - 1) s`` over [1e-4, 100], then bounded Brent refine."""
+    from scipy.optimize import minimize_scalar
+
     xs = np.logspace(-4.0, 2.0, 241)
     xs = xs[xs / (lam - 1.0) < 300.0]  # keep e^s finite
     vals = [phi_of_s(x / (lam - 1.0), lam) for x in xs]
@@ -168,6 +173,8 @@ def origin_first_switch(c_over_e: float, lam: float) -> float:
     ``x_i = b (1 - e^{lambda_i t})``, so ``h = b e^t (e^{(lam-1)t} - 1) = 1`` (increasing in t) and
     ``u0 = b - 1 - b e^t``. Bracket: ``h >= b expm1((lam-1) t)``.
     """
+    from scipy.optimize import brentq
+
     b = float(c_over_e)
     hi = math.log1p(1.0 / b) / (lam - 1.0)
     t = brentq(lambda t: b * math.exp(t) * math.expm1((lam - 1.0) * t) - 1.0, 0.0, hi, xtol=_XTOL, rtol=_RTOL)
@@ -205,6 +212,8 @@ def barrier_cycle(lam: float, c_over_e: float, *, attraction: bool = True, max_i
 
     With ``attraction=False`` the (slower) attraction tests of the origin and of (0, e) are skipped.
     """
+    from scipy.optimize import brentq
+
     lam = _check_lam(lam)
     b = float(c_over_e)
     if not (b > 0 and math.isfinite(b)):

@@ -14,11 +14,11 @@ so ``gamma`` is real. ``scipy.signal.place_poles`` returns ``K`` with ``A - B K`
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import linear_sum_assignment
 
 from ._arrays import control_vector, format_eigenvalues, frozen, square_matrix
 
@@ -63,10 +63,26 @@ def _conjugate_pairs(poles: np.ndarray, tol: float) -> list[complex]:
     return reps
 
 
+_BRUTE_FORCE_MATCHING = 7   # up to 7! = 5040 permutations
+
+
 def _pole_mismatch(achieved, wanted) -> float:
-    """Largest distance between two pole sets under the best one-to-one matching."""
+    """Largest distance between two pole sets under the best one-to-one matching (least total distance).
+
+    The matching is found by trying every permutation for up to ``_BRUTE_FORCE_MATCHING`` poles,
+    else by ``scipy.optimize.linear_sum_assignment`` (importing scipy.optimize takes ~0.3 s, which
+    a survey run, placing 2 or 4 poles, should not pay).
+    """
     cost = np.abs(np.asarray(achieved)[:, None] - np.asarray(wanted)[None, :])
-    rows, cols = linear_sum_assignment(cost)
+    n = cost.shape[0]
+    rows = np.arange(n)
+    if n <= _BRUTE_FORCE_MATCHING:
+        perms = np.array(list(itertools.permutations(range(n))), dtype=np.intp)
+        cols = perms[int(np.argmin(cost[rows, perms].sum(axis=1)))]
+    else:
+        from scipy.optimize import linear_sum_assignment
+
+        rows, cols = linear_sum_assignment(cost)
     return float(cost[rows, cols].max())
 
 

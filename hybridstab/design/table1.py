@@ -22,12 +22,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
-from scipy.special import xlogy
+
+# scipy.optimize and scipy.special are imported inside the functions that use them: importing them
+# takes ~0.3 s, which importing hybridstab.design (as every survey run does) should not pay.
 
 
 def table1_rhs_log(lam: float) -> float:
     """``C(lambda) = (lambda - 1) log(lambda - 1) - lambda log(lambda)`` (the log of the right side)."""
+    from scipy.special import xlogy
+
     lam = float(lam)
     return float(xlogy(lam - 1.0, lam - 1.0) - lam * math.log(lam))
 
@@ -39,6 +42,8 @@ def table1_residual(b: float, lam: float) -> float:
 
 def table1_bound(lam: float) -> float:
     """The least ``c/e > 1`` of Theorem 2.1 for eigenvalue ratio ``lam = lambda1/lambda2 > 1`` (module docstring)."""
+    from scipy.optimize import brentq
+
     lam = float(lam)
     if not (lam > 1.0 and math.isfinite(lam)):
         raise ValueError(f"Table I needs lambda = lambda1/lambda2 > 1 (finite), got {lam!r}")
