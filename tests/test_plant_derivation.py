@@ -202,7 +202,7 @@ def test_linearization_at_upright_matches_notes_fact_3():
 
 
 def test_linearization_at_upright_matches_sympy_for_random_params(lagrangian_rhs):
-    """Finite-difference Jacobian of the plant = symbolic Jacobian of the Lagrangian derivation."""
+    """Finite-difference and analytic Jacobians of the plant = symbolic Jacobian of the Lagrangian derivation."""
     _, jac = lagrangian_rhs
     plant = get_plant("double_pendulum_cart")
     rng = np.random.default_rng(11)
@@ -213,6 +213,10 @@ def test_linearization_at_upright_matches_sympy_for_random_params(lagrangian_rhs
         scale = max(1.0, np.abs(A_sym).max())
         np.testing.assert_allclose(A_fd, A_sym, rtol=1e-6, atol=1e-7 * scale)
         np.testing.assert_allclose(B_fd, B_sym.reshape(B_fd.shape), rtol=1e-6, atol=1e-7 * scale)
+        # and the plant's analytic jacobian (what linearize uses) to rounding error
+        A_an, B_an = plant.jacobian(np.array([np.pi, np.pi, 0.0, 0.0]), np.zeros(1), plant.param_array(params))
+        np.testing.assert_allclose(A_an, A_sym, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(B_an, B_sym.reshape(B_an.shape), rtol=0, atol=1e-12 * scale)
 
 
 # --------------------------------------------------------------------------------------------
