@@ -8,10 +8,18 @@ import sys
 
 import click
 
-from hybridstab.config import ConfigError
-from hybridstab.results import ResultExistsError
-
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+#: the library's errors about user input (and their subclasses), as (module, class name). Not
+#: imported here: hybridstab.config and hybridstab.results import numba, h5py and the plants,
+#: which ``hybridstab --help`` does not need. An exception of one of these classes can only have
+#: been raised once its module was imported, so it is looked up in sys.modules when needed.
+_USER_ERRORS = (("hybridstab.config", "ConfigError"), ("hybridstab.results", "ResultExistsError"))
+
+
+def _user_error_types() -> tuple[type, ...]:
+    return tuple(getattr(sys.modules[mod], name) for mod, name in _USER_ERRORS
+                 if hasattr(sys.modules.get(mod), name))
 
 
 def user_errors(fn):
@@ -21,7 +29,9 @@ def user_errors(fn):
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except (ConfigError, ResultExistsError) as exc:
+        except Exception as exc:
+            if not isinstance(exc, _user_error_types()):
+                raise
             click.echo(f"error: {exc}", err=True)
             sys.exit(EXIT_BAD_INPUT)
 
