@@ -391,9 +391,9 @@ CLI_CONFIGS = (("hybrid", "configs/paper/double_pendulum_hybrid.yaml"),
                ("literal", "configs/paper/double_pendulum_literal.yaml"))
 
 
-def _cli_once(base, cfg, tmp):
+def _cli_once(base, cfg, tmp, extra=()):
     t0 = time.perf_counter()
-    p = subprocess.run(base + ["run", cfg, "--out", tmp, "--force", "--quiet", "--json"], cwd=W.REPO,
+    p = subprocess.run(base + ["run", cfg, "--out", tmp, "--force", "--quiet", "--json", *extra], cwd=W.REPO,
                        capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
@@ -429,11 +429,19 @@ def cli_section(args):
                     "timings": tm, "rk4_steps": summary.get("rk4_steps"), "threads": summary.get("threads"),
                     "counts": summary.get("counts")}
             out[key] = info
-            parts = ", ".join(f"{k} {v:.2f} s" for k, v in tm.items() if k != "integration")
+            parts = ", ".join(f"{k} {v:.2f} s" for k, v in tm.items() if k not in ("integration", "total"))
             say(f"  end to end {wall:.2f} s = integration {integ:.2f} s ({100 * integ / wall:.0f}%) + the rest "
-                f"{wall - integ:.2f} s" + (f" ({parts}; the remainder is interpreter start and imports)" if parts else ""))
+                f"{wall - integ:.2f} s" + (f"\n    ({parts}; the remainder, {wall - tm.get('total', wall):.2f} s, is the interpreter's start and exit)"
+                    if parts else ""))
             say(f"  {summary.get('rk4_steps')} RK4 steps on {summary.get('threads')} threads "
                 f"({integ / summary['rk4_steps'] * 1e9:.0f} ns wall per step), counts {summary.get('counts')}")
+        n = 81
+        wall, summary = _cli_once(base, CLI_CONFIGS[0][1], tmp,
+                                  ("--set", f"grid.axes.q1.n={n}", "--set", f"grid.axes.q2.n={n}"))
+        integ = float(summary["wall_seconds"])
+        out["hybrid_81"] = {"end_to_end": wall, "integration": integ, "timings": summary.get("timings", {})}
+        say(f"\n  the same hybrid run on {n} x {n} points: end to end {wall:.2f} s, integration {integ:.2f} s "
+            f"({100 * integ / wall:.0f}%)")
     say(f"  for scale: `python -c pass` {pass_wall:.2f} s, `hybridstab --help` {help_wall:.2f} s")
     out["help"], out["python"] = help_wall, pass_wall
     LOG["cli"] = out

@@ -2,17 +2,23 @@
 
 from __future__ import annotations
 
-import click
+import os
+import sys
+import time
 
-from hybridstab import __version__
+STARTED = time.perf_counter()      # the earliest moment the CLI sees (phase timings of `run --json`)
 
-from .batch import batch_command
-from .check import check_command
-from .design import bound_command, design_command
-from .reproduce import reproduce_command
-from .run import run_command, show_command
-from .sweep import sweep_command
-from .trajectory import phase_command, trajectory_command
+import click  # noqa: E402
+
+from hybridstab import __version__  # noqa: E402
+
+from .batch import batch_command  # noqa: E402
+from .check import check_command  # noqa: E402
+from .design import bound_command, design_command  # noqa: E402
+from .reproduce import reproduce_command  # noqa: E402
+from .run import run_command, show_command  # noqa: E402
+from .sweep import sweep_command  # noqa: E402
+from .trajectory import phase_command, trajectory_command  # noqa: E402
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -34,7 +40,32 @@ cli.add_command(reproduce_command)
 
 
 def main() -> None:
-    cli(prog_name="hybridstab")
+    """Run the CLI, then leave without the interpreter's teardown.
+
+    Tearing down numba, scipy, h5py and matplotlib (module finalization and garbage collection)
+    takes 0.3-0.4 s after every command, longer than the whole integration of a small survey.
+    Every command has closed its files by the time it returns (results are written to a
+    temporary file and renamed), so once stdout and stderr are flushed nothing is left to do and
+    the process ends with ``os._exit``. An exception other than SystemExit propagates as usual.
+    HYBRIDSTAB_FULL_EXIT=1 keeps the normal teardown (for coverage tools, profilers, debuggers).
+    """
+    try:
+        cli(prog_name="hybridstab")
+        code = 0
+    except SystemExit as exc:
+        if exc.code is None or isinstance(exc.code, int):
+            code = exc.code or 0
+        else:
+            print(exc.code, file=sys.stderr)
+            code = 1
+    if os.environ.get("HYBRIDSTAB_FULL_EXIT"):
+        sys.exit(code)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, ValueError, OSError):
+            pass
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -38,13 +39,18 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     The result is written tile by tile to DIR/<name>.h5.partial and renamed when complete. Ctrl-C
     or SIGTERM stops after the current tile (exit 130 / 143); --resume continues from there.
     """
+    clock = time.perf_counter()
+    timings = {"cli_start": clock - _started()}
     from hybridstab.config import load_experiment
     from hybridstab.resume import run_to_file
     from hybridstab.survey import make_grid
 
     from .signals import EXIT_SIGINT, graceful_stop, resume_command
 
+    timings["imports"] = time.perf_counter() - clock
+    clock = time.perf_counter()
     loaded = load_experiment(config, overrides)
+    timings["load_config"] = time.perf_counter() - clock
     name = loaded.experiment.name
     h5 = out_dir / f"{name}.h5"
     png = h5.with_suffix(".png")
@@ -78,12 +84,17 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
                        "partial": str(partial), "output": str(h5), "resume_command": cmd})
         sys.exit(code)
     result = fr.result
+    timings.update(fr.timings)
     if not no_plot:
+        clock = time.perf_counter()
         from hybridstab.plots import plot_result
 
         plot_result(png, result)
+        timings["plot"] = time.perf_counter() - clock
+    timings["total"] = time.perf_counter() - _started()
     summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png),
-                                  "resumed": fr.resumed, "computed_points": fr.computed_points}
+                                  "resumed": fr.resumed, "computed_points": fr.computed_points,
+                                  "timings": timings}
     if as_json:
         echo_json(summary)
         return
@@ -93,6 +104,15 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     click.echo(format_counts(summary))
     click.echo(f"captured fraction {summary['captured_fraction']:.4f}")
     click.echo(f"wrote {h5}" + ("" if no_plot else f" and {png}"))
+
+
+def _started() -> float:
+    """perf_counter() when the CLI module was first imported (this module's when run without it)."""
+    main = sys.modules.get("cli.main")
+    return getattr(main, "STARTED", _IMPORTED)
+
+
+_IMPORTED = time.perf_counter()
 
 
 def start_bar(bar: Progress, done: int) -> None:

@@ -16,12 +16,13 @@ SIGTERM handlers); when it says so the partial file is closed consistent and the
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 from . import __version__
 from .config import ConfigError, LoadedConfig
+from .kernel import load_kernel
 from .problem import Problem, build_problem
 from .results import (PartialFile, PartialResultError, ResultExistsError, partial_path,
                       write_result)
@@ -46,6 +47,10 @@ class FileRun:
     interrupted: bool              # stopped early by should_stop(); the partial file remains
     result: SurveyResult | None    # the finished survey (None when interrupted)
     notes: tuple[str, ...] = ()
+    #: wall seconds of this call's phases: build_problem, load_kernel (numba cache load or
+    #: compile), integration (the tiles, their writes to the partial file included), write (the
+    #: partial file's set-up and the finished file)
+    timings: dict[str, float] = field(default_factory=dict)
 
 
 def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = False, force: bool = False,
@@ -70,7 +75,14 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
     if output.exists() and not force:
         raise ResultExistsError(f"{output} already exists; pass --force to overwrite it.")
     exp = loaded.experiment
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
     problem = problem or build_problem(exp)
+    timings["build_problem"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    load_kernel(problem)
+    timings["load_kernel"] = time.perf_counter() - clock
+    clock = time.perf_counter()
     grid = make_grid(exp)
     threads = set_threads(threads)
     notes: list[str] = []
@@ -113,15 +125,17 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
         on_start(done_before)
     seconds_before = pf.compute_seconds
     t0 = time.perf_counter()
+    timings["write"] = t0 - clock
     try:
         completed = compute_tiles(
             problem, grid, spans,
             lambda start, stop, r: pf.write_tile(start, stop, r, seconds_before + time.perf_counter() - t0),
             progress=progress, should_stop=should_stop)
+        timings["integration"] = time.perf_counter() - t0
         done = pf.done_points
         if not completed or done < grid.n_points:
             return FileRun(output, partial, grid.n_points, done, done - done_before, resumed, True, None,
-                           tuple(notes))
+                           tuple(notes), timings)
         points = pf.read_points()
         wall = pf.compute_seconds
     finally:
@@ -131,10 +145,12 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
         raise PartialResultError(f"{partial}: points flagged done without an outcome; pass --force "
                                  "to start over.")
     result = assemble(loaded, problem, grid, arrays, wall_seconds=wall, threads=threads)
+    clock = time.perf_counter()
     write_result(output, result, force=force)
     partial.unlink(missing_ok=True)
+    timings["write"] += time.perf_counter() - clock
     return FileRun(output, partial, grid.n_points, grid.n_points, grid.n_points - done_before, resumed,
-                   False, result, tuple(notes))
+                   False, result, tuple(notes), timings)
 
 
 def _check_resumable(pf: PartialFile, loaded: LoadedConfig) -> None:

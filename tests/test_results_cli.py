@@ -108,6 +108,10 @@ def test_run_and_show_cli(tmp_path, tiny_pendulum_config):
     for key in ("name", "n_points", "counts", "captured_fraction", "output", "wall_seconds"):
         assert key in summary
     assert summary["n_points"] == 20 and sum(summary["counts"].values()) == 20
+    tm = summary["timings"]                   # the phases of this run, in wall seconds
+    phases = ("imports", "load_config", "build_problem", "load_kernel", "write", "integration", "plot")
+    assert all(tm[k] >= 0 for k in phases) and sum(tm[k] for k in phases) <= tm["total"]
+    assert tm["integration"] >= summary["wall_seconds"]          # integration includes the tile writes
     assert (out / "tiny.h5").exists() and (out / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # never overwrite without --force
     again = runner.invoke(cli, args)

@@ -23,6 +23,17 @@ class BatchResult:
     steps: np.ndarray
 
 
+def load_kernel(problem) -> None:
+    """Compile, or load from numba's cache, the kernel and right-hand side ``problem`` runs with
+    (otherwise the first ``run_batch`` does it), so that timing a survey can leave it out."""
+    if problem.kernel == "lanes":
+        problem.plant.rhs_lanes.get()
+        engine.sweep_lanes.get()
+    else:
+        problem.plant.rhs.get()
+        engine.sweep.get()
+
+
 def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> BatchResult:
     """Integrate each row of ``x0`` with the compiled parallel kernel (threads as set in numba).
 
@@ -86,5 +97,5 @@ def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> T
                       switches=int(info_i[2]), steps=k, t_capture=float(info_f[0]))
 
 
-__all__ = ["BatchResult", "Trajectory", "run_batch", "run_trajectory", "OUTCOME_NAMES",
+__all__ = ["BatchResult", "Trajectory", "load_kernel", "run_batch", "run_trajectory", "OUTCOME_NAMES",
            "CAPTURED", "BOUNDED", "ESCAPED", "DIVERGED", "engine"]

@@ -1,0 +1,28 @@
+"""The console script leaves through os._exit after flushing (no interpreter teardown): exit codes,
+stdout and stderr must come through exactly as with a normal exit."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import REPO
+
+SCRIPT = "import sys; sys.argv[0] = 'hybridstab'; from cli.main import main; main()"
+
+
+def _run(args, **env):
+    return subprocess.run([sys.executable, "-c", SCRIPT, *args], cwd=REPO, capture_output=True, text=True,
+                          env=dict(os.environ, **env), timeout=300)
+
+
+@pytest.mark.parametrize("full_exit", ["", "1"])
+def test_exit_codes_and_output_survive_the_fast_exit(tmp_path, full_exit):
+    ok = _run(["bound", "3", "--json"], HYBRIDSTAB_FULL_EXIT=full_exit)
+    assert ok.returncode == 0 and json.loads(ok.stdout)          # stdout flushed before leaving
+    bad = _run(["run", str(tmp_path / "missing.yaml")], HYBRIDSTAB_FULL_EXIT=full_exit)
+    assert bad.returncode == 2 and "does not exist" in bad.stderr and "Traceback" not in bad.stderr
+    usage = _run(["run"], HYBRIDSTAB_FULL_EXIT=full_exit)
+    assert usage.returncode == 2 and "Missing argument" in usage.stderr
