@@ -22,26 +22,26 @@ baselines:
   set: {}
   n_points: 441
   counts: {captured: 16, bounded: 0, escaped: 425, diverged: 0}
-  config_sha256: f964d40177bf836b5e3a2211ef393448b7612f7d9e2600d6e46eb5137407544d
-  hybridstab_version: 0.1.0
+  config_sha256: 3cb51c83878220c43b812a88d26e68fd020bfbe023a935afcf5556453eacbae4
+  hybridstab_version: 0.2.0
 - config: ../configs/paper/double_pendulum_literal.yaml
   resolution: 21
   set: {}
   n_points: 441
   counts: {captured: 1, bounded: 0, escaped: 440, diverged: 0}
-  config_sha256: cfd49e63f6bdf05dd82fef7a3fdc829e056a31d8211cc373310bdf3051c731c3
-  hybridstab_version: 0.1.0
+  config_sha256: 06249ee1fc52e41580173c2eed99079f2edaa37b4ffc553e026db26b4c879d46
+  hybridstab_version: 0.2.0
 - config: ../configs/paper/normal_form.yaml
   resolution: 21
   set: {}
   n_points: 441
   counts: {captured: 0, bounded: 57, escaped: 384, diverged: 0}
-  config_sha256: 1053ca6dec92028ea611d4d20f4e6ab57338caccc14cf464f2fd8c339cbaf255
-  hybridstab_version: 0.1.0
+  config_sha256: 1ecf30d425da2d7e287122fbb45b740701f13eb6b8b0c2bbe11804b9c13ee1a7
+  hybridstab_version: 0.2.0
 - config: ../configs/paper/double_pendulum_hybrid.yaml
   resolution: 21
   set: {}
   n_points: 441
   counts: {captured: 441, bounded: 0, escaped: 0, diverged: 0}
-  config_sha256: 369fa2dac85d1f9ea5be3a8ae888d93d3b839552eeb0fa27c434f7c4521d5a5f
-  hybridstab_version: 0.1.0
+  config_sha256: f50ac3ba83d82bc9a8290f9eca8681b6327825625a67036e05545a3434fdd789
+  hybridstab_version: 0.2.0
