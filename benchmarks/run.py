@@ -349,18 +349,22 @@ COLD_SCRIPT = textwrap.dedent("""
     import json, sys, time
     t0 = time.perf_counter()
     import numpy as np
-    from hybridstab.kernel import run_batch, engine
+    from hybridstab.kernel import engine, load_kernel, run_batch
     t1 = time.perf_counter()
     sys.path.insert(0, sys.argv[1])
     import workload as W
     exp, pb, x0 = W.load_workload(4, 10)
     t2 = time.perf_counter()
-    run_batch(pb, x0)
+    load_kernel(pb)                 # the default kernel and the plant's rhs: compiled or loaded
     t3 = time.perf_counter()
-    hits = sum(engine.sweep.stats.cache_hits.values())
-    misses = sum(engine.sweep.stats.cache_misses.values())
-    print(json.dumps({"import": t1 - t0, "problem": t2 - t1, "first_call": t3 - t2,
-                      "total": t3 - t0, "sweep_cache_hits": hits, "sweep_cache_misses": misses}))
+    run_batch(pb, x0)
+    t4 = time.perf_counter()
+    kernel = engine.sweep_lanes.get() if pb.kernel == "lanes" else engine.sweep.get()
+    hits = sum(kernel.stats.cache_hits.values())
+    misses = sum(kernel.stats.cache_misses.values())
+    print(json.dumps({"import": t1 - t0, "problem": t2 - t1, "load_kernel": t3 - t2, "first_call": t4 - t3,
+                      "total": t4 - t0, "sweep_cache_hits": hits, "sweep_cache_misses": misses,
+                      "kernel": pb.kernel}))
 """)
 
 
@@ -380,9 +384,10 @@ def startup_section(args):
             info = json.loads(p.stdout.strip().splitlines()[-1])
             info["process_wall"] = wall
             out[label.split()[0]] = info
-            say(f"  {label}: process {wall:6.2f} s = interpreter + import hybridstab.kernel {info['import']:6.2f} s"
-                f" + build problem {info['problem']:5.2f} s + first kernel call {info['first_call']:6.2f} s"
-                f" (sweep cache hits {info['sweep_cache_hits']}, misses {info['sweep_cache_misses']})")
+            say(f"  {label}: process {wall:6.2f} s = interpreter + import hybridstab.kernel {info['import']:5.2f} s"
+                f" + build problem {info['problem']:5.2f} s + compile/load the {info['kernel']} kernel "
+                f"{info['load_kernel']:6.2f} s + first call {info['first_call']:5.2f} s"
+                f" (kernel cache hits {info['sweep_cache_hits']}, misses {info['sweep_cache_misses']})")
     LOG["startup"] = out
     return out
 

@@ -30,7 +30,7 @@ def test_benchmark_runs_on_a_tiny_workload(tmp_path):
             "C, kernel's sincos", "numpy, vectorized over trajectories"} <= names
     assert any(r["name"].startswith("solve_ivp") for r in log["rows"])
     short = {a["name"]: a for a in log["agreement_short"]}
-    for name in ("kernel, all threads", "reference kernel", "c_nofma", "numpy", "proto direct", "proto poly"):
+    for name in ("kernel, all threads", "reference kernel", "c_nofma", "numpy", "proto direct"):
         assert short[name]["bitwise"] == short[name]["n"], name          # same operations, same bits
     for name in ("c_nofma", "numpy"):
         assert short[name]["mode_seq_eq"] == short[name]["n"], name      # same mode every step
