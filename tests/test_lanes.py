@@ -110,3 +110,33 @@ def test_a_recorded_trajectory_reproduces_the_survey_at_its_grid_point():
             survey.outcome[i], survey.switches[i], survey.steps[i], survey.final_mode[i]), i
         np.testing.assert_array_equal(tr.x[-1], survey.final_state[i])
         np.testing.assert_array_equal(tr.t_capture, survey.t_capture[i])
+
+
+def test_lane_refill_is_invisible_in_the_results():
+    """Lanes are refilled as trajectories end, over interleaved chunks: trajectories of very
+    different lengths, some ending before their first step (at the target, outside the bounds),
+    give bitwise the reference's results for any number of chunks and threads."""
+    from hybridstab.kernel import engine
+
+    pb = problem(linear_tree(a=(0.2, 1.0, -1.0, 0.1), b=(0.0, 1.0), integrator={"dt": 0.01, "t_max": 30.0},
+                             controller={"barriers": {"normal": [0.0, 1.0], "levels": [-0.3, -0.1, 0.1, 0.3],
+                                                      "controls": [2.0, 1.0, -1.0, -2.0]},
+                                         "linear": {"gains": [-1.0, -1.5], "enter_radius2": 0.01,
+                                                    "exit_radius2": 0.04}},
+                             classify={"escape_radius": 8.0}))
+    rng = np.random.default_rng(5)
+    x0 = rng.uniform(-4, 4, (203, 2))
+    x0[::17] = 0.0                        # at the target: captured at step 0
+    x0[5::19] = 50.0                      # outside the escape radius: escaped at step 0
+    ref = run_batch(dataclasses.replace(pb, kernel="reference"), x0)
+    assert (ref.steps == 0).sum() >= 20 and ref.steps.max() > 100 and len(set(ref.outcome.tolist())) >= 3
+    plant = pb.plant.rhs_lanes.get()
+    for threads in (1, 2):
+        set_threads(threads)
+        for chunks in (1, 3, 7, 300):
+            out = (np.empty(203, np.int8), np.empty(203), np.empty((203, 2)), np.empty(203, np.int32),
+                   np.empty(203, np.int32), np.empty(203, np.int64))
+            engine.sweep_lanes(plant, x0, *pb.kernel_args(), 0, engine.LANES, chunks, *out)
+            for name, got in zip(FIELDS, out):
+                np.testing.assert_array_equal(got, getattr(ref, name), err_msg=f"{name}, {chunks} chunks")
+    set_threads(None)

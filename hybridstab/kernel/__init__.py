@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from . import engine
@@ -21,6 +22,13 @@ class BatchResult:
     final_mode: np.ndarray
     switches: np.ndarray
     steps: np.ndarray
+
+
+def lane_chunks(n_points: int, lanes: int = engine.LANES) -> int:
+    """Chunks the lanes kernel deals ``n_points`` into: one per thread (each chunk is a sample of
+    the whole grid, so the threads finish together, and each drains its lanes only once at its
+    end), fewer when there are not ``lanes`` points per chunk. Results do not depend on it."""
+    return max(1, min(-(-n_points // lanes), numba.get_num_threads()))
 
 
 def load_kernel(problem) -> None:
@@ -52,7 +60,7 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> BatchResult:
     outputs = (out.outcome, out.t_capture, out.final_state, out.final_mode, out.switches, out.steps)
     if problem.kernel == "lanes":
         engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, *problem.kernel_args(), int(first_index), engine.LANES,
-                           *outputs)
+                           lane_chunks(n_points), *outputs)
     else:
         engine.sweep(problem.plant.rhs.get(), x0, *problem.kernel_args(), int(first_index), *outputs)
     return out

@@ -424,13 +424,16 @@ def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, lev
 
 # ------------------------------------------------------------------------- lanes of trajectories
 #
-# The same automaton and the same RK4, integrating a block of L trajectories in lockstep: the
-# automaton runs per lane (scalar, shared with ``integrate`` through ``automaton_step``), the RK4
-# stages run over all lanes at once through the plant's ``rhs_lanes`` (signature
-# RHS_LANES_SIGNATURE), whose loop over lanes the compiler can vectorize when the plant's
-# arithmetic is branch-free (the double pendulum's uses a polynomial sin/cos for that). Exited
-# lanes are masked: their state is frozen. With an ``rhs_lanes`` that computes exactly what ``rhs``
-# computes (linear_2d, normal_form) the results are bitwise those of ``sweep``.
+# The same automaton and the same RK4, integrating L trajectories in lockstep: every step, one
+# vectorized pass classifies all lanes and computes their switching coordinates
+# (``observe_lanes``), the mode logic runs per lane (``automaton_decide``, shared with
+# ``integrate``), and the RK4 stages run over all lanes at once through the plant's ``rhs_lanes``
+# (signature RHS_LANES_SIGNATURE), whose loop over lanes the compiler vectorizes when the plant's
+# arithmetic is branch-free (the double pendulum's sin/cos is written for that). When a lane's
+# trajectory ends, the lane is refilled with the next trajectory of its chunk, so lanes stay busy
+# however different the trajectories' lengths (early exits left ~45% of the lanes idle on the paper
+# surveys before). Every rhs_lanes computes exactly what the plant's rhs computes, so the results
+# are bitwise those of ``sweep``, whatever the lanes, chunks or threads.
 
 LANES = 64
 
@@ -470,34 +473,57 @@ def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_lanes(rhs_lanes, t, X, U, params, dt, K1, K2, K3, K4, T, active):
-    """One RK4 step of every lane of X (shape (n, L)) with the controls U held; lanes with
-    active == 0 keep their state."""
+def rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active):
+    """One RK4 step of every lane of X (shape (n, L)) with the controls U held, lane i at time
+    step[i] * dt (``tt`` is scratch for the stage times); lanes with active == 0 keep their state."""
     n, L = X.shape
     h2 = 0.5 * dt
-    rhs_lanes(t, X, U, params, K1)
+    for i in range(L):
+        tt[i] = step[i] * dt
+    rhs_lanes(tt, X, U, params, K1)
+    for i in range(L):
+        tt[i] = step[i] * dt + h2
     for j in range(n):
         for i in range(L):
             T[j, i] = X[j, i] + h2 * K1[j, i]
-    rhs_lanes(t + h2, T, U, params, K2)
+    rhs_lanes(tt, T, U, params, K2)
     for j in range(n):
         for i in range(L):
             T[j, i] = X[j, i] + h2 * K2[j, i]
-    rhs_lanes(t + h2, T, U, params, K3)
+    rhs_lanes(tt, T, U, params, K3)
+    for i in range(L):
+        tt[i] = step[i] * dt + dt
     for j in range(n):
         for i in range(L):
             T[j, i] = X[j, i] + dt * K3[j, i]
-    rhs_lanes(t + dt, T, U, params, K4)
+    rhs_lanes(tt, T, U, params, K4)
     for j in range(n):
         for i in range(L):
             new = X[j, i] + dt / 6.0 * (K1[j, i] + 2.0 * K2[j, i] + 2.0 * K3[j, i] + K4[j, i])
             X[j, i] = new if active[i] != 0 else X[j, i]
 
 
+@njit(cache=True, error_model="numpy")
+def begin_point(x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains,
+                feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
+                hold_steps):
+    """Start point ``p`` as ``integrate`` does: x = x0[p], its initial mode, then the automaton at
+    step 0. Returns ``automaton_step``'s (verdict, mode, linear_since, switches, time to capture,
+    control). Kept out of line: it runs once per point, and out of the lanes kernel's hot loop."""
+    for j in range(x.shape[0]):
+        x[j] = x0[p, j]
+    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
+    mode = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
+    since = 0 if mode == levels.shape[0] else -1
+    return automaton_step(x, d, 0, mode, since, target, wrap_mask, angle_mask, wrap, normal, levels, controls,
+                          rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
+                          escape_r2, lower, upper, hold_steps)
+
+
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
 SWEEP_LANES_SIGNATURE = void(
-    RHS_LANES_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, int64,
+    RHS_LANES_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, int64, int64,
     int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1],
 )
 
@@ -505,90 +531,121 @@ SWEEP_LANES_SIGNATURE = void(
 @lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, error_model="numpy")
 def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                 gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-                lower, upper, sigma, has_noise, seed, hold_steps, first_index, lanes,
+                lower, upper, sigma, has_noise, seed, hold_steps, first_index, lanes, n_chunks,
                 outcome, t_capture, final_state, final_mode, switches, steps):
-    """``sweep``'s contract (same arguments and outputs, plus ``lanes``), in blocks of ``lanes``
-    trajectories integrated in lockstep. Each point draws noise from its own stream, as in sweep."""
+    """``sweep``'s contract (same arguments and outputs, plus ``lanes`` and ``n_chunks``): the
+    points are dealt into ``n_chunks`` interleaved chunks (chunk c: points c, c + n_chunks, ...,
+    a sample of the whole grid, so chunks of one survey take similar times) run in parallel, each
+    through ``lanes`` lanes, a lane refilled with the chunk's next point when its trajectory ends.
+    A point entering a lane gets exactly ``integrate``'s start: its initial mode, then the
+    automaton at step 0 (``automaton_step`` on its state). Each point draws noise from its own
+    stream, as in sweep, so the results do not depend on the chunks, the lanes or the threads.
+
+    (The chunk's loop is written inside the prange body, not in a function of its own: called
+    as a function with its ~35 array arguments it ran 1.6x slower, the reference counting of
+    the arrays across the inlined helpers no longer pruned.)"""
     n_points, n = x0.shape
     k = levels.shape[0]
     sqdt = math.sqrt(dt)
-    n_blocks = (n_points + lanes - 1) // lanes
-    for b in prange(n_blocks):
-        i0 = b * lanes
-        m = min(lanes, n_points - i0)
+    n_chunks = max(1, min(n_chunks, n_points))
+    if n_points == 0:
+        return
+    for c in prange(n_chunks):
         X = np.empty((n, lanes))
         K1 = np.empty((n, lanes))
         K2 = np.empty((n, lanes))
         K3 = np.empty((n, lanes))
         K4 = np.empty((n, lanes))
         T = np.empty((n, lanes))
+        tt = np.empty(lanes)
         U = np.zeros(lanes)
-        active = np.zeros(lanes, dtype=np.uint8)
         H = np.empty(lanes)
         R2 = np.empty(lanes)
         RAW = np.empty(lanes)
         status = np.empty(lanes, dtype=np.int64)
+        active = np.zeros(lanes, dtype=np.uint8)
+        point = np.zeros(lanes, dtype=np.int64)
+        step = np.zeros(lanes, dtype=np.int64)
         mode = np.zeros(lanes, dtype=np.int64)
         since = np.full(lanes, -1, dtype=np.int64)
         sw = np.zeros(lanes, dtype=np.int64)
         rng = np.zeros(lanes, dtype=np.uint64)
         x = np.empty(n)
         d = np.empty(n)
-        for i in range(lanes):
-            src = i0 + min(i, m - 1)          # padding lanes repeat the last point, inactive
+        queue = np.int64(c)
+        for i in range(lanes):                    # idle lanes hold a finite copy of the first point
             for j in range(n):
-                X[j, i] = x0[src, j]
-        for i in range(m):
-            for j in range(n):
-                x[j] = X[j, i]
-            h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
-            mode[i] = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
-            since[i] = 0 if mode[i] == k else -1
-            rng[i] = stream_seed(seed, first_index + i0 + i)
-            active[i] = 1
-        step = 0
+                X[j, i] = x0[c, j]
+        idle = lanes
         while True:
-            observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, RAW, status)
-            live = 0
-            for i in range(m):
-                if active[i] == 0:
-                    continue
-                md, sn = mode[i], since[i]
-                if status[i] >= 0:
-                    verdict, ns, tc = status[i], 0, np.nan
-                else:
-                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step, md, sn, levels, rule, has_linear,
-                                                               enter_r2, exit_r2, dt, n_steps, capture_r2,
-                                                               hold_steps)
-                mode[i] = md
-                since[i] = sn
-                sw[i] += ns
-                if verdict >= 0:
-                    p = i0 + i
-                    outcome[p] = verdict
-                    t_capture[p] = tc
-                    for j in range(n):
-                        final_state[p, j] = X[j, i]
-                    final_mode[p] = md
-                    switches[p] = sw[i]
-                    steps[p] = step
-                    active[i] = 0
-                else:
-                    if md == k:                   # the linear law needs the state itself
+            if idle > 0 and queue < n_points:
+                for i in range(lanes):
+                    while active[i] == 0 and queue < n_points:    # (re)fill an idle lane with the next point
+                        p = queue
+                        queue += n_chunks
+                        verdict, md, sn, ns, tc, u0 = begin_point(
+                            x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
+                            gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
+                            lower, upper, hold_steps)
                         for j in range(n):
-                            x[j] = X[j, i]
-                        deviation(x, target, wrap_mask, wrap, d)
-                    U[i] = control_value(md, x, d, target, angle_mask, gains, feature_kind, controls)
-                    live += 1
-            if live == 0:
+                            X[j, i] = x[j]
+                        if verdict >= 0:              # ends before its first step
+                            outcome[p] = verdict
+                            t_capture[p] = tc
+                            for j in range(n):
+                                final_state[p, j] = x[j]
+                            final_mode[p] = md
+                            switches[p] = ns
+                            steps[p] = 0
+                            continue
+                        point[i] = p
+                        step[i] = 0
+                        mode[i] = md
+                        since[i] = sn
+                        sw[i] = ns
+                        rng[i] = stream_seed(seed, first_index + p)
+                        U[i] = u0
+                        active[i] = 1
+                        idle -= 1
+            if idle == lanes:
                 break
-            rk4_lanes(rhs_lanes, step * dt, X, U, params, dt, K1, K2, K3, K4, T, active)
+            rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active)
             if has_noise:
-                for i in range(m):
+                for i in range(lanes):
                     if active[i] != 0:
                         for j in range(n):
                             x[j] = X[j, i]
                         rng[i] = add_noise(x, sigma, sqdt, rng[i])
                         for j in range(n):
                             X[j, i] = x[j]
-            step += 1
+            observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, RAW, status)
+            for i in range(lanes):
+                if active[i] == 0:
+                    continue
+                step[i] += 1
+                md, sn = mode[i], since[i]
+                if status[i] >= 0:
+                    verdict, ns, tc = status[i], 0, np.nan
+                else:
+                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, levels, rule, has_linear,
+                                                               enter_r2, exit_r2, dt, n_steps, capture_r2, hold_steps)
+                if verdict < 0:
+                    mode[i] = md
+                    since[i] = sn
+                    sw[i] += ns
+                    if md == k:                   # the linear law needs the state itself
+                        for j in range(n):
+                            x[j] = X[j, i]
+                        deviation(x, target, wrap_mask, wrap, d)
+                    U[i] = control_value(md, x, d, target, angle_mask, gains, feature_kind, controls)
+                    continue
+                p = point[i]
+                outcome[p] = verdict
+                t_capture[p] = tc
+                for j in range(n):
+                    final_state[p, j] = X[j, i]
+                final_mode[p] = md
+                switches[p] = sw[i] + ns
+                steps[p] = step[i]
+                active[i] = 0
+                idle += 1

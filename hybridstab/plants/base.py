@@ -25,8 +25,10 @@ from numba import float64, njit, types, void
 RHS_SIGNATURE = void(float64, float64[::1], float64[::1], float64[::1], float64[::1])
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 #: rhs_lanes(t, X, U, params, DX): the right-hand side of L trajectories at once, X and DX of
-#: shape (n_states, L) (one row per coordinate), U of length L (one control per lane).
-RHS_LANES_SIGNATURE = void(float64, float64[:, ::1], float64[::1], float64[::1], float64[:, ::1])
+#: shape (n_states, L) (one row per coordinate), t and U of length L (each lane's own time and
+#: control: the lanes kernel refills a lane with the next trajectory when one ends, so lanes are
+#: at different times).
+RHS_LANES_SIGNATURE = void(float64[::1], float64[:, ::1], float64[::1], float64[::1], float64[:, ::1])
 
 
 class lazy_njit:
