@@ -520,6 +520,47 @@ def begin_point(x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels
                           escape_r2, lower, upper, hold_steps)
 
 
+@njit(cache=True, error_model="numpy")
+def refill_lanes(x0, queue, stride, idle, X, x, d, U, active, point, step, mode, since, sw, rng, target,
+                 wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear,
+                 enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps,
+                 first_index, outcome, t_capture, final_state, final_mode, switches, steps):
+    """Fill every idle lane with the next points ``queue, queue + stride, ...`` of x0 (a point
+    that ends before its first step is written out at once and the next one taken). Returns the
+    new (queue, number of idle lanes). Out of line, so the hot loop of ``sweep_lanes`` stays
+    small: written inline it slowed every step by ~20% even when it never ran."""
+    n_points, n = x0.shape
+    for i in range(active.shape[0]):
+        while active[i] == 0 and queue < n_points:
+            p = queue
+            queue += stride
+            verdict, md, sn, ns, tc, u0 = begin_point(
+                x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains,
+                feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
+                hold_steps)
+            for j in range(n):
+                X[j, i] = x[j]
+            if verdict >= 0:                  # ends before its first step
+                outcome[p] = verdict
+                t_capture[p] = tc
+                for j in range(n):
+                    final_state[p, j] = x[j]
+                final_mode[p] = md
+                switches[p] = ns
+                steps[p] = 0
+                continue
+            point[i] = p
+            step[i] = 0
+            mode[i] = md
+            since[i] = sn
+            sw[i] = ns
+            rng[i] = stream_seed(seed, first_index + p)
+            U[i] = u0
+            active[i] = 1
+            idle -= 1
+    return queue, idle
+
+
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
 SWEEP_LANES_SIGNATURE = void(
@@ -579,34 +620,11 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
         idle = lanes
         while True:
             if idle > 0 and queue < n_points:
-                for i in range(lanes):
-                    while active[i] == 0 and queue < n_points:    # (re)fill an idle lane with the next point
-                        p = queue
-                        queue += n_chunks
-                        verdict, md, sn, ns, tc, u0 = begin_point(
-                            x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
-                            gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-                            lower, upper, hold_steps)
-                        for j in range(n):
-                            X[j, i] = x[j]
-                        if verdict >= 0:              # ends before its first step
-                            outcome[p] = verdict
-                            t_capture[p] = tc
-                            for j in range(n):
-                                final_state[p, j] = x[j]
-                            final_mode[p] = md
-                            switches[p] = ns
-                            steps[p] = 0
-                            continue
-                        point[i] = p
-                        step[i] = 0
-                        mode[i] = md
-                        since[i] = sn
-                        sw[i] = ns
-                        rng[i] = stream_seed(seed, first_index + p)
-                        U[i] = u0
-                        active[i] = 1
-                        idle -= 1
+                queue, idle = refill_lanes(
+                    x0, queue, n_chunks, idle, X, x, d, U, active, point, step, mode, since, sw, rng, target,
+                    wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear,
+                    enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps,
+                    first_index, outcome, t_capture, final_state, final_mode, switches, steps)
             if idle == lanes:
                 break
             rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active)
