@@ -31,7 +31,7 @@ def _grid_text(summary: dict) -> str:
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--no-plot", is_flag=True, help="Skip the PNG basin map.")
 @click.option("--tile-size", type=int, default=None, hidden=True,
-              help="Points per tile (default 2048, or the partial file's when resuming).")
+              help="Points per tile (default 8192, or the partial file's when resuming).")
 @user_errors
 def run_command(config, out_dir, overrides, threads, force, resume, as_json, quiet, no_plot, tile_size):
     """Sweep the grid of CONFIG, classify every trajectory, write DIR/<name>.h5 and .png.

@@ -21,7 +21,10 @@ from .config import ConfigError, Experiment, LoadedConfig, state_defaults
 from .kernel import OUTCOME_NAMES, BatchResult, run_batch
 from .problem import Problem, build_problem
 
-DEFAULT_TILE = 2048
+#: Points per tile of a survey (the unit of progress, partial-file writes, resume and Ctrl-C).
+#: Each tile ends with the lanes kernel draining its lanes; at 2048 points that drain cost ~30%
+#: on the hybrid 201 x 201 survey (8.3 s against 6.3 s in one tile), at 8192 about 1%.
+DEFAULT_TILE = 8192
 
 
 @dataclass(frozen=True)
