@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import time
@@ -46,8 +47,12 @@ def main() -> None:
     takes 0.3-0.4 s after every command, longer than the whole integration of a small survey.
     Every command has closed its files by the time it returns (results are written to a
     temporary file and renamed), so once stdout and stderr are flushed nothing is left to do and
-    the process ends with ``os._exit``. An exception other than SystemExit propagates as usual.
-    HYBRIDSTAB_FULL_EXIT=1 keeps the normal teardown (for coverage tools, profilers, debuggers).
+    the process ends with ``os._exit``. HYBRIDSTAB_FULL_EXIT=1 keeps the normal teardown (for
+    coverage tools, profilers, debuggers).
+
+    Output that cannot be written is an error of its own: a full disk ends the command with one
+    line on stderr and exit 1 (a reader that went away, ``| head``, is click's: exit 1 quietly).
+    Any other exception propagates as usual.
     """
     try:
         cli(prog_name="hybridstab")
@@ -58,14 +63,29 @@ def main() -> None:
         else:
             print(exc.code, file=sys.stderr)
             code = 1
+    except OSError as exc:
+        if exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG):
+            raise
+        code = _output_failed(exc)
     if os.environ.get("HYBRIDSTAB_FULL_EXIT"):
         sys.exit(code)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except (BrokenPipeError, ValueError, OSError):
-            pass
+        except (BrokenPipeError, ValueError):
+            continue        # the reader went away or the stream is closed: no one to deliver to
+        except OSError as exc:
+            code = code or _output_failed(exc)
     os._exit(code)
+
+
+def _output_failed(exc: OSError) -> int:
+    """Say on stderr that the output could not be written; the exit code of that failure."""
+    try:
+        os.write(2, f"error: could not write the output: {exc}\n".encode())
+    except OSError:
+        pass                # stderr is gone too: the exit code is all that is left
+    return 1
 
 
 if __name__ == "__main__":

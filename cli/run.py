@@ -39,8 +39,10 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     The result is written tile by tile to DIR/<name>.h5.partial and renamed when complete. Ctrl-C
     or SIGTERM stops after the current tile (exit 130 / 143); --resume continues from there.
     """
+    from .main import STARTED
+
     clock = time.perf_counter()
-    timings = {"cli_start": clock - _started()}
+    timings = {"cli_start": clock - STARTED}
     from hybridstab.config import load_experiment
     from hybridstab.resume import run_to_file
     from hybridstab.survey import make_grid
@@ -91,7 +93,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
 
         plot_result(png, result)
         timings["plot"] = time.perf_counter() - clock
-    timings["total"] = time.perf_counter() - _started()
+    timings["total"] = time.perf_counter() - STARTED
     summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png),
                                   "resumed": fr.resumed, "computed_points": fr.computed_points,
                                   "timings": timings}
@@ -104,15 +106,6 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     click.echo(format_counts(summary))
     click.echo(f"captured fraction {summary['captured_fraction']:.4f}")
     click.echo(f"wrote {h5}" + ("" if no_plot else f" and {png}"))
-
-
-def _started() -> float:
-    """perf_counter() when the CLI module was first imported (this module's when run without it)."""
-    main = sys.modules.get("cli.main")
-    return getattr(main, "STARTED", _IMPORTED)
-
-
-_IMPORTED = time.perf_counter()
 
 
 def start_bar(bar: Progress, done: int) -> None:
