@@ -463,8 +463,8 @@ def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H
             st = DIVERGED if st < 0 and not math.isfinite(xv) else st
             st = ESCAPED if st < 0 and (xv < lo or xv > up) else st
             status[i] = st
-            raw[i] += (xv - tj) ** 2
             dv = xv - tj
+            raw[i] += dv ** 2
             dv = wrap_angle(dv) if wj else dv
             H[i] += nj * dv
             R2[i] += dv * dv
