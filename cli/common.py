@@ -70,7 +70,14 @@ class Progress:
 
 
 def format_counts(summary: dict) -> str:
+    """The outcome counts, one line each; with several targets, the captured points per target
+    indented under ``captured``."""
     n = summary["n_points"]
-    width = max(len(k) for k in summary["counts"])
-    rows = [f"  {k:<{width}}  {v:>8d}  ({100.0 * v / n:5.1f}%)" for k, v in summary["counts"].items()]
+    by_target = summary.get("captured_by_target") or {}
+    width = max([len(k) for k in summary["counts"]] + [len(k) + 5 for k in by_target])
+    rows = []
+    for k, v in summary["counts"].items():
+        rows.append(f"  {k:<{width}}  {v:>8d}  ({100.0 * v / n:5.1f}%)")
+        if k == "captured" and len(by_target) > 1:
+            rows += [f"    by {t:<{width - 5}}  {c:>8d}  ({100.0 * c / n:5.1f}%)" for t, c in by_target.items()]
     return "\n".join(rows)

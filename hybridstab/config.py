@@ -17,18 +17,21 @@ its SHA-256 identifies a result.
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
+import json
 import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Mapping, Sequence
+from typing import Any, Literal, Mapping, Sequence, Union
 
+import numpy as np
 import yaml
-from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator,
-                      model_validator)
+from pydantic import (BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr, ValidationError,
+                      field_validator, model_serializer, model_validator)
 
-from .plants import PLANTS, Plant, get_plant
+from .plants import EQUATIONS, Plant, PlantLoadError, get_plant, is_registered, load_plant_file, plant_names
 
 
 class ConfigError(ValueError):
@@ -45,19 +48,76 @@ class _Model(BaseModel):
 FiniteFloat = Field(allow_inf_nan=False)
 
 
-class PlantConfig(_Model):
-    """``plant``: a registered model and its parameter values (defaults fill the rest)."""
+#: a number or an expression (text) in a config: YAML booleans are refused, not read as 0/1
+NumberOrExpression = Union[StrictInt, StrictFloat, StrictStr]
 
-    model: str
+
+class EquilibriumSolve(_Model):
+    """``equilibrium: {solve: [guess, ...]}``: F(x, u = 0) = 0 solved from the guess."""
+
+    solve: list[NumberOrExpression] = Field(min_length=1)
+
+
+_EQUATION_KEYS = ("states", "angles", "control", "equations", "equilibrium", "units")
+
+
+class PlantConfig(_Model):
+    """``plant``: which plant, and its parameter values (defaults fill the rest).
+
+    ``model`` is a registered name (built in, or from an installed package's
+    ``hybridstab.plants`` entry point), or ``equations`` with the plant written out here
+    (``states``, ``angles``, ``control``, ``params``, ``equations``, ``equilibrium``, ``units``;
+    see :mod:`hybridstab.plants.equations.plant`). ``python`` instead of ``model`` names a
+    Python file defining ``PLANT``.
+    """
+
+    model: str | None = None
+    python: str | None = None
     params: dict[str, float] = {}
+    name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
+    description: str = ""
+    states: list[StrictStr] | None = Field(default=None, min_length=1, max_length=64)
+    angles: list[StrictStr] = []
+    control: StrictStr | None = None
+    equations: dict[str, NumberOrExpression] | None = None
+    equilibrium: list[NumberOrExpression] | EquilibriumSolve | None = None
+    units: dict[str, str] = {}
+
+    @model_validator(mode="after")
+    def _one_route(self) -> "PlantConfig":
+        if (self.model is None) == (self.python is None):
+            raise ValueError("expected exactly one of model (a registered plant name, equations, or a path "
+                             "to a plant YAML file) or python (a path to a Python file defining PLANT)")
+        if self.model == EQUATIONS:
+            missing = [k for k in ("states", "equations") if getattr(self, k) is None]
+            if missing:
+                raise ValueError(f"model: equations needs {' and '.join(missing)}")
+        else:
+            given = [k for k in _EQUATION_KEYS if k in self.model_fields_set]
+            if given:
+                raise ValueError(f"{', '.join(given)} belong to model: equations, not to "
+                                 + (f"model: {self.model}" if self.model else "python:"))
+        return self
 
     @field_validator("model")
     @classmethod
-    def _known(cls, v: str) -> str:
-        if v not in PLANTS:
-            raise ValueError(f"unknown plant {v!r}; expected one of: {', '.join(sorted(PLANTS))} "
-                             "(or a path to a plant YAML file)")
+    def _known(cls, v: str | None) -> str | None:
+        if v is not None and v != EQUATIONS and not is_registered(v):
+            raise ValueError(f"unknown plant {v[:80]!r}; expected one of: {', '.join(plant_names())}, "
+                             f"{EQUATIONS} (a plant written as equations) or a path to a plant YAML file")
         return v
+
+    @model_serializer(mode="wrap")
+    def _only_what_applies(self, handler):
+        """Dump only the keys of the route taken (``model`` and ``params`` for a registered
+        plant, as before equation plants existed, so their configs keep their hashes)."""
+        data = handler(self)
+        keep = {"params"} | ({"model"} if self.model is not None else {"python"})
+        if self.model == EQUATIONS:
+            keep |= {"name", "description", *_EQUATION_KEYS}
+        elif self.description:
+            keep.add("description")
+        return {k: v for k, v in data.items() if k in keep and not (k == "name" and v is None)}
 
     @field_validator("params")
     @classmethod
@@ -218,13 +278,28 @@ class GridConfig(_Model):
 class ClassifyConfig(_Model):
     """``classify``: capture when in the linear patch with |x - target|^2 < capture_radius2, or,
     with ``hold_time`` set, when the trajectory has stayed in the linear patch for hold_time (the
-    rule under noise, where exact convergence cannot happen); escape when |x - target| >
-    escape_radius or a coordinate leaves its ``bounds``."""
+    rule under noise, where exact convergence cannot happen); without a controller, when
+    |x - target|^2 < capture_radius2 (the classical basin of the target); escape when
+    |x - target| > escape_radius or a coordinate leaves its ``bounds``.
+
+    ``targets`` names further states (numbers or expressions of the plant's parameters): a
+    trajectory inside the bounds that comes within capture_radius2 of one is captured by it.
+    The controller's target comes first; it takes the name of a listed target equal to it, and
+    is called ``target`` otherwise."""
 
     capture_radius2: float = Field(default=1e-8, gt=0)
     escape_radius: float = Field(default=10.0, gt=0)
     bounds: dict[str, tuple[float, float]] = {}
     hold_time: float | None = Field(default=None, ge=0, allow_inf_nan=False)
+    targets: dict[str, list[NumberOrExpression]] = Field(default={}, max_length=100)
+
+    @field_validator("targets")
+    @classmethod
+    def _target_names(cls, v: dict) -> dict:
+        for name in v:
+            if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,63}", name):
+                raise ValueError(f"target name {name[:40]!r} must be an identifier (letters, digits, _)")
+        return v
 
 
 class NoiseConfig(_Model):
@@ -270,7 +345,32 @@ class Experiment(_Model):
 
     @property
     def plant_model(self) -> Plant:
-        return get_plant(self.plant.model)
+        return resolve_plant(self.plant)
+
+
+@functools.lru_cache(maxsize=64)
+def _resolve_plant_json(text: str) -> Plant:
+    cfg = PlantConfig.model_validate(json.loads(text))
+    if cfg.python is not None:
+        return load_plant_file(cfg.python)
+    if cfg.model != EQUATIONS:
+        return get_plant(cfg.model)
+    from .plants.equations.plant import EquationSpec, SolveSpec, build_equation_plant
+
+    eq = cfg.equilibrium
+    return build_equation_plant(EquationSpec(
+        states=tuple(cfg.states), equations=dict(cfg.equations), angles=tuple(cfg.angles), control=cfg.control,
+        params=dict(cfg.params),
+        equilibrium=SolveSpec(tuple(eq.solve)) if isinstance(eq, EquilibriumSolve) else
+        (tuple(eq) if eq is not None else None),
+        units=dict(cfg.units), name=cfg.name or EQUATIONS, description=cfg.description))
+
+
+def resolve_plant(cfg: PlantConfig) -> Plant:
+    """The :class:`Plant` of a ``plant`` config (built once per process and spec; an equation
+    plant's code comes from the cache when it was generated before). Raises PlantSpecError
+    (equations) or PlantLoadError (python files, entry points)."""
+    return _resolve_plant_json(json.dumps(cfg.model_dump(mode="json")))
 
 
 # ----------------------------------------------------------------------------- loading
@@ -352,7 +452,7 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
     for path in _INCLUDABLE:
         value = _get(tree, path)
         key = ".".join(path)
-        if isinstance(value, str) and path == ("plant",) and value in PLANTS:
+        if isinstance(value, str) and path == ("plant",) and is_registered(value):
             _set(tree, path, {"model": value})
             continue
         if isinstance(value, str):
@@ -362,13 +462,25 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
         if path == ("plant",):
             plant = _get(tree, path)
             model = plant.get("model") if isinstance(plant, dict) else None
-            if isinstance(model, str) and model not in PLANTS and model.endswith((".yaml", ".yml")):
+            if isinstance(model, str) and not is_registered(model) and model.endswith((".yaml", ".yml")):
                 file = (base_dir / model).resolve()
                 included = _read_mapping(file, f"{origin}: key plant.model")
                 merged = dict(included)
                 merged["params"] = {**(included.get("params") or {}), **(plant.get("params") or {})}
                 _set(tree, path, merged)
                 sources.add(("plant", "model"), str(file))
+                sources.add(("plant",), str(file))
+            plant = _get(tree, path)
+            if isinstance(plant, dict):
+                if isinstance(value, str) and plant.get("model") == EQUATIONS and "name" not in plant:
+                    plant["name"] = Path(value).stem
+                elif (isinstance(model, str) and model.endswith((".yaml", ".yml")) and "name" not in plant
+                      and plant.get("model") == EQUATIONS):
+                    plant["name"] = Path(model).stem
+                if isinstance(plant.get("python"), str):
+                    where = Path(sources.origin(("plant", "python")))
+                    folder = where.parent if where.is_file() else base_dir
+                    plant["python"] = str((folder / plant["python"]).resolve())
 
 
 def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
@@ -428,6 +540,12 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
     names = plant.state_names
     known = ", ".join(names)
     errors: list[tuple[str, str]] = []
+    ctrl = exp.controller
+    if not plant.control_names and (ctrl.linear is not None or ctrl.barriers is not None):
+        key = "controller.linear" if ctrl.linear is not None else "controller.barriers"
+        errors.append((key, f"plant {plant.name} has no control input, so it takes no controller; remove "
+                            "controller.linear and controller.barriers (an uncontrolled survey classifies the "
+                            "flow's own basins)"))
     for k in exp.plant.params:
         if k not in plant.param_names:
             errors.append((f"plant.params.{k}", f"unknown parameter of {plant.name}; expected one of "
@@ -476,6 +594,10 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
     if bar is not None and bar.normal != "auto" and len(bar.normal) != plant.n_states:
         errors.append(("controller.barriers.normal", f"expected {plant.n_states} components ({known}) or auto, "
                                                      f"got {len(bar.normal)}"))
+    for name, values in exp.classify.targets.items():
+        if len(values) != plant.n_states:
+            errors.append((f"classify.targets.{name}", f"expected {plant.n_states} values ({known}), "
+                                                        f"got {len(values)}"))
     return errors
 
 
@@ -491,10 +613,23 @@ def validate_tree(tree: Any, sources: _Sources) -> Experiment:
         exp = Experiment.model_validate(tree)
     except ValidationError as err:
         raise ConfigError(_format_validation(err, sources)) from None
+    from .plants.equations.plant import PlantSpecError
+
+    try:
+        exp.plant_model
+    except PlantSpecError as exc:
+        raise ConfigError(exc.describe(sources.origin(("plant", *exc.key.split("."))))) from None
+    except PlantLoadError as exc:
+        key = "plant.python" if exp.plant.python is not None else "plant.model"
+        raise ConfigError(f"{sources.origin(tuple(key.split('.')))}: key {key}: {exc}.") from None
     problems = _check_against_plant(exp)
     if problems:
         raise ConfigError(" ".join(f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}."
                                    for k, m in problems))
+    try:
+        target_table(exp)
+    except TargetError as exc:
+        raise ConfigError(f"{sources.origin(tuple(exc.key.split('.')))}: {exc.text}") from None
     return exp
 
 
@@ -520,7 +655,67 @@ def experiment_from_yaml_text(text: str, origin: str = "<stored config>") -> Exp
 
 
 def state_defaults(exp: Experiment) -> Mapping[str, float]:
-    """Target value of every state coordinate (the plant's upright state unless ``target`` is set)."""
+    """Target value of every state coordinate (the plant's equilibrium, e.g. the pendulum's upright
+    state, unless ``target`` is set)."""
     plant = exp.plant_model
     target = exp.target if exp.target is not None else list(plant.upright(plant.param_array(exp.plant.params)))
     return dict(zip(plant.state_names, map(float, target)))
+
+
+class TargetError(ValueError):
+    """A target that cannot be evaluated: ``key`` the dotted config key, ``text`` the message."""
+
+    def __init__(self, key: str, text: str):
+        super().__init__(text)
+        self.key, self.text = key, text
+
+
+@dataclass(frozen=True)
+class TargetTable:
+    """The states a trajectory can be captured by: row 0 the controller's target, then
+    ``classify.targets`` (one listed equal to row 0 lends it its name and is not repeated)."""
+
+    names: tuple[str, ...]
+    states: np.ndarray           # (m, n_states)
+
+    @property
+    def extra(self) -> np.ndarray:
+        """Rows after the controller's target, as the kernel takes them."""
+        return np.ascontiguousarray(self.states[1:], dtype=np.float64)
+
+
+def target_table(exp: Experiment) -> TargetTable:
+    """Evaluate the targets of ``exp`` (TargetError naming the key when one fails)."""
+    from .plants.equations.expressions import ExpressionError, evaluate, parse_expression
+    from .plants.equations.plant import PlantSpecError
+
+    plant = exp.plant_model
+    key = "target" if exp.target is not None else "plant.equilibrium"
+    try:
+        main = np.array(list(state_defaults(exp).values()), dtype=float)
+    except PlantSpecError as exc:
+        raise TargetError(f"plant.{exc.key}", exc.describe("", "plant").lstrip(": ")) from None
+    if not np.all(np.isfinite(main)):
+        raise TargetError(key, f"key {key}: the target must be finite, got {main.tolist()}.")
+    params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
+    names, rows = ["target"], [main]
+    for name, values in exp.classify.targets.items():
+        row = []
+        for j, v in enumerate(values):
+            k = f"classify.targets.{name}.{j}"
+            try:
+                row.append(float(evaluate(parse_expression(v, list(params)), params)))
+            except ExpressionError as exc:
+                raise TargetError(k, exc.describe("", k).lstrip(": ")) from None
+            if not math.isfinite(row[-1]):
+                raise TargetError(k, f"key {k}: expected a finite value, got {row[-1]}.")
+        row = np.array(row)
+        if np.array_equal(row, main) and names[0] == "target":
+            names[0] = name
+            continue
+        names.append(name)
+        rows.append(row)
+    if len(set(names)) != len(names):
+        raise TargetError("classify.targets", "key classify.targets: the controller's target is called 'target'; "
+                                              "give the listed targets other names.")
+    return TargetTable(tuple(names), np.array(rows, dtype=float).reshape(len(rows), plant.n_states))

@@ -9,6 +9,9 @@ from .design import design_report
 def design_from_experiment(exp: Experiment) -> dict:
     """``design_report`` for the plant, target, linear law and barriers of ``exp``."""
     plant = exp.plant_model
+    if not plant.control_names:
+        raise ConfigError(f"design of {exp.name}: plant {plant.name} has no control input; design computes "
+                          "gains, the switching normal and barrier pairs for a control input.")
     lin, bar = exp.controller.linear, exp.controller.barriers
     kwargs = {}
     if lin is not None:

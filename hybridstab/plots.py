@@ -47,6 +47,9 @@ OUTCOME_COLORS: dict[str, str] = {
 }
 # for outcome names outside the contract: further Okabe-Ito colours, by code
 _FALLBACK_COLORS = ("#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
+#: with several targets, the basin of target k is drawn as category "captured: <name>" in colour k
+TARGET_COLORS = ("#009E73", "#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
+CAPTURED_BY = "captured: "
 
 _TARGET_STYLE = dict(marker="*", markersize=15, markerfacecolor="black", markeredgecolor="white",
                      markeredgewidth=1.3, linestyle="none", zorder=5)
@@ -79,9 +82,24 @@ def cell_edges(values) -> np.ndarray:
 
 def _colors_for(names: Sequence[str]) -> list[str]:
     colors = []
+    n_targets = 0
     for i, name in enumerate(names):
-        colors.append(OUTCOME_COLORS.get(name, _FALLBACK_COLORS[i % len(_FALLBACK_COLORS)]))
+        if name.startswith(CAPTURED_BY):
+            colors.append(TARGET_COLORS[n_targets % len(TARGET_COLORS)])
+            n_targets += 1
+        else:
+            colors.append(OUTCOME_COLORS.get(name, _FALLBACK_COLORS[i % len(_FALLBACK_COLORS)]))
     return colors
+
+
+def outcomes_by_target(outcome, target_index, target_names: Sequence[str]):
+    """(codes, names): the outcome map with ``captured`` split by the capturing target, codes
+    0..m-1 for "captured: <name>" of each of the m targets, then the other outcomes."""
+    outcome = np.asarray(outcome)
+    m = len(target_names)
+    codes = np.where(outcome == 0, np.asarray(target_index), outcome.astype(np.int64) + m - 1)
+    names = tuple(CAPTURED_BY + n for n in target_names) + tuple(OUTCOME_NAMES[1:])
+    return codes.astype(np.int8), names
 
 
 def _fmt(v: float) -> str:
@@ -362,7 +380,10 @@ def plot_result(path, result) -> pathlib.Path:
     for name, j, u in zip(grid.names, grid.axis_index, grid.directions):
         if j < 0:        # a line axis: say along which direction, from the fixed state
             title += f"\n{name} along (" + ", ".join(f"{w:+.3g} {n}" for n, w in zip(names, u) if w) + ")"
-    return plot_basin(path, result.outcome, dict(zip(grid.names, grid.values)),
+    codes, outcome_names = result.outcome, OUTCOME_NAMES
+    if len(result.target_names) > 1:
+        codes, outcome_names = outcomes_by_target(result.outcome, result.target_index, result.target_names)
+    return plot_basin(path, codes, dict(zip(grid.names, grid.values)), outcome_names=outcome_names,
                       units=dict(zip(grid.names, grid.units)),
                       target=grid.target_on_axes(result.target),
                       title=title, captured_fraction=result.captured_fraction, fixed=fixed)

@@ -8,11 +8,11 @@ switching normal (given, or ``auto`` from the linearization, §II remark 2), rad
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import ConfigError, Experiment, state_defaults
+from .config import ConfigError, Experiment, target_table
 from .kernel import engine
 from .plants import Plant
 
@@ -49,6 +49,14 @@ class Problem:
     seed: int
     hold_steps: int
     kernel: str = "reference"
+    #: further targets (classify.targets), shape (m, n), and the names of all m + 1 targets
+    targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    target_names: tuple[str, ...] = ("target",)
+
+    @property
+    def all_targets(self) -> np.ndarray:
+        """Every target, the controller's first: shape (m + 1, n)."""
+        return np.vstack([self.target[None, :], self.targets.reshape(-1, self.target.shape[0])])
 
     @property
     def has_noise(self) -> bool:
@@ -59,7 +67,8 @@ class Problem:
         return (self.params, self.target, self.wrap_mask, self.angle_mask, int(self.wrap), self.normal,
                 self.levels, self.controls, self.rule, self.gains, self.feature_kind, int(self.has_linear),
                 self.enter_r2, self.exit_r2, self.dt, self.n_steps, self.capture_r2, self.escape_r2,
-                self.lower, self.upper, self.sigma, int(self.has_noise), int(self.seed), int(self.hold_steps))
+                self.lower, self.upper, self.sigma, int(self.has_noise), int(self.seed), int(self.hold_steps),
+                np.ascontiguousarray(self.targets.reshape(-1, self.target.shape[0]), dtype=np.float64))
 
 
 def _f(values) -> np.ndarray:
@@ -71,7 +80,7 @@ def linearization(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     from .design.linearize import linearize
 
     plant = exp.plant_model
-    target = np.array(list(state_defaults(exp).values()))
+    target = target_table(exp).states[0]
     A, B = linearize(plant, target, np.zeros(plant.n_controls), plant.param_array(exp.plant.params))
     return np.asarray(A, dtype=float), np.asarray(B, dtype=float).reshape(plant.n_states, -1)[:, 0]
 
@@ -145,10 +154,11 @@ def build_problem(exp: Experiment) -> Problem:
     for name, value in exp.noise.sigma_by_state(plant.state_names).items():
         sigma[plant.state_names.index(name)] = value
     hold = exp.classify.hold_time
+    targets = target_table(exp)
     return Problem(
         plant=plant,
         params=plant.param_array(exp.plant.params),
-        target=_f(list(state_defaults(exp).values())),
+        target=_f(targets.states[0]),
         wrap=exp.controller.wrap_angles,
         wrap_mask=mask,
         angle_mask=mask,
@@ -171,4 +181,6 @@ def build_problem(exp: Experiment) -> Problem:
         seed=exp.noise.seed,
         hold_steps=-1 if hold is None else int(round(hold / exp.integrator.dt)),
         kernel=exp.integrator.kernel,
+        targets=targets.extra,
+        target_names=targets.names,
     )

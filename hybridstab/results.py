@@ -6,6 +6,7 @@
     /basin/final_mode         int32 (barrier patch index, K = linear patch, -1 open loop)
     /basin/switches           int32, number of mode changes
     /basin/steps              int64, RK4 steps taken
+    /basin/target             int8, index of the capturing target (-1 none); attr names
     /axes/<name>              float64 1-D per swept axis, attached as dimension scales
     /controller/gains, /controller/normal   resolved values actually run (when present)
     /  attrs: config, config_sha256, hybridstab_version, created, wall_seconds, summary, ...
@@ -33,6 +34,7 @@ import numpy as np
 from . import __version__
 from .config import ConfigError
 from .kernel import OUTCOME_NAMES
+from .points import POINT_FIELDS, PointResults
 from .survey import SurveyResult
 
 
@@ -82,16 +84,19 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
     try:
         with h5py.File(tmp, "w") as f:
             basin = f.create_group("basin")
-            ds_out = basin.create_dataset("outcome", data=result.outcome.astype(np.int8), compression="gzip")
-            ds_out.attrs["names"] = list(OUTCOME_NAMES)
-            ds_out.attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
-            ds_t = basin.create_dataset("time_to_capture", data=result.time_to_capture.astype(np.float64))
-            ds_t.attrs["units"] = "time units of the plant (g = 1 for the pendulum)"
-            ds_fs = basin.create_dataset("final_state", data=result.final_state)
-            ds_fs.attrs["state_names"] = list(result.state_names)
-            basin.create_dataset("final_mode", data=result.final_mode.astype(np.int32))
-            basin.create_dataset("switches", data=result.switches.astype(np.int32))
-            basin.create_dataset("steps", data=result.steps.astype(np.int64))
+            point_sets = []
+            for fld, array in result.points.items():
+                compression = "gzip" if fld.name == "outcome" else None
+                ds = basin.create_dataset(fld.name, data=array.astype(fld.dtype), compression=compression)
+                ds.attrs["long_name"] = fld.long_name
+                point_sets.append(ds)
+            basin["outcome"].attrs["names"] = list(OUTCOME_NAMES)
+            basin["outcome"].attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
+            basin["time_to_capture"].attrs["units"] = "time units of the plant (g = 1 for the pendulum)"
+            basin["final_state"].attrs["state_names"] = list(result.state_names)
+            basin["target"].attrs["names"] = list(result.target_names)
+            if result.targets is not None:
+                basin["target"].attrs["states"] = np.asarray(result.targets, dtype=np.float64)
             axes = f.create_group("axes")
             for i, (name, values) in enumerate(zip(result.grid.names, result.grid.values)):
                 ds_ax = axes.create_dataset(name, data=np.asarray(values, dtype=np.float64))
@@ -100,7 +105,7 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
                 if result.grid.axis_index[i] < 0:
                     ds_ax.attrs["along"] = result.grid.directions[i]
                     ds_ax.attrs["along_state_names"] = list(result.state_names)
-                for ds in (ds_out, ds_t, ds_fs, basin["final_mode"], basin["switches"], basin["steps"]):
+                for ds in point_sets:
                     ds.dims[i].attach_scale(ds_ax)
                     ds.dims[i].label = name
             ctrl = f.create_group("controller")
@@ -191,7 +196,6 @@ def read_result(path: str | Path) -> StoredResult:
 
 PARTIAL_SUFFIX = ".partial"
 PARTIAL_FORMAT = "hybridstab-partial/1"
-_POINT_FIELDS = ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps")
 
 
 class PartialResultError(ConfigError):
@@ -254,12 +258,8 @@ class PartialFile:
             with h5py.File(tmp, "w") as f:
                 # data= makes HDF5 allocate and write each (contiguous) dataset now
                 basin = f.create_group("basin")
-                basin.create_dataset("outcome", data=np.full(n, -1, dtype=np.int8))
-                basin.create_dataset("time_to_capture", data=np.full(n, np.nan))
-                basin.create_dataset("final_state", data=np.full((n, dim), np.nan))
-                basin.create_dataset("final_mode", data=np.full(n, -1, dtype=np.int32))
-                basin.create_dataset("switches", data=np.zeros(n, dtype=np.int32))
-                basin.create_dataset("steps", data=np.zeros(n, dtype=np.int64))
+                for fld, array in PointResults.empty(n, dim).items():
+                    basin.create_dataset(fld.name, data=array)
                 basin["outcome"].attrs["names"] = list(OUTCOME_NAMES)
                 prog = f.create_group("progress")
                 prog.create_dataset("done", data=np.zeros(n, dtype=np.uint8))
@@ -302,9 +302,9 @@ class PartialFile:
                 raise PartialResultError(f"{path} is not a hybridstab partial result. Remove it or pass "
                                          "--force to replace it.")
             pf = cls(path, f)
-            for field in _POINT_FIELDS:
-                if f["basin"][field].shape[0] != pf.n_points:
-                    raise PartialResultError(f"{path}: dataset basin/{field} does not have "
+            for field in POINT_FIELDS:
+                if field.name not in f["basin"] or f["basin"][field.name].shape[0] != pf.n_points:
+                    raise PartialResultError(f"{path}: dataset basin/{field.name} does not have "
                                              f"{pf.n_points} points. Pass --force to start over.")
             return pf
         except BaseException:
@@ -316,12 +316,8 @@ class PartialFile:
     def write_tile(self, start: int, stop: int, r, compute_seconds: float) -> None:
         """Store the kernel results ``r`` of points ``start:stop``, then mark them done (see above)."""
         basin = self.f["basin"]
-        basin["outcome"][start:stop] = r.outcome
-        basin["time_to_capture"][start:stop] = r.t_capture
-        basin["final_state"][start:stop] = r.final_state
-        basin["final_mode"][start:stop] = r.final_mode
-        basin["switches"][start:stop] = r.switches
-        basin["steps"][start:stop] = r.steps
+        for fld, array in r.items():
+            basin[fld.name][start:stop] = array
         self.f.flush()                       # the data are on disk (in the OS) before ...
         self.f["progress/done"][start:stop] = 1
         self.f["progress/compute_seconds"][0] = compute_seconds
@@ -331,7 +327,7 @@ class PartialFile:
 
     def read_points(self) -> dict[str, np.ndarray]:
         """The flat per-point arrays (``outcome``, ``time_to_capture``, ...) as stored."""
-        return {field: self.f["basin"][field][()] for field in _POINT_FIELDS}
+        return {field.name: self.f["basin"][field.name][()] for field in POINT_FIELDS}
 
     @property
     def done_points(self) -> int:

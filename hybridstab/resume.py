@@ -23,10 +23,11 @@ from typing import Callable
 from . import __version__
 from .config import ConfigError, LoadedConfig
 from .kernel import load_kernel
+from .points import PointResults
 from .problem import Problem, build_problem
 from .results import (PartialFile, PartialResultError, ResultExistsError, partial_path,
                       write_result)
-from .survey import (DEFAULT_TILE, PointArrays, SurveyResult, assemble, compute_tiles, make_grid,
+from .survey import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_grid,
                      set_threads, tile_spans)
 
 
@@ -140,7 +141,7 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
         wall = pf.compute_seconds
     finally:
         pf.close()
-    arrays = PointArrays(**points)
+    arrays = PointResults.from_mapping(points)
     if (arrays.outcome < 0).any():       # cannot happen with every point flagged done
         raise PartialResultError(f"{partial}: points flagged done without an outcome; pass --force "
                                  "to start over.")

@@ -18,7 +18,8 @@ import numba
 import numpy as np
 
 from .config import ConfigError, Experiment, LoadedConfig, state_defaults
-from .kernel import OUTCOME_NAMES, BatchResult, run_batch
+from .kernel import OUTCOME_NAMES, run_batch
+from .points import PointResults
 from .problem import Problem, build_problem
 
 #: Points per tile of a survey (the unit of progress, partial-file writes, resume and Ctrl-C).
@@ -108,7 +109,12 @@ def make_grid(exp: Experiment) -> Grid:
 
 @dataclass(frozen=True)
 class SurveyResult:
-    """A finished survey: per-point arrays shaped like the grid, and its summary."""
+    """A finished survey: per-point results shaped like the grid (``points``), and its summary.
+
+    ``targets`` (m, n) are the states a trajectory can be captured by, named ``target_names``:
+    row 0 the controller's target (``target``), further rows ``classify.targets``;
+    ``points.target`` holds the capturing row per point (-1 where not captured).
+    """
 
     name: str
     config_yaml: str
@@ -119,20 +125,32 @@ class SurveyResult:
     target: np.ndarray
     gains: np.ndarray | None
     normal: np.ndarray | None
-    outcome: np.ndarray
-    time_to_capture: np.ndarray
-    final_state: np.ndarray
-    final_mode: np.ndarray
-    switches: np.ndarray
-    steps: np.ndarray
+    points: PointResults
     wall_seconds: float
     threads: int
+    target_names: tuple[str, ...] = ("target",)
+    targets: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
+
+    outcome = property(lambda self: self.points.outcome)
+    time_to_capture = property(lambda self: self.points.time_to_capture)
+    final_state = property(lambda self: self.points.final_state)
+    final_mode = property(lambda self: self.points.final_mode)
+    switches = property(lambda self: self.points.switches)
+    steps = property(lambda self: self.points.steps)
+    target_index = property(lambda self: self.points.target)
 
     @property
     def counts(self) -> dict[str, int]:
         c = np.bincount(self.outcome.ravel(), minlength=len(OUTCOME_NAMES))
         return {name: int(c[i]) for i, name in enumerate(OUTCOME_NAMES)}
+
+    @property
+    def captured_by_target(self) -> dict[str, int]:
+        """Captured points per target name (they add up to ``counts['captured']``)."""
+        captured = self.points.target[self.outcome == 0].astype(np.int64)
+        c = np.bincount(captured, minlength=len(self.target_names))
+        return {name: int(c[i]) for i, name in enumerate(self.target_names)}
 
     @property
     def captured_fraction(self) -> float:
@@ -148,6 +166,7 @@ class SurveyResult:
             "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in zip(self.grid.names, self.grid.values)},
             "counts": self.counts,
             "captured_fraction": self.captured_fraction,
+            "captured_by_target": self.captured_by_target,
             "wall_seconds": self.wall_seconds,
             "threads": self.threads,
             "rk4_steps": steps,
@@ -185,7 +204,7 @@ def tile_spans(n_points: int, tile_size: int, todo: np.ndarray | None = None) ->
     return [(s, min(stop, s + tile_size)) for start, stop in runs for s in range(start, stop, tile_size)]
 
 
-def compute_tiles(problem: Problem, grid: Grid, spans, on_tile: Callable[[int, int, BatchResult], None], *,
+def compute_tiles(problem: Problem, grid: Grid, spans, on_tile: Callable[[int, int, PointResults], None], *,
                   progress: Callable[[int], None] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> bool:
     """Run the kernel over each tile of ``spans`` and hand its results to ``on_tile(start, stop, r)``.
@@ -205,50 +224,18 @@ def compute_tiles(problem: Problem, grid: Grid, spans, on_tile: Callable[[int, i
     return True
 
 
-@dataclass
-class PointArrays:
-    """Flat per-point result arrays (C order over the grid), filled tile by tile."""
-
-    outcome: np.ndarray
-    time_to_capture: np.ndarray
-    final_state: np.ndarray
-    final_mode: np.ndarray
-    switches: np.ndarray
-    steps: np.ndarray
-
-    FIELDS = ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps")
-
-    @classmethod
-    def empty(cls, n_points: int, n_states: int) -> "PointArrays":
-        return cls(outcome=np.full(n_points, -1, dtype=np.int8), time_to_capture=np.full(n_points, np.nan),
-                   final_state=np.full((n_points, n_states), np.nan), final_mode=np.full(n_points, -1, dtype=np.int32),
-                   switches=np.zeros(n_points, dtype=np.int32), steps=np.zeros(n_points, dtype=np.int64))
-
-    def fill(self, start: int, stop: int, r: BatchResult) -> None:
-        self.outcome[start:stop] = r.outcome
-        self.time_to_capture[start:stop] = r.t_capture
-        self.final_state[start:stop] = r.final_state
-        self.final_mode[start:stop] = r.final_mode
-        self.switches[start:stop] = r.switches
-        self.steps[start:stop] = r.steps
-
-
-def assemble(loaded: LoadedConfig, problem: Problem, grid: Grid, arrays: PointArrays, *,
+def assemble(loaded: LoadedConfig, problem: Problem, grid: Grid, arrays: PointResults, *,
              wall_seconds: float, threads: int) -> SurveyResult:
     """The :class:`SurveyResult` of a finished survey from its flat per-point arrays."""
     exp = loaded.experiment
-    shape = grid.shape
-    dim = problem.plant.n_states
     return SurveyResult(
         name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, grid=grid,
         state_names=problem.plant.state_names, state_units=problem.plant.state_units,
         target=problem.target,
         gains=problem.gains if exp.controller.linear is not None else None,
         normal=problem.normal if exp.controller.barriers is not None else None,
-        outcome=arrays.outcome.reshape(shape), time_to_capture=arrays.time_to_capture.reshape(shape),
-        final_state=arrays.final_state.reshape(shape + (dim,)), final_mode=arrays.final_mode.reshape(shape),
-        switches=arrays.switches.reshape(shape), steps=arrays.steps.reshape(shape),
-        wall_seconds=wall_seconds, threads=threads,
+        points=arrays.reshaped(grid.shape), wall_seconds=wall_seconds, threads=threads,
+        target_names=problem.target_names, targets=problem.all_targets,
     )
 
 
@@ -263,7 +250,7 @@ def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: i
     problem = problem or build_problem(exp)
     grid = make_grid(exp)
     threads = set_threads(threads)
-    arrays = PointArrays.empty(grid.n_points, problem.plant.n_states)
+    arrays = PointResults.empty(grid.n_points, problem.plant.n_states)
     t0 = time.perf_counter()
     compute_tiles(problem, grid, tile_spans(grid.n_points, tile_size), arrays.fill, progress=progress)
     return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads)

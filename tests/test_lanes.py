@@ -41,7 +41,7 @@ def _both(pb, x0):
             run_batch(dataclasses.replace(pb, kernel="lanes"), x0))
 
 
-FIELDS = ("outcome", "t_capture", "final_state", "final_mode", "switches", "steps")
+FIELDS = ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps", "target")
 
 
 def test_lanes_are_bitwise_the_reference_for_every_plant():
@@ -109,7 +109,7 @@ def test_a_recorded_trajectory_reproduces_the_survey_at_its_grid_point():
         assert (tr.outcome, tr.switches, tr.steps, tr.final_mode) == (
             survey.outcome[i], survey.switches[i], survey.steps[i], survey.final_mode[i]), i
         np.testing.assert_array_equal(tr.x[-1], survey.final_state[i])
-        np.testing.assert_array_equal(tr.t_capture, survey.t_capture[i])
+        np.testing.assert_array_equal(tr.t_capture, survey.time_to_capture[i])
 
 
 def test_lane_refill_is_invisible_in_the_results():
@@ -135,7 +135,7 @@ def test_lane_refill_is_invisible_in_the_results():
         set_threads(threads)
         for chunks in (1, 3, 7, 300):
             out = (np.empty(203, np.int8), np.empty(203), np.empty((203, 2)), np.empty(203, np.int32),
-                   np.empty(203, np.int32), np.empty(203, np.int64))
+                   np.empty(203, np.int32), np.empty(203, np.int64), np.empty(203, np.int8))
             engine.sweep_lanes(plant, x0, *pb.kernel_args(), 0, engine.LANES, chunks, *out)
             for name, got in zip(FIELDS, out):
                 np.testing.assert_array_equal(got, getattr(ref, name), err_msg=f"{name}, {chunks} chunks")

@@ -48,10 +48,10 @@ def test_capture_by_linear_feedback_everywhere():
     pb = problem(tree)
     res = run_batch(pb, np.array([[0.5, 0.0], [-0.3, 0.2], [0.0, 0.0]]))
     assert list(res.outcome) == [CAPTURED] * 3
-    assert res.t_capture[2] == 0.0
+    assert res.time_to_capture[2] == 0.0
     assert np.all(res.final_state[:, 0] ** 2 + res.final_state[:, 1] ** 2 < 1e-8)
     # (1 + t) e^{-t} 0.5 falls below 1e-4 near t = 11.3: capture time is about that
-    assert 10.0 < res.t_capture[0] < 12.5
+    assert 10.0 < res.time_to_capture[0] < 12.5
 
 
 def test_barriers_without_linear_patch_stay_bounded_on_the_normal_form():

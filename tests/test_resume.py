@@ -163,7 +163,7 @@ def test_tile_writes_touch_only_raw_data_bytes(tmp_path):
     written (complete) at creation; a torn write can only leave stale raw bytes of points whose
     done flags are not set.
     """
-    from hybridstab.kernel import BatchResult
+    from hybridstab.points import PointResults
 
     path = tmp_path / "x.h5.partial"
     pf = PartialFile.create(path, name="x", config_yaml="x: 1\n", config_sha256="0" * 64, grid_shape=(6, 5),
@@ -178,9 +178,10 @@ def test_tile_writes_touch_only_raw_data_bytes(tmp_path):
     before = path.read_bytes()
     for start, stop in tile_spans(30, 4):
         k = stop - start
-        pf.write_tile(start, stop, BatchResult(np.full(k, 1, np.int8), np.full(k, 2.5), np.full((k, 2), 7.0),
-                                               np.full(k, 3, np.int32), np.full(k, 4, np.int32),
-                                               np.full(k, 5, np.int64)), compute_seconds=1.5)
+        pf.write_tile(start, stop, PointResults(np.full(k, 1, np.int8), np.full(k, 2.5), np.full((k, 2), 7.0),
+                                                np.full(k, 3, np.int32), np.full(k, 4, np.int32),
+                                                np.full(k, 5, np.int64), np.full(k, 0, np.int8)),
+                      compute_seconds=1.5)
         after = path.read_bytes()
         assert len(after) == len(before)                  # nothing allocated
         changed = np.flatnonzero(np.frombuffer(before, np.uint8) != np.frombuffer(after, np.uint8))

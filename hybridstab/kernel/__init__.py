@@ -8,20 +8,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ..points import PointResults
 from . import engine
 from .engine import BOUNDED, CAPTURED, DIVERGED, ESCAPED, OUTCOME_NAMES
-
-
-@dataclass(frozen=True)
-class BatchResult:
-    """Per-point results of one kernel call (arrays of length N, final_state (N, n))."""
-
-    outcome: np.ndarray
-    t_capture: np.ndarray
-    final_state: np.ndarray
-    final_mode: np.ndarray
-    switches: np.ndarray
-    steps: np.ndarray
 
 
 def lane_chunks(n_points: int, lanes: int = engine.LANES) -> int:
@@ -42,22 +31,15 @@ def load_kernel(problem) -> None:
         engine.sweep.get()
 
 
-def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> BatchResult:
+def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> PointResults:
     """Integrate each row of ``x0`` with the compiled parallel kernel (threads as set in numba).
 
     Row i is grid point ``first_index + i``; with noise that index selects its random stream.
     """
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     n_points = x0.shape[0]
-    out = BatchResult(
-        outcome=np.empty(n_points, dtype=np.int8),
-        t_capture=np.empty(n_points),
-        final_state=np.empty_like(x0),
-        final_mode=np.empty(n_points, dtype=np.int32),
-        switches=np.empty(n_points, dtype=np.int32),
-        steps=np.empty(n_points, dtype=np.int64),
-    )
-    outputs = (out.outcome, out.t_capture, out.final_state, out.final_mode, out.switches, out.steps)
+    out = PointResults.empty(n_points, x0.shape[1], filled=False)
+    outputs = tuple(array for _, array in out.items())
     if problem.kernel == "lanes":
         engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, *problem.kernel_args(), int(first_index), engine.LANES,
                            lane_chunks(n_points), *outputs)
@@ -68,7 +50,8 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> BatchResult:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """One recorded trajectory: ``t``, ``x`` (steps+1, n), ``mode`` and ``u`` held over each step."""
+    """One recorded trajectory: ``t``, ``x`` (steps+1, n), ``mode`` and ``u`` held over each step;
+    ``target`` is the capturing target's index (0 the controller's, -1 not captured)."""
 
     t: np.ndarray
     x: np.ndarray
@@ -79,6 +62,7 @@ class Trajectory:
     switches: int
     steps: int
     t_capture: float
+    target: int = -1
 
     @property
     def outcome_name(self) -> str:
@@ -95,15 +79,15 @@ def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> T
     rec_x = np.full((n_steps + 1, x0.shape[0]), np.nan)
     rec_mode = np.full(n_steps + 1, -9, dtype=np.int32)
     rec_u = np.full(n_steps + 1, np.nan)
-    info_i = np.zeros(4, dtype=np.int64)
+    info_i = np.zeros(5, dtype=np.int64)
     info_f = np.zeros(1)
     args = dataclasses.replace(problem, n_steps=n_steps).kernel_args()
     engine.trajectory(problem.plant.rhs.get(), x0, *args, int(index), rec_x, rec_mode, rec_u, info_i, info_f)
     k = int(info_i[3])
     return Trajectory(t=np.arange(k + 1) * problem.dt, x=rec_x[: k + 1], mode=rec_mode[: k + 1],
                       u=rec_u[: k + 1], outcome=int(info_i[0]), final_mode=int(info_i[1]),
-                      switches=int(info_i[2]), steps=k, t_capture=float(info_f[0]))
+                      switches=int(info_i[2]), steps=k, t_capture=float(info_f[0]), target=int(info_i[4]))
 
 
-__all__ = ["BatchResult", "Trajectory", "load_kernel", "run_batch", "run_trajectory", "OUTCOME_NAMES",
+__all__ = ["PointResults", "Trajectory", "load_kernel", "run_batch", "run_trajectory", "OUTCOME_NAMES",
            "CAPTURED", "BOUNDED", "ESCAPED", "DIVERGED", "engine"]

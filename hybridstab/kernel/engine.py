@@ -231,7 +231,7 @@ def automaton_decide(h, r2, step, mode, linear_since, levels, rule, has_linear, 
     """The automaton at the start of step ``step`` for a state inside the bounds with switching
     coordinates (h, r2): updates the mode, applies the capture rule (``hold_steps < 0``: in the
     linear patch with r2 < capture_r2; else in it for hold_steps consecutive steps, the time to
-    capture being the start of that stay) and the horizon. Returns
+    capture being the start of that stay; open loop, mode -1: r2 < capture_r2) and the horizon. Returns
     (verdict, mode, linear_since, switches added, time to capture); verdict -1 means "take the
     step", otherwise it is the outcome code and the trajectory ends."""
     mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
@@ -245,6 +245,8 @@ def automaton_decide(h, r2, step, mode, linear_since, levels, rule, has_linear, 
             return CAPTURED, mode, linear_since, ns, linear_since * dt
     else:
         linear_since = -1
+        if mode < 0 and r2 < capture_r2:      # open loop: the classical basin of the target
+            return CAPTURED, mode, linear_since, ns, step * dt
     if step >= n_steps:
         return BOUNDED, mode, linear_since, ns, np.nan
     return -1, mode, linear_since, ns, np.nan
@@ -270,6 +272,62 @@ def automaton_step(x, d, step, mode, linear_since, target, wrap_mask, angle_mask
                                                          controls)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def extra_target_hit(x, targets, wrap_mask, wrap):
+    """(k, r2): the extra target nearest to x (row k - 1 of ``targets``, shape (m, n); the first
+    of equals) and its squared distance |x - target|^2, angles wrapped when ``wrap``; (-1, inf)
+    without extra targets."""
+    best = -1
+    best_r2 = np.inf
+    for k in range(targets.shape[0]):
+        r2 = 0.0
+        for j in range(x.shape[0]):
+            dv = x[j] - targets[k, j]
+            if wrap and wrap_mask[j]:
+                dv = wrap_angle(dv)
+            r2 += dv * dv
+        if r2 < best_r2:
+            best, best_r2 = k + 1, r2
+    return best, best_r2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def extra_target_hit_lane(X, i, targets, wrap_mask, wrap):
+    """``extra_target_hit`` of lane (column) i of X, the same arithmetic in the same order."""
+    best = -1
+    best_r2 = np.inf
+    for k in range(targets.shape[0]):
+        r2 = 0.0
+        for j in range(X.shape[0]):
+            dv = X[j, i] - targets[k, j]
+            if wrap and wrap_mask[j]:
+                dv = wrap_angle(dv)
+            r2 += dv * dv
+        if r2 < best_r2:
+            best, best_r2 = k + 1, r2
+    return best, best_r2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def step_verdict(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels,
+                 controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
+                 capture_r2, escape_r2, lower, upper, hold_steps, targets):
+    """``automaton_step``, then the extra targets (``classify.targets``): a state inside the bounds
+    that the automaton did not capture is captured by the nearest extra target within
+    capture_r2 (checked at the horizon too). Returns automaton_step's tuple and the index of the
+    capturing target (0 the controller's, k >= 1 row k - 1 of ``targets``, -1 none)."""
+    verdict, mode, linear_since, ns, tc, u0 = automaton_step(
+        x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
+        gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
+        hold_steps)
+    which = 0 if verdict == CAPTURED else -1
+    if targets.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
+        hit, r2 = extra_target_hit(x, targets, wrap_mask, wrap)
+        if r2 < capture_r2:
+            return CAPTURED, mode, linear_since, ns, step * dt, 0.0, hit
+    return verdict, mode, linear_since, ns, tc, u0, which
+
+
 @njit(cache=True, error_model="numpy")
 def add_noise(x, sigma, sqdt, rng_state):
     """x_j += sigma_j sqrt(dt) N(0, 1) for every coordinate (normals in pairs from ``rng_state``);
@@ -286,7 +344,7 @@ def add_noise(x, sigma, sqdt, rng_state):
 @njit(cache=True, error_model="numpy")
 def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
               gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
-              escape_r2, lower, upper, sigma, has_noise, rng_state, hold_steps, rec_x, rec_mode, rec_u):
+              escape_r2, lower, upper, sigma, has_noise, rng_state, hold_steps, targets, rec_x, rec_mode, rec_u):
     """Integrate one trajectory from x (updated in place to the final state).
 
     Noise (``has_noise``): after each RK4 step, x_j += sigma_j sqrt(dt) N(0, 1) (Euler-Maruyama for
@@ -295,7 +353,10 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     ``hold_steps >= 0``, in the linear patch for hold_steps consecutive steps (the rule that makes
     sense under noise), the time to capture being the start of that final stay.
 
-    Returns (outcome, time to capture or NaN, final mode, number of switches, steps taken). The
+    Extra targets (rows of ``targets``): see ``step_verdict``.
+
+    Returns (outcome, time to capture or NaN, final mode, number of switches, steps taken,
+    capturing target: 0 the controller's, k >= 1 extra target k, -1 not captured). The
     final mode is the automaton's mode after it has seen the final state (so at the horizon it may
     differ from the mode held over the last step, and the switch count includes that update).
     When ``rec_x`` has n_steps + 1 rows, the state before each step is recorded in it, and the
@@ -318,11 +379,12 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     step = 0
     linear_since = 0 if mode == levels.shape[0] else -1
     sqdt = math.sqrt(dt)
+    which = -1
     while True:
-        verdict, mode, linear_since, ns, tc, u0 = automaton_step(
+        verdict, mode, linear_since, ns, tc, u0, which = step_verdict(
             x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels, controls,
             rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-            lower, upper, hold_steps)
+            lower, upper, hold_steps, targets)
         switches += ns
         if verdict >= 0:
             outcome = verdict
@@ -343,34 +405,34 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
             rec_x[step, j] = x[j]
         rec_mode[step] = mode
         rec_u[step] = np.nan
-    return outcome, t_capture, mode, switches, step
+    return outcome, t_capture, mode, switches, step, which
 
 
 _f1 = float64[::1]
 _u1 = uint8[::1]
 
 _PROBLEM_TYPES = (_f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64, _f1, int64, int64, float64, float64,
-                  float64, int64, float64, float64, _f1, _f1, _f1, int64, int64, int64)
+                  float64, int64, float64, float64, _f1, _f1, _f1, int64, int64, int64, float64[:, ::1])
 
 SWEEP_SIGNATURE = void(
     RHS_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64,
-    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1],
+    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1],
 )
 
 
 @lazy_njit(SWEEP_SIGNATURE, parallel=True, error_model="numpy")
 def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
           gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-          lower, upper, sigma, has_noise, seed, hold_steps, first_index,
-          outcome, t_capture, final_state, final_mode, switches, steps):
+          lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index,
+          outcome, t_capture, final_state, final_mode, switches, steps, target_index):
     """Integrate every row of ``x0`` (shape (N, n)) in parallel and write per-point results.
 
     Row i is grid point ``first_index + i``: with noise it draws from the stream of that index.
 
     Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
     captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
-    (RK4 steps taken). Each point is independent of the others, so results do not depend on the
-    number of threads.
+    (RK4 steps taken), ``target_index`` (the capturing target, -1 none). Each point is independent
+    of the others, so results do not depend on the number of threads.
     """
     n_points, n = x0.shape
     no_rec_x = np.empty((0, n))
@@ -378,11 +440,11 @@ def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, 
     no_rec_u = np.empty(0)
     for i in prange(n_points):
         x = x0[i].copy()
-        o, tc, m, s, k = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
-                                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
-                                   dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
-                                   stream_seed(seed, first_index + i), hold_steps,
-                                   no_rec_x, no_rec_i, no_rec_u)
+        o, tc, m, s, k, w = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
+                                      controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
+                                      dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
+                                      stream_seed(seed, first_index + i), hold_steps, targets,
+                                      no_rec_x, no_rec_i, no_rec_u)
         outcome[i] = o
         t_capture[i] = tc
         for j in range(n):
@@ -390,6 +452,7 @@ def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, 
         final_mode[i] = m
         switches[i] = s
         steps[i] = k
+        target_index[i] = w
 
 
 TRAJECTORY_SIGNATURE = void(
@@ -401,24 +464,26 @@ TRAJECTORY_SIGNATURE = void(
 @lazy_njit(TRAJECTORY_SIGNATURE, error_model="numpy")
 def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-               lower, upper, sigma, has_noise, seed, hold_steps, index,
+               lower, upper, sigma, has_noise, seed, hold_steps, targets, index,
                rec_x, rec_mode, rec_u, info_i, info_f):
     """One recorded trajectory from ``x0``: states (n_steps + 1, n), modes and controls per step.
 
     With noise it draws from the stream of grid point ``index`` (as ``sweep`` would).
 
-    ``info_i`` receives (outcome, final mode, switches, steps taken), ``info_f`` (time to capture).
+    ``info_i`` receives (outcome, final mode, switches, steps taken, capturing target), ``info_f``
+    (time to capture).
     Rows after the last step taken are left untouched.
     """
     x = x0.copy()
-    o, tc, m, s, k = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
-                               controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
-                               dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
-                               stream_seed(seed, index), hold_steps, rec_x, rec_mode, rec_u)
+    o, tc, m, s, k, w = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
+                                  controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
+                                  dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
+                                  stream_seed(seed, index), hold_steps, targets, rec_x, rec_mode, rec_u)
     info_i[0] = o
     info_i[1] = m
     info_i[2] = s
     info_i[3] = k
+    info_i[4] = w
     info_f[0] = tc
 
 
@@ -506,25 +571,27 @@ def rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active):
 @njit(cache=True, error_model="numpy")
 def begin_point(x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains,
                 feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
-                hold_steps):
+                hold_steps, targets):
     """Start point ``p`` as ``integrate`` does: x = x0[p], its initial mode, then the automaton at
-    step 0. Returns ``automaton_step``'s (verdict, mode, linear_since, switches, time to capture,
-    control). Kept out of line: it runs once per point, and out of the lanes kernel's hot loop."""
+    step 0. Returns ``step_verdict``'s (verdict, mode, linear_since, switches, time to capture,
+    control, capturing target). Kept out of line: it runs once per point, and out of the lanes
+    kernel's hot loop."""
     for j in range(x.shape[0]):
         x[j] = x0[p, j]
     h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
     mode = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
     since = 0 if mode == levels.shape[0] else -1
-    return automaton_step(x, d, 0, mode, since, target, wrap_mask, angle_mask, wrap, normal, levels, controls,
-                          rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
-                          escape_r2, lower, upper, hold_steps)
+    return step_verdict(x, d, 0, mode, since, target, wrap_mask, angle_mask, wrap, normal, levels, controls,
+                        rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
+                        escape_r2, lower, upper, hold_steps, targets)
 
 
 @njit(cache=True, error_model="numpy")
 def refill_lanes(x0, queue, stride, idle, X, x, d, U, active, point, step, mode, since, sw, rng, target,
                  wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear,
                  enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps,
-                 first_index, outcome, t_capture, final_state, final_mode, switches, steps):
+                 targets, first_index, outcome, t_capture, final_state, final_mode, switches, steps,
+                 target_index):
     """Fill every idle lane with the next points ``queue, queue + stride, ...`` of x0 (a point
     that ends before its first step is written out at once and the next one taken). Returns the
     new (queue, number of idle lanes). Out of line, so the hot loop of ``sweep_lanes`` stays
@@ -534,10 +601,10 @@ def refill_lanes(x0, queue, stride, idle, X, x, d, U, active, point, step, mode,
         while active[i] == 0 and queue < n_points:
             p = queue
             queue += stride
-            verdict, md, sn, ns, tc, u0 = begin_point(
+            verdict, md, sn, ns, tc, u0, which = begin_point(
                 x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains,
                 feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
-                hold_steps)
+                hold_steps, targets)
             for j in range(n):
                 X[j, i] = x[j]
             if verdict >= 0:                  # ends before its first step
@@ -548,6 +615,7 @@ def refill_lanes(x0, queue, stride, idle, X, x, d, U, active, point, step, mode,
                 final_mode[p] = md
                 switches[p] = ns
                 steps[p] = 0
+                target_index[p] = which
                 continue
             point[i] = p
             step[i] = 0
@@ -565,15 +633,15 @@ RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
 SWEEP_LANES_SIGNATURE = void(
     RHS_LANES_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, int64, int64,
-    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1],
+    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1],
 )
 
 
 @lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, error_model="numpy")
 def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                 gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-                lower, upper, sigma, has_noise, seed, hold_steps, first_index, lanes, n_chunks,
-                outcome, t_capture, final_state, final_mode, switches, steps):
+                lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index, lanes, n_chunks,
+                outcome, t_capture, final_state, final_mode, switches, steps, target_index):
     """``sweep``'s contract (same arguments and outputs, plus ``lanes`` and ``n_chunks``): the
     points are dealt into ``n_chunks`` interleaved chunks (chunk c: points c, c + n_chunks, ...,
     a sample of the whole grid, so chunks of one survey take similar times) run in parallel, each
@@ -587,6 +655,7 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
     the arrays across the inlined helpers no longer pruned.)"""
     n_points, n = x0.shape
     k = levels.shape[0]
+    n_extra = targets.shape[0]
     sqdt = math.sqrt(dt)
     n_chunks = max(1, min(n_chunks, n_points))
     if n_points == 0:
@@ -624,7 +693,8 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
                     x0, queue, n_chunks, idle, X, x, d, U, active, point, step, mode, since, sw, rng, target,
                     wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear,
                     enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps,
-                    first_index, outcome, t_capture, final_state, final_mode, switches, steps)
+                    targets, first_index, outcome, t_capture, final_state, final_mode, switches, steps,
+                    target_index)
             if idle == lanes:
                 break
             rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active)
@@ -642,11 +712,17 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
                     continue
                 step[i] += 1
                 md, sn = mode[i], since[i]
+                which = -1
                 if status[i] >= 0:
                     verdict, ns, tc = status[i], 0, np.nan
                 else:
                     verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, levels, rule, has_linear,
                                                                enter_r2, exit_r2, dt, n_steps, capture_r2, hold_steps)
+                    which = 0 if verdict == CAPTURED else -1
+                    if n_extra > 0 and (verdict < 0 or verdict == BOUNDED):
+                        hit, hr2 = extra_target_hit_lane(X, i, targets, wrap_mask, wrap)
+                        if hr2 < capture_r2:
+                            verdict, tc, which = CAPTURED, step[i] * dt, hit
                 if verdict < 0:
                     mode[i] = md
                     since[i] = sn
@@ -665,5 +741,6 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
                 final_mode[p] = md
                 switches[p] = sw[i] + ns
                 steps[p] = step[i]
+                target_index[p] = which
                 active[i] = 0
                 idle += 1

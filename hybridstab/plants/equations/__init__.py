@@ -1,0 +1,1 @@
+"""Plants written as equations in a config (parsed as data, never executed)."""

@@ -1,0 +1,92 @@
+"""The per-point record of a survey: one definition for the kernel wrapper, surveys, result and
+partial files.
+
+Every initial condition ends with one value of each field below. The kernel writes them
+(:func:`hybridstab.kernel.run_batch`), surveys collect them tile by tile, the partial file stores
+them flat and the result file shaped like the grid, all from :data:`POINT_FIELDS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PointField:
+    """One per-point quantity: its name, storage type, the value of a point not yet computed,
+    whether it has one value per state coordinate, and its description."""
+
+    name: str
+    dtype: type
+    fill: float
+    per_state: bool
+    long_name: str
+
+
+POINT_FIELDS: tuple[PointField, ...] = (
+    PointField("outcome", np.int8, -1, False, "outcome code (captured, bounded, escaped, diverged)"),
+    PointField("time_to_capture", np.float64, np.nan, False, "time to capture (NaN unless captured)"),
+    PointField("final_state", np.float64, np.nan, True, "state when the trajectory ended"),
+    PointField("final_mode", np.int32, -1, False,
+               "automaton mode at the end (barrier patch index, K = linear patch, -1 open loop)"),
+    PointField("switches", np.int32, 0, False, "number of mode changes"),
+    PointField("steps", np.int64, 0, False, "RK4 steps taken"),
+    PointField("target", np.int8, -1, False, "index of the capturing target (-1 none)"),
+)
+FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in POINT_FIELDS)
+
+
+@dataclass
+class PointResults:
+    """Per-point results of ``N`` points (flat, C order over a grid) or shaped like a grid:
+    one array per :data:`POINT_FIELDS` entry (``final_state`` has a trailing state axis)."""
+
+    outcome: np.ndarray
+    time_to_capture: np.ndarray
+    final_state: np.ndarray
+    final_mode: np.ndarray
+    switches: np.ndarray
+    steps: np.ndarray
+    target: np.ndarray
+
+    @classmethod
+    def empty(cls, n_points: int, n_states: int, *, filled: bool = True) -> "PointResults":
+        """Arrays for ``n_points`` points, holding each field's fill value (or uninitialized)."""
+        make = np.full if filled else (lambda shape, fill, dtype: np.empty(shape, dtype=dtype))
+        return cls(**{f.name: make((n_points, n_states) if f.per_state else (n_points,), f.fill, dtype=f.dtype)
+                      for f in POINT_FIELDS})
+
+    @classmethod
+    def from_mapping(cls, arrays) -> "PointResults":
+        """From a mapping of field names to arrays (e.g. read from a file); a field missing from
+        older files (``target``) is filled with its fill value."""
+        n = len(arrays["outcome"])
+        out = {}
+        for f in POINT_FIELDS:
+            if f.name in arrays:
+                out[f.name] = np.asarray(arrays[f.name], dtype=f.dtype)
+            else:
+                out[f.name] = np.full(n, f.fill, dtype=f.dtype)
+        return cls(**out)
+
+    def items(self):
+        """(field, array) pairs in :data:`POINT_FIELDS` order."""
+        return ((f, getattr(self, f.name)) for f in POINT_FIELDS)
+
+    def fill(self, start: int, stop: int, other: "PointResults") -> None:
+        """Copy ``other`` (flat, ``stop - start`` points) into points ``start:stop``."""
+        for f, array in self.items():
+            array[start:stop] = getattr(other, f.name)
+
+    def reshaped(self, shape: tuple[int, ...]) -> "PointResults":
+        """The same data shaped like a grid (``final_state``: grid shape + (n_states,))."""
+        return PointResults(**{f.name: a.reshape(shape + a.shape[1:]) for f, a in self.items()})
+
+    @property
+    def size(self) -> int:
+        return int(self.outcome.size)
+
+
+assert tuple(f.name for f in fields(PointResults)) == FIELD_NAMES
