@@ -163,8 +163,11 @@ def short_horizon(args, pb, x0, exe, protos_ok):
 def time_side_by_side(args, pb, x0, exe):
     """Kernel (1 / all threads) and C (1 / all threads), interleaved, best of args.repeat."""
     T = W.threads_all()
+    pb_eq = W.equation_plant_problem(pb)
+    W.run_kernel(pb_eq, x0[:64], 1)                     # compile (or load) before timing
     jobs = [("hybridstab kernel", 1, lambda: W.run_kernel(pb, x0, 1)),
             ("hybridstab kernel", T, lambda: W.run_kernel(pb, x0, T)),
+            ("kernel, plant written as equations", 1, lambda: W.run_kernel(pb_eq, x0, 1)),
             ("C -O3 -march=native", 1, lambda: W.run_c(exe["c"], pb, x0)),
             ("C -O3 -march=native OpenMP", T, lambda: W.run_c(exe["c_omp"], pb, x0))]
     best: dict = {}
@@ -638,6 +641,7 @@ def main(argv=None) -> int:
                         "final_modes": np.bincount(ref.final_mode + 1).tolist()[1:]}
 
     full = {("hybridstab kernel", T): best[("hybridstab kernel", T)],
+            ("kernel, plant written as equations", 1): best[("kernel, plant written as equations", 1)],
             ("C -O3 -march=native", 1): best[("C -O3 -march=native", 1)],
             ("C -O3 -march=native OpenMP", T): best[("C -O3 -march=native OpenMP", T)]}
     wait_quiet(args.wait_quiet)
@@ -754,6 +758,14 @@ def main(argv=None) -> int:
                                f"(C with OpenMP: {c1 / comp:.2f}x)" + busy((rk1, 1), (rkT, T), (rc1, 1), (rcT, T)))
     else:
         say(f"SKIP: speed-up on 2 threads (only {T} thread available)")
+    eq1 = best[("kernel, plant written as equations", 1)]
+    agree = float(np.mean(np.all(np.abs(eq1.final_state - rk1.final_state) <= 1e-6, axis=1)))
+    target(eq1.seconds / k1 <= 1.3,
+           f"the double pendulum written as equations (generated rhs_lanes) within 1.3x of the built-in plant "
+           f"on one thread: {eq1.seconds / k1:.2f}x ({eq1.seconds / steps_total * 1e9:.1f} vs "
+           f"{k1 / steps_total * 1e9:.1f} ns/step; final states within 1e-6 of the built-in's at "
+           f"{100 * agree:.0f}% of points: the arithmetic order differs and the workload is chaotic)"
+           + busy((eq1, 1), (rk1, 1)))
     r1 = full[("hybridstab reference kernel", 1)]
     say(f"info: the reference kernel (integrator.kernel: reference, one trajectory at a time, same results) "
         f"on one thread: {r1.seconds / c1:.2f}x the scalar C reference, {r1.seconds / k1:.2f}x the default kernel")

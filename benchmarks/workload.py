@@ -71,6 +71,20 @@ def load_workload(n: int = 64, steps: int = 10_000, lo: float = 2.5, hi: float =
     return exp, problem, x0
 
 
+def equation_plant_problem(problem):
+    """``problem`` with the built-in double pendulum replaced by the same field written as
+    equations (configs/plants/double_pendulum_equations.yaml, compiled by hybridstab's code
+    generator): same automaton, parameters and initial states, so the two time the plant alone."""
+    import yaml
+
+    from hybridstab.config import PlantConfig, resolve_plant
+
+    tree = yaml.safe_load((REPO / "configs" / "plants" / "double_pendulum_equations.yaml").read_text())
+    plant = resolve_plant(PlantConfig.model_validate({**tree, "name": "double_pendulum_equations"}))
+    assert plant.param_names == problem.plant.param_names
+    return dataclasses.replace(problem, plant=plant)
+
+
 def with_steps(problem, steps: int):
     return dataclasses.replace(problem, n_steps=int(steps))
 

@@ -65,7 +65,8 @@ def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plo
         return
     x0s = ", ".join(f"{n} = {v:g}" for n, v in zip(rec.state_names, rec.x0))
     click.echo(f"{rec.name}: trajectory from {x0s}")
-    click.echo(f"  outcome        {rec.outcome_name}" + (f" at t = {rec.t_capture:g}" if rec.outcome_name == "captured"
+    by = f" by {rec.captured_by}" if rec.captured_by and rec.captured_by != "target" else ""
+    click.echo(f"  outcome        {rec.outcome_name}" + (f"{by} at t = {rec.t_capture:g}" if rec.outcome_name == "captured"
                                                         else f" (t = {rec.t[-1]:g})"))
     click.echo(f"  capture time   {_fmt_time(summary['t_capture'])}")
     click.echo(f"  switches       {rec.switches} ({len(rec.runs)} mode runs)")

@@ -144,6 +144,7 @@ class TrajectoryRecord:
     config_yaml: str
     config_sha256: str
     runs: ModeRuns
+    captured_by: str | None = None  # the capturing target's name (classify.targets), None if not captured
 
     @property
     def outcome_name(self) -> str:
@@ -185,6 +186,7 @@ class TrajectoryRecord:
             "state_names": list(self.state_names),
             "outcome": self.outcome_name,
             "t_capture": None if math.isnan(self.t_capture) else float(self.t_capture),
+            "captured_by": self.captured_by,
             "t_end": float(self.t[-1]),
             "steps": int(self.steps),
             "dt": float(self.dt),
@@ -248,7 +250,7 @@ def record_trajectory(loaded: LoadedConfig, x0, problem: Problem | None = None) 
         distance=np.sqrt(np.sum(d * d, axis=1)),
         outcome=tr.outcome, t_capture=tr.t_capture, switches=tr.switches, steps=tr.steps,
         final_mode=tr.final_mode, state_names=tuple(plant.state_names),
-        state_units=tuple(plant.state_units), control_name=plant.control_names[0],
+        state_units=tuple(plant.state_units), control_name=plant.control_names[0] if plant.control_names else "u",
         target=problem.target.copy(),
         normal=problem.normal.copy() if bar is not None else None,
         levels=problem.levels.copy(), controls=problem.controls.copy(),
@@ -257,6 +259,7 @@ def record_trajectory(loaded: LoadedConfig, x0, problem: Problem | None = None) 
         exit_radius2=_optional_radius(lin.exit_radius2) if handover else math.nan,
         wrap_angles=bool(problem.wrap), dt=float(problem.dt), t_max=float(exp.integrator.t_max),
         config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, runs=mode_runs(tr.t, tr.mode),
+        captured_by=problem.target_names[tr.target] if tr.target >= 0 else None,
     )
 
 

@@ -205,3 +205,19 @@ def test_cli_error_shows_the_file_key_column_and_a_caret(tmp_path):
     shown = lines[lines.index(caret) - 1]
     assert shown[caret.index("^"): caret.index("^") + 4] == "sinn"
     assert not list(tmp_path.glob("*.h5*"))
+
+
+def test_a_trajectory_of_an_uncontrolled_plant_names_its_target():
+    """From (0.5, 1) the Duffing trajectory swings over the saddle's stable manifold into the left
+    well (the survey's basin map agrees at that point), and the record says so."""
+    from hybridstab.trajectory import record_trajectory
+
+    loaded = load_experiment(EXAMPLES / "duffing_basins.yaml", ["integrator.t_max=100"])
+    rec = record_trajectory(loaded, [0.5, 1.0])
+    assert rec.outcome_name == "captured" and rec.captured_by == "left" and rec.summary()["captured_by"] == "left"
+    assert np.sum((rec.x[-1] - [-1.0, 0.0]) ** 2) < 1e-4
+    pb = build_problem(loaded.experiment)
+    from hybridstab.kernel import run_batch
+
+    survey = run_batch(pb, np.array([[0.5, 1.0]]))
+    assert survey.target[0] == 1 and survey.time_to_capture[0] == rec.t_capture

@@ -5,7 +5,7 @@ description: >
   top forever (the running orbit) and leave the angle bounds: escaped.
 plant: ../plants/damped_pendulum.yaml
 controller: {wrap_angles: true}     # capture at theta* + 2 pi k counts: the pendulum may turn first
-integrator: {dt: 0.01, t_max: 150.0}
+integrator: {dt: 0.01, t_max: 300.0}
 grid:
   axes:
     theta: {min: -3.141592653589793, max: 3.141592653589793, n: 101}
