@@ -221,3 +221,26 @@ def test_a_trajectory_of_an_uncontrolled_plant_names_its_target():
 
     survey = run_batch(pb, np.array([[0.5, 1.0]]))
     assert survey.target[0] == 1 and survey.time_to_capture[0] == rec.t_capture
+
+
+def test_the_paper_pendulum_as_equations_gives_the_built_in_basin_map(tmp_path):
+    """configs/plants/double_pendulum_equations.yaml against the built-in double_pendulum_cart on
+    the paper's square (hybrid and literal designs, 11 x 11): the same outcome at every point. The
+    arithmetic order differs (the equations evaluate sin/cos of q1 - q2 directly, the built-in
+    through angle-difference identities), so trajectories differ by roundoff, which the hybrid
+    design's hand-over amplifies into different capture times, not different outcomes."""
+    paper = REPO / "configs" / "paper"
+    for name in ("double_pendulum_hybrid", "double_pendulum_literal"):
+        tree = yaml.safe_load((paper / f"{name}.yaml").read_text())
+        for k in ("linear", "barriers"):
+            tree["controller"][k] = str((paper / tree["controller"][k]).resolve())
+        tree["plant"] = str(PLANTS / "double_pendulum_equations.yaml")
+        eq_cfg = write_yaml(tmp_path / f"{name}_eq.yaml", tree)
+        sets = ["grid.axes.q1.n=11", "grid.axes.q2.n=11"]
+        built_in = run_survey(load_experiment(paper / f"{name}.yaml", sets))
+        equations = run_survey(load_experiment(eq_cfg, sets))
+        assert equations.state_names == built_in.state_names
+        np.testing.assert_array_equal(equations.outcome, built_in.outcome, err_msg=name)
+        # the two designs exercise different outcomes: the working one captures, the literal one fails
+        key = "captured" if name == "double_pendulum_hybrid" else "escaped"
+        assert built_in.counts[key] > 100, built_in.counts
