@@ -244,3 +244,30 @@ def test_the_paper_pendulum_as_equations_gives_the_built_in_basin_map(tmp_path):
         # the two designs exercise different outcomes: the working one captures, the literal one fails
         key = "captured" if name == "double_pendulum_hybrid" else "escaped"
         assert built_in.counts[key] > 100, built_in.counts
+
+
+def test_lanes_and_reference_kernels_agree_bitwise_with_several_targets():
+    """Extra targets are checked per lane in the lanes kernel and per step in the reference
+    kernel, in the same arithmetic: every per-point field is bitwise equal (angles wrapped too)."""
+    import dataclasses
+
+    from hybridstab.kernel import run_batch
+
+    trees = [
+        yaml.safe_load((EXAMPLES / "duffing_basins.yaml").read_text()) | {
+            "plant": yaml.safe_load((PLANTS / "duffing.yaml").read_text()) | {"name": "duffing"}},
+        _tree(yaml.safe_load((PLANTS / "damped_pendulum.yaml").read_text()) | {"name": "damped_pendulum"},
+              {"theta": {"min": -3, "max": 3, "n": 3}}, controller={"wrap_angles": True},
+              integrator={"dt": 0.01, "t_max": 80.0},
+              classify={"capture_radius2": 1e-4, "bounds": {"theta": [-30, 30]}, "escape_radius": 1e6,
+                        "targets": {"shifted": ["asin(T/K) + 0.5", 0]}}),
+    ]
+    rng = np.random.default_rng(3)
+    for tree in trees:
+        pb = build_problem(experiment(tree))
+        x0 = rng.uniform(-2.5, 2.5, (300, 2))
+        ref = run_batch(dataclasses.replace(pb, kernel="reference"), x0)
+        lanes = run_batch(dataclasses.replace(pb, kernel="lanes"), x0)
+        for name in ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps", "target"):
+            np.testing.assert_array_equal(getattr(ref, name), getattr(lanes, name), err_msg=name)
+        assert len(set(ref.target.tolist())) >= 2

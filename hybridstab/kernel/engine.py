@@ -273,27 +273,10 @@ def automaton_step(x, d, step, mode, linear_since, target, wrap_mask, angle_mask
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def extra_target_hit(x, targets, wrap_mask, wrap):
-    """(k, r2): the extra target nearest to x (row k - 1 of ``targets``, shape (m, n); the first
-    of equals) and its squared distance |x - target|^2, angles wrapped when ``wrap``; (-1, inf)
-    without extra targets."""
-    best = -1
-    best_r2 = np.inf
-    for k in range(targets.shape[0]):
-        r2 = 0.0
-        for j in range(x.shape[0]):
-            dv = x[j] - targets[k, j]
-            if wrap and wrap_mask[j]:
-                dv = wrap_angle(dv)
-            r2 += dv * dv
-        if r2 < best_r2:
-            best, best_r2 = k + 1, r2
-    return best, best_r2
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def extra_target_hit_lane(X, i, targets, wrap_mask, wrap):
-    """``extra_target_hit`` of lane (column) i of X, the same arithmetic in the same order."""
+    """(k, r2): the extra target nearest to lane (column) i of X (row k - 1 of ``targets``, shape
+    (m, n); the first of equals) and its squared distance |x - target|^2, angles wrapped when
+    ``wrap``; (-1, inf) without extra targets."""
     best = -1
     best_r2 = np.inf
     for k in range(targets.shape[0]):
@@ -322,7 +305,7 @@ def step_verdict(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, 
         hold_steps)
     which = 0 if verdict == CAPTURED else -1
     if targets.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
-        hit, r2 = extra_target_hit(x, targets, wrap_mask, wrap)
+        hit, r2 = extra_target_hit_lane(x.reshape((x.shape[0], 1)), 0, targets, wrap_mask, wrap)
         if r2 < capture_r2:
             return CAPTURED, mode, linear_since, ns, step * dt, 0.0, hit
     return verdict, mode, linear_since, ns, tc, u0, which
