@@ -3,8 +3,8 @@
 
 One command (see benchmarks/README.md):
 
-    /work/venv/bin/python benchmarks/run.py            # full run, about 4 minutes on 2 cores
-    /work/venv/bin/python benchmarks/run.py --smoke    # tiny workload, a few seconds (the test)
+    python benchmarks/run.py            # full run, about 4 minutes on 2 cores
+    python benchmarks/run.py --smoke    # tiny workload, a few seconds (the test)
 
 Builds the C programs into benchmarks/build/, checks that every implementation agrees with the
 kernel (short horizon: bitwise / per-step mode sequences; full horizon: fraction agreeing and

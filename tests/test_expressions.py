@@ -10,6 +10,7 @@ import contextlib
 import math
 import pickle
 import random
+import sys
 import time
 from pathlib import Path
 
@@ -488,23 +489,39 @@ def _exercise(text) -> None:
 
 @contextlib.contextmanager
 def _nothing_runs():
-    """eval / exec / a compile() beyond parsing / sympy's string parser fail while inside."""
-    real_compile = builtins.compile
-
-    def only_ast(source, filename, mode, flags=0, *args, **kwargs):
-        assert flags & ast.PyCF_ONLY_AST, "compile() used for more than parsing"
-        return real_compile(source, filename, mode, flags, *args, **kwargs)
-
-    def forbidden(*args, **kwargs):
-        raise AssertionError("executed or parsed code as a string")
-
+    """While inside, code of hybridstab (or of this test module) that calls eval, exec, compile()
+    beyond parsing, sympy's string parser or sympify of a string fails. sympy itself may still run
+    code of its own making (its polys build monomial functions with exec, its lazily imported
+    modules sympify their own strings): only the caller decides."""
     import sympy.parsing.sympy_parser as sympy_parser
 
+    sympify_module = sys.modules["sympy.core.sympify"]     # the attribute of that name is the function
+
+    def ours() -> str | None:
+        caller = sys._getframe(2).f_globals.get("__name__", "")
+        return caller if caller.startswith("hybridstab") or caller == __name__ else None
+
+    def guard(real, what, applies=lambda *a, **k: True):
+        def guarded(*args, **kwargs):
+            caller = ours()
+            if caller is not None and applies(*args, **kwargs):
+                raise AssertionError(f"executed or parsed code as a string: {what} called from {caller}")
+            return real(*args, **kwargs)
+        return guarded
+
+    def beyond_parsing(source, filename, mode, flags=0, *args, **kwargs):
+        return not flags & ast.PyCF_ONLY_AST
+
+    def of_text(a=None, *args, **kwargs):
+        return isinstance(a, str)
+
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(builtins, "compile", only_ast)
-        mp.setattr(builtins, "eval", forbidden)
-        mp.setattr(builtins, "exec", forbidden)
-        mp.setattr(sympy_parser, "parse_expr", forbidden)
+        mp.setattr(builtins, "compile", guard(builtins.compile, "compile()", beyond_parsing))
+        mp.setattr(builtins, "eval", guard(builtins.eval, "eval"))
+        mp.setattr(builtins, "exec", guard(builtins.exec, "exec"))
+        mp.setattr(sympy_parser, "parse_expr", guard(sympy_parser.parse_expr, "parse_expr"))
+        mp.setattr(sympy, "sympify", guard(sympy.sympify, "sympify", of_text))
+        mp.setattr(sympify_module, "sympify", guard(sympify_module.sympify, "sympify", of_text))
         yield
 
 
