@@ -81,7 +81,13 @@ def design_command(config, overrides, as_json):
         if sn["configured"] is not None:
             click.echo(f"switching normal (configured): {_vec(sn['configured'])}, angle {sn['angle_deg']:.2e} deg")
     nf = report["normal_form"]
-    if "error" not in nf:
+    if "error" in nf:
+        click.echo(f"normal form: {nf['error']}")
+    elif nf["dim"] == 1:
+        click.echo(f"normal form (one unstable mode): X' = {nf['lambda1']:.4f} (X - alpha); a barrier pair "
+                   f"h = +-e with controls -+c traps |X| <= e exactly when c/e > 1 (no Table I in one dimension)"
+                   + (f"; h = {nf['k']:.4f} (-X)" if nf["k"] is not None else ""))
+    else:
         click.echo(f"normal form: lambda1 = {nf['lambda1']:.4f}, lambda2 = {nf['lambda2']:.4f}, "
                    f"lambda = {nf['lambda']:.4f}; Table I bound c/e > {nf['bound']:.3f}, "
                    f"actual threshold {nf['threshold']:.3f}; h = {nf['k']:.4f} (X2 - X1)")

@@ -86,5 +86,5 @@ def test_barrier_pair_orientation_and_asymmetry():
 def test_errors():
     with pytest.raises(ValueError, match="not controllable"):
         normal_form(np.diag([2.0, 1.0, -1.0]), [1.0, 0.0, 1.0])
-    with pytest.raises(ValueError, match="two-dimensional"):
-        normal_form(np.diag([2.0, -1.0]), [1.0, 1.0])
+    with pytest.raises(ValueError, match="one- or two-dimensional"):
+        normal_form(np.diag([3.0, 2.0, 1.0]), [1.0, 1.0, 1.0])

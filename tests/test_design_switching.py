@@ -86,8 +86,8 @@ def test_random_saddle_with_complex_stable_pair(seed):
 
 
 def test_errors():
-    with pytest.raises(ValueError, match="two-dimensional unstable"):
-        switching_normal(np.diag([1.0, -1.0, -2.0]), [1.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="one- or two-dimensional unstable"):
+        switching_normal(np.diag([1.0, 2.0, 3.0, -2.0]), [1.0, 1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match="complex pair"):
         switching_normal(np.array([[1.0, 2.0, 0], [-2.0, 1.0, 0], [0, 0, -1.0]]), [1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match="imaginary axis"):

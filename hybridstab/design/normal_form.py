@@ -16,6 +16,15 @@ annihilates E_s and the control-curve tangent is ``n = k (r_2 - r_1)``: ``h = n 
 (NOTES fact 5: ``k = 1/6`` for the pendulum). A barrier at level ``l`` on ``h`` is the line
 ``X2 - X1 = l / k`` of the normal form, so a symmetric pair ``h = +-l`` with controls ``-+alpha``
 is the §II pair with ``e = |l / k|`` and ``c = |alpha|``.
+
+One unstable eigenvalue (beyond the paper). With a single real unstable ``lambda1`` the normal
+form is one-dimensional, ``X' = lambda1 (X - alpha)`` with ``X = r_1 . xi``, and the switching
+function is ``h = -X`` (oriented like ``X2 - X1``: a positive control raises h near the control
+line). A symmetric pair ``h = +-e`` with controls ``-+c`` keeps ``|X| <= e`` for good exactly when
+``c > e``: at ``h = e`` the control ``-c`` gives ``h' = lambda1 (e - c) < 0`` and symmetrically
+below, and every state with ``|X| < c`` reaches the strip, so the bound on c/e is 1 (there is
+no ratio lambda and no Table I). The strip's relay cycle switches every ~2e / (lambda1 c) time
+units; for c >> e the stable coordinates see a control of mean ~0 and settle near the target.
 """
 
 from __future__ import annotations
@@ -26,23 +35,28 @@ import numpy as np
 import scipy.linalg
 
 from ._arrays import control_vector, frozen, square_matrix
-from .spectrum import unstable_pair
+from .spectrum import unstable_eigenvalues
 
 
 @dataclass(frozen=True, eq=False)
 class NormalForm:
-    """The linear map ``xi -> (X1, X2)`` (``matrix``, shape (2, n)) and ``lambda1 > lambda2 > 0``.
+    """The linear map ``xi -> (X1, X2)`` (``matrix``, shape (2, n)) and ``lambda1 > lambda2 > 0``;
+    or, for one unstable eigenvalue, ``xi -> X`` (shape (1, n)) and ``lambda2 = None``.
 
-    ``ratio`` is ``lambda = lambda1 / lambda2``, the argument of Table I.
+    ``ratio`` is ``lambda = lambda1 / lambda2``, the argument of Table I (None in one dimension).
     """
 
     matrix: np.ndarray
     lambda1: float
-    lambda2: float
+    lambda2: float | None
 
     @property
-    def ratio(self) -> float:
-        return self.lambda1 / self.lambda2
+    def dim(self) -> int:
+        return int(self.matrix.shape[0])
+
+    @property
+    def ratio(self) -> float | None:
+        return None if self.lambda2 is None else self.lambda1 / self.lambda2
 
     def coordinates(self, xi) -> np.ndarray:
         """``(X1, X2)`` of the displacement(s) ``xi = x - target`` (last axis = state)."""
@@ -50,7 +64,10 @@ class NormalForm:
 
     @property
     def switching_covector(self) -> np.ndarray:
-        """``r_2 - r_1``: the covector of ``X2 - X1`` (the normal form's ``h``)."""
+        """``r_2 - r_1``: the covector of ``X2 - X1`` (the normal form's ``h``); ``-r_1`` (h = -X)
+        in one dimension."""
+        if self.dim == 1:
+            return -self.matrix[0]
         return self.matrix[1] - self.matrix[0]
 
     def switching_scale(self, normal) -> tuple[float, float]:
@@ -79,24 +96,24 @@ def _left_eigenvector(A: np.ndarray, lam: float) -> np.ndarray:
 
 
 def normal_form(A, v, *, rtol: float = 1e-9) -> NormalForm:
-    """Normal-form map of the unstable pair of ``(A, v)`` (module docstring).
+    """Normal-form map of the unstable pair (or the one unstable mode) of ``(A, v)`` (module docstring).
 
-    Raises ValueError when ``A`` is not a saddle with two real distinct unstable eigenvalues, or
-    when a mode of the pair is uncontrollable (``l_i . v = 0``: the control moves the equilibrium
-    along an eigendirection, §II condition 2).
+    Raises ValueError when ``A`` is not a saddle with one or two real distinct unstable
+    eigenvalues, or when an unstable mode is uncontrollable (``l_i . v = 0``: the control moves the
+    equilibrium along an eigendirection, §II condition 2).
     """
     M = square_matrix(A)
     w = control_vector(v, M.shape[0])
-    pair = unstable_pair(M, rtol=rtol)
+    lams = unstable_eigenvalues(M, rtol=rtol)
     rows = []
-    for lam in (pair.lambda1, pair.lambda2):
+    for lam in lams:
         ell = _left_eigenvector(M, lam)
         lv = float(ell @ w)
         if abs(lv) <= 1e-9 * np.linalg.norm(w):
             raise ValueError(f"the unstable mode with eigenvalue {lam:.6g} is not controllable (l . v = 0): "
                              "no normal form (1) exists")
         rows.append(-lam * ell / lv)
-    return NormalForm(matrix=frozen(np.array(rows)), lambda1=pair.lambda1, lambda2=pair.lambda2)
+    return NormalForm(matrix=frozen(np.array(rows)), lambda1=lams[0], lambda2=lams[1] if len(lams) == 2 else None)
 
 
 @dataclass(frozen=True)

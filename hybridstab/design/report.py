@@ -83,6 +83,17 @@ def _barrier_pairs(nf, used_normal, levels, controls, ct) -> list[dict]:
     for i in range(K // 2):
         j = K - 1 - i
         pair = barrier_pair_normal_form(nf, used_normal, (levels[i], levels[j]), (controls[i], controls[j]))
+        if nf.dim == 1:            # one unstable mode: the strip is trapping exactly for c/e > 1
+            traps = bool(pair.oriented and pair.c_over_e > 1.0)
+            out.append({
+                "pair": [i, j], "level": levels[j], "control": controls[j],
+                "levels": [levels[i], levels[j]], "controls": [controls[i], controls[j]],
+                "e": pair.e, "c": pair.c, "c_over_e": pair.c_over_e, "k": pair.k,
+                "bound": 1.0, "threshold": 1.0, "threshold_origin": None,
+                "oriented": pair.oriented, "symmetric": pair.symmetric, "ok": traps,
+                "cycle_exists": traps, "attracts_origin": None, "multiplier": None,
+            })
+            continue
         cyc = barrier_cycle(lam, pair.c_over_e)
         out.append({
             "pair": [i, j], "level": levels[j], "control": controls[j],
@@ -161,10 +172,17 @@ def _normal_form_block(A, v, configured, sn, levels, controls) -> tuple[dict, li
         nf = normal_form(A, v)
     except ValueError as exc:
         return {"error": str(exc)}, None
-    ct = cycle_threshold(nf.ratio)
-    block = {"matrix": _floats(nf.matrix), "lambda1": nf.lambda1, "lambda2": nf.lambda2, "lambda": nf.ratio,
-             "bound": ct.bound, "threshold": ct.threshold, "threshold_origin": _num(ct.threshold_origin),
-             "threshold_edge_point": _num(ct.threshold_edge_point), "k": None, "normal_residual": None}
+    if nf.dim == 1:
+        ct = None
+        block = {"matrix": _floats(nf.matrix), "dim": 1, "lambda1": nf.lambda1, "lambda2": None, "lambda": None,
+                 "bound": 1.0, "threshold": 1.0, "threshold_origin": None, "threshold_edge_point": None,
+                 "k": None, "normal_residual": None}
+    else:
+        ct = cycle_threshold(nf.ratio)
+        block = {"matrix": _floats(nf.matrix), "dim": 2, "lambda1": nf.lambda1, "lambda2": nf.lambda2,
+                 "lambda": nf.ratio, "bound": ct.bound, "threshold": ct.threshold,
+                 "threshold_origin": _num(ct.threshold_origin),
+                 "threshold_edge_point": _num(ct.threshold_edge_point), "k": None, "normal_residual": None}
     used = configured if configured is not None else (None if sn is None else np.array(sn.unit))
     if used is None:
         return block, None

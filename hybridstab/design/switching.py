@@ -7,6 +7,10 @@ n - 1, so its annihilator is a line: ``n`` is computed as the null vector of ``[
 the columns of ``Z_s`` are an orthonormal basis of ``E_s`` (ordered real Schur form, robust for
 complex stable eigenvalues).
 
+With one unstable eigenvalue (beyond the paper) the barriers cross the control curve instead of
+containing it: ``n`` annihilates ``E_s`` (dimension n - 1) alone, the unstable mode's left
+eigenvector, so that ``h`` is the normal form's ``-X`` (``normal_form``).
+
 Orientation convention: ``n . v > 0``, i.e. a positive control pushes ``h`` up near the control
 curve (there ``h' = (n . v) (alpha - s)`` at the equilibrium ``x*(s)``); this matches the normal
 form's ``X2 - X1`` (``normal_form.NormalForm``).
@@ -21,7 +25,7 @@ import scipy.linalg
 
 from ._arrays import control_vector, frozen, square_matrix
 from .linearize import control_curve_tangent
-from .spectrum import unstable_pair
+from .spectrum import unstable_eigenvalues
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,28 +90,32 @@ def switching_normal(A, v, *, reference=None, rtol: float = 1e-9) -> SwitchingNo
 
     Without ``reference`` the normal has unit length and ``n . v > 0``; with one it is scaled by
     the least-squares factor onto ``reference`` and the angle between them is reported. Raises
-    ValueError unless ``A`` is a saddle with exactly two real distinct unstable eigenvalues, or when
+    ValueError unless ``A`` is a saddle with one or two real distinct unstable eigenvalues, or when
     the control curve lies in ``E_s`` or along an unstable eigendirection (uncontrollable pair).
     """
     M = square_matrix(A)
     n = M.shape[0]
     w = control_vector(v, n)
-    pair = unstable_pair(M, rtol=rtol)
+    lams = unstable_eigenvalues(M, rtol=rtol)
     t = control_curve_tangent(M, w)
     _, Z, sdim = scipy.linalg.schur(M, output="real", sort="lhp")
     Zs = Z[:, :sdim]
-    S = np.column_stack([Zs, t / np.linalg.norm(t)])
-    U, sv, _ = np.linalg.svd(S, full_matrices=True)
-    if sv[-1] <= 1e-9 * sv[0]:
-        raise ValueError("the control-curve tangent -A^{-1} v lies in the stable eigenspace: the "
-                         "control does not move the equilibrium off E_s (unstable pair uncontrollable)")
-    normal = U[:, -1]
+    if len(lams) == 1:                       # the annihilator of E_s alone (a line)
+        normal = scipy.linalg.null_space(Zs.T)[:, 0]
+    else:
+        U, sv, _ = np.linalg.svd(np.column_stack([Zs, t / np.linalg.norm(t)]), full_matrices=True)
+        if sv[-1] <= 1e-9 * sv[0]:
+            raise ValueError("the control-curve tangent -A^{-1} v lies in the stable eigenspace: the "
+                             "control does not move the equilibrium off E_s (unstable pair uncontrollable)")
+        normal = U[:, -1]
     # both unstable modes must be controllable: n must not annihilate either unstable eigenvector
-    for lam in (pair.lambda1, pair.lambda2):
+    for lam in lams:
         ev = scipy.linalg.null_space(M - lam * np.eye(n), rcond=1e-9)[:, 0]
         if abs(normal @ ev) <= 1e-9 * np.linalg.norm(ev):
             raise ValueError(f"the control curve is tangent to span(E_s, eigenvector of {lam:.6g}): the "
                              "control moves the equilibrium along an eigendirection (§II condition 2)")
+    if len(lams) == 1 and abs(normal @ w) <= 1e-9 * np.linalg.norm(w):
+        raise ValueError(f"the unstable mode with eigenvalue {lams[0]:.6g} is not controllable (l . v = 0)")
     if normal @ w < 0:
         normal = -normal
     if reference is None:
