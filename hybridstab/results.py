@@ -1,4 +1,4 @@
-"""HDF5 result files (layout in DESIGN.md, "HDF5 result layout"), written atomically.
+"""HDF5 result files (layout in README.md, "Results (HDF5)"), written atomically.
 
     /basin/outcome            int8, grid shape (axis order as in the config); attr names
     /basin/time_to_capture    float64, NaN where not captured

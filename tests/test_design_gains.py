@@ -1,4 +1,4 @@
-"""Gains: the §IV formula vs NOTES fact 4 and scipy.signal.place_poles; LQR vs Riccati and a closed form."""
+"""Gains: the §IV formula vs docs/paper.md, fact 4 and scipy.signal.place_poles; LQR vs Riccati and a closed form."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""linearize / control_curve_tangent against analytic jacobians, sympy, NOTES fact 3 and fsolve."""
+"""linearize / control_curve_tangent against analytic jacobians, sympy, docs/paper.md, fact 3 and fsolve."""
 
 import dataclasses
 
@@ -14,7 +14,7 @@ PENDULUM = get_plant("double_pendulum_cart")
 NORMAL = get_plant("normal_form")
 LINEAR = get_plant("linear_2d")
 
-# NOTES fact 3 (checked there with sympy): linearization at the upright equilibrium
+# docs/paper.md, fact 3 (checked there with sympy): linearization at the upright equilibrium
 A_FACT3 = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [3, -1, 0, 0], [-2, 2, 0, 0]], dtype=float)
 V_FACT3 = np.array([0, 0, 2, 0], dtype=float)
 
@@ -172,7 +172,7 @@ def test_parameter_array_and_errors():
 
 def test_control_curve_tangent_pendulum_matches_nonlinear_equilibria():
     t = control_curve_tangent(A_FACT3, V_FACT3)
-    np.testing.assert_allclose(t, [-1, -1, 0, 0], atol=1e-12)  # parallel to (1, 1, 0, 0) (NOTES fact 5)
+    np.testing.assert_allclose(t, [-1, -1, 0, 0], atol=1e-12)  # parallel to (1, 1, 0, 0) (docs/paper.md, fact 5)
     # independent: the equilibrium of the nonlinear plant under a small constant control
     alpha = 1e-4
     f = lambda x: PENDULUM.evaluate(x, [alpha], {})

@@ -1,4 +1,4 @@
-"""Normal-form coordinates (eq. (1)) of the unstable pair, and barrier pairs in them (NOTES facts 5, 7)."""
+"""Normal-form coordinates (eq. (1)) of the unstable pair, and barrier pairs in them (docs/paper.md, facts 5, 7)."""
 
 import numpy as np
 import pytest
@@ -34,7 +34,7 @@ def test_pendulum_normal_form():
     _check_normal_form_properties(A_FACT3, V_FACT3, nf, np.random.default_rng(0))
 
 
-def test_pendulum_h_is_sixth_of_X2_minus_X1():  # NOTES fact 5
+def test_pendulum_h_is_sixth_of_X2_minus_X1():  # docs/paper.md, fact 5
     nf = normal_form(A_FACT3, V_FACT3)
     np.testing.assert_allclose(H_PAPER, (nf.matrix[1] - nf.matrix[0]) / 6, atol=1e-12)
     k, residual = nf.switching_scale(H_PAPER)
@@ -60,7 +60,7 @@ def test_random_saddles(seed):
     _check_normal_form_properties(A, v, nf, rng)
 
 
-def test_pendulum_literal_pairs_c_over_e():  # NOTES fact 7
+def test_pendulum_literal_pairs_c_over_e():  # docs/paper.md, fact 7
     nf = normal_form(A_FACT3, V_FACT3)
     normal = [0.25, -0.25, 0.0833333333, -0.1666666667]  # as configured (10 digits)
     inner = barrier_pair_normal_form(nf, normal, (-0.1, 0.1), (1.0, -1.0))

@@ -1,4 +1,4 @@
-"""design_report: JSON-ready, and its numbers agree with the paper's (NOTES facts 3-7)."""
+"""design_report: JSON-ready, and its numbers agree with the paper's (docs/paper.md, facts 3-7)."""
 
 import json
 import math
@@ -48,7 +48,7 @@ def test_switching_normal_and_normal_form(pendulum_report):
     assert nf["threshold"] < nf["bound"]
 
 
-def test_literal_barrier_pairs_fall_below_the_bound(pendulum_report):  # NOTES fact 7
+def test_literal_barrier_pairs_fall_below_the_bound(pendulum_report):  # docs/paper.md, fact 7
     pairs = pendulum_report["barrier_pairs"]
     assert [p["levels"] for p in pairs] == [[-0.5, 0.5], [-0.3, 0.3], [-0.1, 0.1]]
     for p in pairs:

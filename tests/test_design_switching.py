@@ -37,7 +37,7 @@ def test_pendulum_normal_annihilates_stable_space_and_tangent():
     assert Vs.shape[1] == 2
     np.testing.assert_allclose(sn.normal @ Vs, 0.0, atol=1e-12)
     np.testing.assert_allclose(sn.normal @ np.array([1.0, 1.0, 0.0, 0.0]), 0.0, atol=1e-12)
-    # not the control direction itself (NOTES fact 5)
+    # not the control direction itself (docs/paper.md, fact 5)
     assert abs(sn.normal @ V_FACT3) > 0.1
 
 

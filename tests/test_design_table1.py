@@ -1,4 +1,4 @@
-"""Table I (§II, Theorem 2.1) with the corrected exponents of NOTES fact 1."""
+"""Table I (§II, Theorem 2.1) with the corrected exponents of docs/paper.md, fact 1."""
 
 import math
 
@@ -24,7 +24,7 @@ def test_table_rows_to_three_digits(lam, printed):
 
 
 def test_row_2_5_differs_from_print_in_the_last_digit():
-    # computed 4.61313 (NOTES fact 1): rounds to 4.613, the paper prints 4.614
+    # computed 4.61313 (docs/paper.md, fact 1): rounds to 4.613, the paper prints 4.614
     b = table1_bound(2.5)
     assert round(b, 3) == 4.613
     assert abs(b - 4.614) < 1.5e-3

@@ -10,7 +10,7 @@ two point masses on massless rods, the fulcrum at horizontal position ``X(t)``,
 
 Euler-Lagrange equations in (q1, q2) solved for q1'', q2''. The prescribed fulcrum motion enters
 only through X'' (X and X' drop out), and the result is compared with ``double_pendulum_rhs`` with
-``p_i = q_i'`` (angular velocities, NOTES.md fact 3).
+``p_i = q_i'`` (angular velocities, docs/paper.md, fact 3).
 
 **Sign convention (confirmed by these tests): X'' = +alpha.** The paper's control alpha is the
 fulcrum's horizontal acceleration in the direction of increasing X, i.e. the direction in which
@@ -160,7 +160,7 @@ def test_double_pendulum_unforced_is_sign_independent(lagrangian_rhs):
 
 
 # --------------------------------------------------------------------------------------------
-# linearization at upright (NOTES.md fact 3), by central finite differences
+# linearization at upright (docs/paper.md, fact 3), by central finite differences
 # --------------------------------------------------------------------------------------------
 
 def _fd_jacobian(plant, x0, u0, params, h=1e-6):
@@ -189,7 +189,7 @@ def test_upright_is_equilibrium():
 
 
 def test_linearization_at_upright_matches_notes_fact_3():
-    """l1=1/2, l2=3/4, m1=2, m2=1 (mu=3): A as in NOTES fact 3, eigenvalues ±1, ±2, v=(0,0,2,0)."""
+    """l1=1/2, l2=3/4, m1=2, m2=1 (mu=3): A as in docs/paper.md, fact 3, eigenvalues ±1, ±2, v=(0,0,2,0)."""
     plant = get_plant("double_pendulum_cart")
     params = {"l1": 0.5, "l2": 0.75, "m1": 2.0, "m2": 1.0}
     A, B = _fd_jacobian(plant, [np.pi, np.pi, 0.0, 0.0], 0.0, params)

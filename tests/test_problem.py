@@ -14,11 +14,11 @@ LITERAL = PAPER_CONFIGS / "double_pendulum_literal.yaml"
 
 def test_gains_from_the_paper_poles():
     pb = build_problem(load_experiment(LITERAL).experiment)
-    np.testing.assert_allclose(pb.gains, [-3.395, 2.416, -1.1, 1.2595], atol=5e-5)   # NOTES fact 4
+    np.testing.assert_allclose(pb.gains, [-3.395, 2.416, -1.1, 1.2595], atol=5e-5)   # docs/paper.md, fact 4
 
 
 def test_auto_normal_is_the_normal_form_switching_function():
-    """NOTES fact 5: the paper's h = (X2 - X1)/6, so the auto normal (h = X2 - X1) is 6 h."""
+    """docs/paper.md, fact 5: the paper's h = (X2 - X1)/6, so the auto normal (h = X2 - X1) is 6 h."""
     pb = build_problem(load_experiment(LITERAL, ["controller.barriers.normal=auto"]).experiment)
     np.testing.assert_allclose(pb.normal, 6 * np.array([0.25, -0.25, 1 / 12, -1 / 6]), atol=1e-8)
 

@@ -13,7 +13,7 @@ the equilibrium ``x*(alpha) = -A^{-1} v alpha`` sits at ``(X1, X2) = (alpha, alp
 
 so the control of the normal form is the plant's control itself. A switching covector ``n`` that
 annihilates E_s and the control-curve tangent is ``n = k (r_2 - r_1)``: ``h = n . xi = k (X2 - X1)``
-(NOTES fact 5: ``k = 1/6`` for the pendulum). A barrier at level ``l`` on ``h`` is the line
+(docs/paper.md, fact 5: ``k = 1/6`` for the pendulum). A barrier at level ``l`` on ``h`` is the line
 ``X2 - X1 = l / k`` of the normal form, so a symmetric pair ``h = +-l`` with controls ``-+alpha``
 is the §II pair with ``e = |l / k|`` and ``c = |alpha|``.
 

@@ -1,7 +1,7 @@
 """Table I of paper §II: the least ``b = c/e`` of Theorem 2.1 for ``lambda = lambda1/lambda2``.
 
 The trajectory of the control-``c`` field from the tangency point ``p_+`` passes through ``(0, e)``
-when (NOTES fact 1; the OCR swaps the exponents)
+when (docs/paper.md, fact 1; the OCR swaps the exponents)
 
     b^lambda2 / (b - 1)^lambda1 = (lambda1 - lambda2)^(lambda1 - lambda2) lambda2^lambda2 / lambda1^lambda1 .
 

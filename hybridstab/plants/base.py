@@ -11,7 +11,9 @@ that could not cross the kernel's ``prange``.
 with ``x``, ``u``, ``params`` and ``dxdt`` contiguous float64 arrays. Parameters travel as an
 array, so one compiled kernel serves every parameter set, and the kernel receives ``rhs`` as a
 first-class function value (``RHS_TYPE``), so one compiled kernel serves every plant and
-numba's on-disk cache keeps a single entry (see STYLE.md, "passing plants into one kernel").
+numba's on-disk cache keeps a single entry (measured with numba 0.68: a plant passed as a plain
+jitted argument puts its address in the cache key, so every process recompiles; as a module global
+or a closure it cannot be cached or goes stale; as a first-class function value it does neither).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Two point masses m1, m2 on massless rods l1, l2; body 1 hangs from the fulcrum, body 2 from
 body 1. Units with gravity g = 1; angles q1, q2 are measured from the downward vertical, so the
-upright equilibrium is q1 = q2 = pi, p1 = p2 = 0. As NOTES.md (fact 3) records, q' = p: the p's
+upright equilibrium is q1 = q2 = pi, p1 = p2 = 0. As docs/paper.md (fact 3) records, q' = p: the p's
 are angular velocities. With mu = 1 + m1/m2, D = mu - cos^2(q1 - q2) and control alpha (the
 fulcrum's horizontal acceleration):
 

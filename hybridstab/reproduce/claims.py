@@ -1,4 +1,4 @@
-"""Measure every claim C1-C11 of the paper (NOTES.md) and the robustness of the working design.
+"""Measure every claim C1-C11 of the paper (docs/paper.md) and the robustness of the working design.
 
 Each ``claim_*`` function runs its steps (:mod:`hybridstab.reproduce.steps`: the library calls of
 the ``hybridstab`` commands it lists) and returns a JSON-ready dict: ``id``, ``verdict`` (one of

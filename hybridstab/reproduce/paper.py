@@ -43,7 +43,7 @@ PAPER_WIDTH_RATIO = 10.0
 PAPER_ENTER_RADIUS2 = 0.002
 PAPER_EXIT_RADIUS2 = 0.005
 
-#: §IV: the barrier levels of h and the OCR's alpha list "5, 3, 1, -1, 3, 5" (NOTES fact 6: almost
+#: §IV: the barrier levels of h and the OCR's alpha list "5, 3, 1, -1, 3, 5" (docs/paper.md, fact 6: almost
 #: certainly 5, 3, 1, -1, -3, -5, which configs/barriers/paper_literal.yaml uses).
 PAPER_LEVELS: tuple[float, ...] = (-0.5, -0.3, -0.1, 0.1, 0.3, 0.5)
 PAPER_ALPHA_OCR: tuple[float, ...] = (5.0, 3.0, 1.0, -1.0, 3.0, 5.0)

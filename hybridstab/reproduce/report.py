@@ -159,7 +159,7 @@ def sec_c1(c: dict, rd: Path) -> list[str]:
         rows.append(f"| {r['lambda']:g} | {r['paper']:.{d}f} | {r['computed']:.6f} | {r['rounded']:.{d}f}{mark} | "
                     f"{r['difference']:+.1e} | {r['threshold']:.4f} | {fixed(r['multiplier_at_bound'])} |")
     mism = [r for r in c["rows"] if not r["matches"]]
-    body = [f"Measured: `design.table1_bound` (the root of Table I's equation with the exponents as in NOTES fact 1) "
+    body = [f"Measured: `design.table1_bound` (the root of Table I's equation with the exponents as in docs/paper.md, fact 1) "
             f"and `design.cycle_threshold` for each λ. {c['n_match']} of {len(c['rows'])} rows round to the printed "
             f"value at {d} decimals.", "", *rows, ""]
     for r in mism:
@@ -283,7 +283,7 @@ def sec_c6(c: dict, rd: Path) -> list[str]:
     body = [
         f"(a) **The literal design** (`{ls['config']}`: the paper's h, levels "
         + ", ".join(f"{v:g}" for v in c["literal_levels"]) + ", α = " + ", ".join(f"{v:g}" for v in c["literal_controls"])
-        + f" (NOTES fact 6), hand-over {c['literal_enter']:g} / {c['literal_exit']:g}, initial_patch "
+        + f" (docs/paper.md, fact 6), hand-over {c['literal_enter']:g} / {c['literal_exit']:g}, initial_patch "
         f"{c['literal_initial_patch']}; {integ(ls)}) on the square {_square()} of p1 = p2 = 0: {shape(ls)}: "
         f"{captured_text(ls)}; {shape(lb)}: {captured_text(lb)} ({counts_text(lb['counts'])}).",
         "",
@@ -309,7 +309,7 @@ def sec_c6(c: dict, rd: Path) -> list[str]:
         below = [v for v in c["variants"] if v["pairs"] and not any(p["ok"] for p in v["pairs"])]
         lit_pairs = c["variants"][0]["pairs"]
         text = (f"No reading captures the square. {len(below)} of {len(c['variants'])} readings have no pair above the "
-                f"Table I bound (NOTES fact 7: with the printed numbers each pair's c/e is "
+                f"Table I bound (docs/paper.md, fact 7: with the printed numbers each pair's c/e is "
                 + ", ".join(f"{p['c_over_e']:.3g}" for p in lit_pairs) + f" in normal-form units, below the bound "
                 f"{num(bound)} and even below the actual threshold {num(lit_pairs[0]['threshold'])} of C1, so no pair "
                 f"can hold a cycle), and those capture at most {pct(max(v['captured_fraction'] for v in below))} "
@@ -588,7 +588,7 @@ def render_report(doc: dict, report_path: str | Path) -> str:
     statements = paper_statements()
     lines = ["# Reproduction of Guckenheimer (1995), claims C1–C11", "",
              "J. Guckenheimer, *A Robust Hybrid Stabilization Strategy for Equilibria*, IEEE Trans. Automatic Control "
-             "40(2), 1995 (claims as listed in `/work/shared/paper/NOTES.md`).", ""]
+             "40(2), 1995 (claims as listed in `docs/paper.md`).", ""]
     if meta["quick"]:
         lines += ["> **Quick mode** (`hybridstab reproduce --quick`): tiny grids for the test suite. These are NOT the "
                   "reproduction's numbers; run `hybridstab reproduce` for them.", ""]
@@ -621,7 +621,7 @@ def render_report(doc: dict, report_path: str | Path) -> str:
               f"= inside the bounds at the horizon, not captured; **escaped** = |x − upright| > "
               f"{conv['escape_radius']:g}; **diverged** = NaN/Inf. Distances are Euclidean in "
               "(q1 − π, q2 − π, p1, p2) "
-              "(NOTES fact 9). Grids include their end points.", "",
+              "(docs/paper.md, fact 9). Grids include their end points.", "",
               "Figures: " + ", ".join(link(p, rd, _FIGURE_LABELS.get(name, name))
                                       for name, p in doc.get("figures", {}).items()) + ".", ""]
     renderers = {"C1": sec_c1, "C2": sec_c2, "C3": sec_c3, "C4": sec_c4, "C5": sec_c5, "C6": sec_c6,
