@@ -59,7 +59,7 @@ def batch_command(configs, out_dir, force, threads, as_json, quiet, no_plot, til
     fails to load is reported and the others still run. Writes DIR/batch_summary.csv and .json.
     Exit 1 if any experiment failed.
     """
-    from hybridstab.batch import run_batch_configs
+    from hybridstab.workflows.batch import run_batch_configs
     from hybridstab.survey import set_threads
 
     from .signals import graceful_stop

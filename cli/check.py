@@ -29,8 +29,8 @@ def check_command(configs, baselines_file, update, resolution, threads, as_json)
     within its tolerance, 1 when one drifts (naming the config, the outcome and by how much),
     2 on bad input. --update rewrites the counts instead (deliberately; review the diff).
     """
-    from hybridstab.baselines import DEFAULT_RESOLUTION, load_baselines, measure, select
-    from hybridstab.baselines import update as write_update
+    from hybridstab.workflows.baselines import DEFAULT_RESOLUTION, load_baselines, measure, select
+    from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
     from hybridstab.survey import set_threads
 

@@ -11,10 +11,10 @@ import click
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 #: the library's errors about user input (and their subclasses), as (module, class name). Not
-#: imported here: hybridstab.config and hybridstab.results import numba, h5py and the plants,
+#: imported here: hybridstab.config and hybridstab.io.atomic import numba, h5py and the plants,
 #: which ``hybridstab --help`` does not need. An exception of one of these classes can only have
 #: been raised once its module was imported, so it is looked up in sys.modules when needed.
-_USER_ERRORS = (("hybridstab.config", "ConfigError"), ("hybridstab.results", "ResultExistsError"))
+_USER_ERRORS = (("hybridstab.config", "ConfigError"), ("hybridstab.io.atomic", "ResultExistsError"))
 
 
 def _user_error_types() -> tuple[type, ...]:

@@ -57,7 +57,7 @@ def bound_command(lambdas, as_json):
 def design_command(config, overrides, as_json):
     """Linearization, gains, switching normal, normal form and Table I check of CONFIG."""
     from hybridstab.config import load_experiment
-    from hybridstab.design_config import design_from_experiment
+    from hybridstab.workflows.design import design_from_experiment
 
     loaded = load_experiment(config, overrides)
     report = design_from_experiment(loaded.experiment)

@@ -5,9 +5,7 @@ from __future__ import annotations
 import errno
 import os
 import sys
-import time
 
-STARTED = time.perf_counter()      # the earliest moment the CLI sees (phase timings of `run --json`)
 
 import click  # noqa: E402
 

@@ -30,7 +30,7 @@ def reproduce_command(out_dir, quick, threads, report, quiet):
     measured numbers into OUT/reproduction.json, and the report (REPRODUCTION.md) from them. The
     full run takes several minutes on two cores.
     """
-    from hybridstab.reproduce import CLAIM_IDS, reproduce
+    from hybridstab.workflows.reproduce import CLAIM_IDS, reproduce
 
     t0 = time.perf_counter()
 

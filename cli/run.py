@@ -39,12 +39,12 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     The result is written tile by tile to DIR/<name>.h5.partial and renamed when complete. Ctrl-C
     or SIGTERM stops after the current tile (exit 130 / 143); --resume continues from there.
     """
-    from .main import STARTED
+    from . import STARTED
 
     clock = time.perf_counter()
     timings = {"cli_start": clock - STARTED}
     from hybridstab.config import load_experiment
-    from hybridstab.resume import run_to_file
+    from hybridstab.workflows.run import run_to_file
     from hybridstab.survey import make_grid
 
     from .signals import EXIT_SIGINT, graceful_stop, resume_command
@@ -74,7 +74,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         for note in fr.notes:
             click.echo(f"note: {note}", err=True)
     if signame is not None:
-        from hybridstab.results import partial_path, read_partial_info
+        from hybridstab.io.partial import partial_path, read_partial_info
 
         partial = partial_path(h5)
         done = read_partial_info(partial)["done_points"] if partial.exists() else 0
@@ -89,7 +89,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     timings.update(fr.timings)
     if not no_plot:
         clock = time.perf_counter()
-        from hybridstab.plots import plot_result
+        from hybridstab.plots.basin import plot_result
 
         plot_result(png, result)
         timings["plot"] = time.perf_counter() - clock
@@ -122,7 +122,8 @@ def start_bar(bar: Progress, done: int) -> None:
 def show_command(file, as_json):
     """Print the summary of a stored result FILE.h5 (or of a partial one, FILE.h5.partial)."""
     from hybridstab.config import ConfigError
-    from hybridstab.results import is_partial_file, partial_path, read_result
+    from hybridstab.io.partial import is_partial_file, partial_path
+    from hybridstab.io.results import read_result
 
     if not file.exists() and partial_path(file).exists():
         click.echo(f"note: {file} does not exist (yet); showing the unfinished run {partial_path(file)}", err=True)
@@ -149,7 +150,7 @@ def show_command(file, as_json):
 
 
 def _show_partial(file: Path, as_json: bool) -> None:
-    from hybridstab.results import read_partial_info
+    from hybridstab.io.partial import read_partial_info
 
     info = read_partial_info(file) | {"output": str(file)}
     hint = "hybridstab run CONFIG --resume (with the same config and --set flags)"

@@ -13,7 +13,7 @@ from .signals import EXIT_SIGINT
 
 def format_sweep_table(sweep) -> str:
     from hybridstab.kernel import OUTCOME_NAMES
-    from hybridstab.sweep import value_label
+    from hybridstab.workflows.sweep import value_label
 
     head = ["#", *sweep.keys, "points", "captured frac", *OUTCOME_NAMES, "wall s"]
     table = [[str(r.index), *[value_label(r.values[k]) for k in sweep.keys], str(r.n_points),
@@ -49,7 +49,7 @@ def sweep_command(config, vary, resolution, out_dir, threads, as_json, quiet, sa
     Writes DIR/<name>_sweep.csv and .json (replacing earlier ones) and, when exactly two keys
     vary, a heat map DIR/<name>_sweep.png.
     """
-    from hybridstab.sweep import run_sweep, write_sweep
+    from hybridstab.workflows.sweep import run_sweep, write_sweep
 
     bars = []
 

@@ -17,7 +17,7 @@ def _fmt_time(v) -> str:
 
 
 def _refuse_existing(paths, force: bool) -> None:
-    from hybridstab.results import ResultExistsError
+    from hybridstab.io.results import ResultExistsError
 
     if force:
         return
@@ -56,7 +56,7 @@ def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plo
     rec = record_trajectory(loaded, x0)
     write_trajectory(h5, rec, force=force)
     if png is not None:
-        from hybridstab.plots_trajectory import plot_trajectory
+        from hybridstab.plots.trajectory import plot_trajectory
 
         plot_trajectory(png, rec)
     summary = rec.summary(max_runs=_MAX_RUNS_SHOWN) | {"output": str(h5), "figure": None if png is None else str(png)}
@@ -98,7 +98,8 @@ def phase_command(config, overrides, png, force, as_json):
     cycle: the command says so, draws the portrait without it, and exits 0.
     """
     from hybridstab.config import load_experiment
-    from hybridstab.plots_phase import normal_form_pair, phase_portrait_data, plot_phase
+    from hybridstab.design.normal_form_study import normal_form_pair, phase_portrait_data
+    from hybridstab.plots.phase import plot_phase
 
     loaded = load_experiment(config, overrides)
     exp = loaded.experiment

@@ -3,7 +3,7 @@
 The grid is the cartesian product of the swept axes in config order (``indexing='ij'``), flattened
 in C order; coordinates that are not swept take their ``grid.fixed`` value, or the target's.
 Points are integrated in tiles (blocks of consecutive flat points, :func:`tile_spans`) so progress
-can be shown and a run can be written to disk tile by tile and resumed (:mod:`hybridstab.resume`);
+can be shown and a run can be written to disk tile by tile and resumed (:mod:`hybridstab.workflows.run`);
 each point is independent (with noise, its random stream is chosen by its flat index), so the
 results are identical for any tile size and thread count.
 """
@@ -244,7 +244,7 @@ def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: i
     """Integrate every grid point of ``loaded`` in memory and collect the outcomes.
 
     ``progress(k)`` is called after each tile with the number of points it finished. (``hybridstab
-    run`` uses :func:`hybridstab.resume.run_to_file` instead, which writes each tile to disk.)
+    run`` uses :func:`hybridstab.workflows.run.run_to_file` instead, which writes each tile to disk.)
     """
     exp = loaded.experiment
     problem = problem or build_problem(exp)

@@ -40,8 +40,6 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -274,72 +272,60 @@ def write_trajectory(path, rec: TrajectoryRecord, *, force: bool = False) -> Pat
     """
     import h5py
 
-    from .results import ResultExistsError
+    from .io.atomic import atomic_path
 
     path = Path(path)
-    if path.exists() and not force:
-        raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        with h5py.File(tmp, "w") as f:
-            g = f.create_group("trajectory")
-            g.create_dataset("t", data=rec.t)
-            ds_x = g.create_dataset("x", data=rec.x)
-            ds_x.attrs["state_names"] = list(rec.state_names)
-            ds_x.attrs["state_units"] = list(rec.state_units)
-            ds_m = g.create_dataset("mode", data=rec.mode.astype(np.int32))
-            ds_m.attrs["labels"] = json.dumps({str(k): v for k, v in rec.mode_labels().items()})
-            ds_m.attrs["meaning"] = "0..K-1 barrier patches, K linear patch, -1 open loop; held over the step"
-            ds_u = g.create_dataset("u", data=rec.u)
-            ds_u.attrs["control_name"] = rec.control_name
-            ds_h = g.create_dataset("h", data=rec.h)
-            ds_h.attrs["definition"] = "h = normal . d(x), d(x) = x - target (angles wrapped if wrap_angles)"
-            ds_d = g.create_dataset("distance", data=rec.distance)
-            ds_d.attrs["definition"] = "|d(x)|, d(x) = x - target (angles wrapped if wrap_angles)"
-            modes = f.create_group("modes")
-            modes.create_dataset("start_index", data=rec.runs.start_index.astype(np.int64))
-            modes.create_dataset("start_time", data=rec.runs.start_time)
-            modes.create_dataset("mode", data=rec.runs.mode.astype(np.int32))
-            modes.create_dataset("duration", data=rec.runs.duration)
-            ctrl = f.create_group("controller")
-            if rec.gains is not None:
-                ctrl.create_dataset("gains", data=rec.gains)
-            if rec.normal is not None:
-                ctrl.create_dataset("normal", data=rec.normal)
-                ctrl.create_dataset("levels", data=rec.levels)
-                ctrl.create_dataset("controls", data=rec.controls)
-            a = f.attrs
-            a["kind"] = FORMAT_KIND
-            a["config"] = rec.config_yaml
-            a["config_sha256"] = rec.config_sha256
-            a["hybridstab_version"] = __version__
-            a["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-            a["name"] = rec.name
-            a["outcome"] = rec.outcome_name
-            a["outcome_code"] = np.int8(rec.outcome)
-            a["outcome_names"] = list(OUTCOME_NAMES)
-            a["t_capture"] = float(rec.t_capture)
-            a["switches"] = int(rec.switches)
-            a["steps"] = int(rec.steps)
-            a["final_mode"] = int(rec.final_mode)
-            a["x0"] = rec.x0
-            a["target"] = rec.target
-            a["state_names"] = list(rec.state_names)
-            a["state_units"] = list(rec.state_units)
-            a["dt"] = float(rec.dt)
-            a["t_max"] = float(rec.t_max)
-            a["enter_radius2"] = float(rec.enter_radius2)
-            a["exit_radius2"] = float(rec.exit_radius2)
-            a["wrap_angles"] = bool(rec.wrap_angles)
-            a["summary"] = json.dumps(rec.summary())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_path(path, force=force) as tmp, h5py.File(tmp, "w") as f:
+        g = f.create_group("trajectory")
+        g.create_dataset("t", data=rec.t)
+        ds_x = g.create_dataset("x", data=rec.x)
+        ds_x.attrs["state_names"] = list(rec.state_names)
+        ds_x.attrs["state_units"] = list(rec.state_units)
+        ds_m = g.create_dataset("mode", data=rec.mode.astype(np.int32))
+        ds_m.attrs["labels"] = json.dumps({str(k): v for k, v in rec.mode_labels().items()})
+        ds_m.attrs["meaning"] = "0..K-1 barrier patches, K linear patch, -1 open loop; held over the step"
+        ds_u = g.create_dataset("u", data=rec.u)
+        ds_u.attrs["control_name"] = rec.control_name
+        ds_h = g.create_dataset("h", data=rec.h)
+        ds_h.attrs["definition"] = "h = normal . d(x), d(x) = x - target (angles wrapped if wrap_angles)"
+        ds_d = g.create_dataset("distance", data=rec.distance)
+        ds_d.attrs["definition"] = "|d(x)|, d(x) = x - target (angles wrapped if wrap_angles)"
+        modes = f.create_group("modes")
+        modes.create_dataset("start_index", data=rec.runs.start_index.astype(np.int64))
+        modes.create_dataset("start_time", data=rec.runs.start_time)
+        modes.create_dataset("mode", data=rec.runs.mode.astype(np.int32))
+        modes.create_dataset("duration", data=rec.runs.duration)
+        ctrl = f.create_group("controller")
+        if rec.gains is not None:
+            ctrl.create_dataset("gains", data=rec.gains)
+        if rec.normal is not None:
+            ctrl.create_dataset("normal", data=rec.normal)
+            ctrl.create_dataset("levels", data=rec.levels)
+            ctrl.create_dataset("controls", data=rec.controls)
+        a = f.attrs
+        a["kind"] = FORMAT_KIND
+        a["config"] = rec.config_yaml
+        a["config_sha256"] = rec.config_sha256
+        a["hybridstab_version"] = __version__
+        a["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        a["name"] = rec.name
+        a["outcome"] = rec.outcome_name
+        a["outcome_code"] = np.int8(rec.outcome)
+        a["outcome_names"] = list(OUTCOME_NAMES)
+        a["t_capture"] = float(rec.t_capture)
+        a["switches"] = int(rec.switches)
+        a["steps"] = int(rec.steps)
+        a["final_mode"] = int(rec.final_mode)
+        a["x0"] = rec.x0
+        a["target"] = rec.target
+        a["state_names"] = list(rec.state_names)
+        a["state_units"] = list(rec.state_units)
+        a["dt"] = float(rec.dt)
+        a["t_max"] = float(rec.t_max)
+        a["enter_radius2"] = float(rec.enter_radius2)
+        a["exit_radius2"] = float(rec.exit_radius2)
+        a["wrap_angles"] = bool(rec.wrap_angles)
+        a["summary"] = json.dumps(rec.summary())
     return path
 
 

@@ -10,8 +10,9 @@ from click.testing import CliRunner
 
 from cli.main import cli
 from hybridstab.config import load_experiment
-from hybridstab.results import partial_path, read_result
-from hybridstab.resume import run_to_file
+from hybridstab.io.partial import partial_path
+from hybridstab.io.results import read_result
+from hybridstab.workflows.run import run_to_file
 
 from .conftest import write_yaml
 

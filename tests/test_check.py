@@ -14,7 +14,7 @@ import yaml
 from click.testing import CliRunner
 
 from cli.main import cli
-from hybridstab.baselines import DEFAULT_TOLERANCE, allowed_deviation, load_baselines
+from hybridstab.workflows.baselines import DEFAULT_TOLERANCE, allowed_deviation, load_baselines
 
 from .conftest import REPO
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
 
 from hybridstab.config import load_experiment
 from hybridstab.design import normal_form, switching_normal
@@ -95,7 +94,7 @@ def test_a_pair_traps_the_strip_exactly_when_c_exceeds_e(c, e, traps):
 def test_the_cart_pole_hybrid_design_captures_more_than_the_linear_law_alone():
     """configs/examples/cart_pole_hybrid.yaml at 15 x 15: its pair passes the c/e > 1 check and the
     hybrid controller captures strictly more of the region than its linear law alone."""
-    from hybridstab.design_config import design_from_experiment
+    from hybridstab.workflows.design import design_from_experiment
 
     sets = ["grid.axes.theta.n=15", "grid.axes.omega.n=15"]
     hybrid = load_experiment(EXAMPLES / "cart_pole_hybrid.yaml", sets)

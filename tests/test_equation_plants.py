@@ -99,7 +99,7 @@ def test_two_symmetric_targets_on_a_symmetric_grid_capture_exactly_equal_counts(
     assert by["right"] + by["left"] == res.counts["captured"]
     np.testing.assert_array_equal(res.points.target, np.flip(np.where(res.points.target == 1, 0,
                                                                       np.where(res.points.target == 0, 1, -1))))
-    from hybridstab.results import write_result
+    from hybridstab.io.results import write_result
 
     path = write_result(tmp_path / "d.h5", res)
     with h5py.File(path) as f:
@@ -121,7 +121,7 @@ def test_the_first_named_target_equal_to_the_equilibrium_lends_its_name():
 def test_design_on_the_cart_pole_matches_scipy_place_poles():
     from scipy.signal import place_poles
 
-    from hybridstab.design_config import design_from_experiment
+    from hybridstab.workflows.design import design_from_experiment
     from hybridstab.design.linearize import linearize
 
     tree = _tree(yaml.safe_load((PLANTS / "cart_pole.yaml").read_text()), {"x": {"min": -1, "max": 1, "n": 3}},

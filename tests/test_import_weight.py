@@ -24,7 +24,7 @@ def test_cli_import_is_light():
     """``hybridstab --help`` (and a bad command line) need click only, not the library's numerics."""
     mods = _modules_after("import cli.main")
     heavy = {"numba", "numpy", "scipy", "h5py", "matplotlib", "pydantic", "hybridstab.config",
-             "hybridstab.results"}
+             "hybridstab.io.results"}
     assert not heavy & mods
 
 
@@ -33,7 +33,7 @@ def test_survey_run_does_not_import_scipy_optimize():
     mods = _modules_after(
         "from hybridstab.config import load_experiment\n"
         "from hybridstab.problem import build_problem\n"
-        "import hybridstab.resume, hybridstab.survey, hybridstab.results\n"
+        "import hybridstab.workflows.run, hybridstab.survey, hybridstab.io.results\n"
         f"build_problem(load_experiment({str(PAPER_CONFIGS / 'double_pendulum_hybrid.yaml')!r}).experiment)\n")
     assert "hybridstab.design.gains" in mods and "hybridstab.design.normal_form" in mods
     assert not {"scipy.optimize", "scipy.special"} & mods

@@ -14,8 +14,9 @@ from cli.main import cli
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.design import barrier_cycle, half_map, saddle_node_threshold, table1_bound
 from hybridstab.kernel import engine, run_trajectory
-from hybridstab.plots_phase import (normal_form_pair, phase_figure, phase_portrait_data,
-                                    point_to_region_distance, study_return_map, trapping_region)
+from hybridstab.design.normal_form_study import (normal_form_pair, phase_portrait_data,
+                                                 point_to_region_distance, study_return_map, trapping_region)
+from hybridstab.plots.phase import phase_figure
 from hybridstab.problem import build_problem
 
 from .conftest import PAPER_CONFIGS
@@ -151,7 +152,7 @@ def test_not_a_normal_form_pair_is_a_config_error(overrides, message):
 
 
 def test_phase_command_writes_the_figure(tmp_path, portrait, monkeypatch):
-    import hybridstab.plots_phase as plots_phase
+    import hybridstab.design.normal_form_study as plots_phase
 
     monkeypatch.setattr(plots_phase, "phase_portrait_data", lambda exp: portrait)   # computed once (fixture)
     png = tmp_path / "nf.png"

@@ -10,8 +10,8 @@ import pytest
 from matplotlib.collections import QuadMesh
 from matplotlib.colors import to_rgba
 
-from hybridstab import plots
-from hybridstab.plots import OUTCOME_COLORS, OUTCOME_NAMES, basin_figure, cell_edges, plot_basin
+from hybridstab.io import atomic
+from hybridstab.plots.basin import OUTCOME_COLORS, OUTCOME_NAMES, basin_figure, cell_edges, plot_basin
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 UNITS = {"q1": "rad", "q2": "rad", "p1": "rad/s", "p2": "rad/s"}
@@ -86,7 +86,7 @@ def test_plot_basin_replaces_atomically_and_cleans_up_on_failure(tmp_path, monke
     def boom(src, dst):
         raise OSError("simulated failure")
 
-    monkeypatch.setattr(plots.os, "replace", boom)
+    monkeypatch.setattr(atomic.os, "replace", boom)     # the one atomic writer every figure goes through
     with pytest.raises(OSError, match="simulated"):
         plot_basin(path, out, axes, title="second")
     assert path.read_bytes() == before

@@ -14,9 +14,9 @@ import yaml
 from click.testing import CliRunner
 
 from cli.main import cli
-from hybridstab.reproduce import CLAIM_IDS, VERDICTS, default_report_path
-from hybridstab.reproduce.claims import interval_around
-from hybridstab.reproduce.steps import fmt_value
+from hybridstab.workflows.reproduce import CLAIM_IDS, VERDICTS, default_report_path
+from hybridstab.workflows.reproduce.claims import interval_around
+from hybridstab.workflows.reproduce.steps import fmt_value
 
 REPO = Path(__file__).resolve().parents[1]
 

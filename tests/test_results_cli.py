@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from cli.main import cli
 from hybridstab.config import experiment_from_yaml_text, load_experiment
 from hybridstab.kernel import OUTCOME_NAMES
-from hybridstab.results import ResultExistsError, read_result, write_result
+from hybridstab.io.results import ResultExistsError, read_result, write_result
 from hybridstab.survey import make_grid, run_survey
 
 
@@ -67,7 +67,7 @@ def test_failed_write_leaves_existing_file_intact(tmp_path, tiny_result, monkeyp
     _, result = tiny_result
     path = write_result(tmp_path / "r.h5", result)
     before = path.read_bytes()
-    import hybridstab.results as results
+    import hybridstab.io.results as results
 
     def boom(*a, **k):
         raise RuntimeError("disk full")
@@ -169,5 +169,5 @@ def test_three_axis_survey_shape_and_layout(tmp_path):
     path = write_result(tmp_path / "three.h5", result)
     with h5py.File(path, "r") as f:
         assert [d.label for d in f["basin/outcome"].dims] == ["q1", "q2", "p1"]
-    from hybridstab.plots import plot_result
+    from hybridstab.plots.basin import plot_result
     assert plot_result(tmp_path / "three.png", result).read_bytes()[:4] == b"\x89PNG"

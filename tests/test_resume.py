@@ -22,8 +22,8 @@ from click.testing import CliRunner
 from cli.main import cli
 from hybridstab.config import load_experiment
 from hybridstab.kernel import OUTCOME_NAMES
-from hybridstab.results import PartialFile, partial_path, read_partial_info
-from hybridstab.resume import run_to_file
+from hybridstab.io.partial import PartialFile, partial_path, read_partial_info
+from hybridstab.workflows.run import run_to_file
 from hybridstab.survey import tile_spans
 
 from .conftest import write_yaml

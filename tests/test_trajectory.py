@@ -171,7 +171,7 @@ def test_wrap_angles_uses_wrapped_distance_and_h(tmp_path):
 
 def test_captured_trajectory_record_and_figure(tmp_path):
     """(3.13, 3.13, 0, 0) starts inside the linear patch and is captured: the last run is linear."""
-    from hybridstab.plots_trajectory import trajectory_figure
+    from hybridstab.plots.trajectory import trajectory_figure
 
     loaded = load_experiment(LITERAL, ["integrator.t_max=40"])
     rec = record_trajectory(loaded, [3.13, 3.13, 0.0, 0.0])

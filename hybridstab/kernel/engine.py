@@ -39,7 +39,8 @@ import math
 import numpy as np
 from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
 
-from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE, lazy_njit
+from ..jit import lazy_njit
+from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
 OUTCOME_NAMES = ("captured", "bounded", "escaped", "diverged")

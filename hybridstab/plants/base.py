@@ -22,7 +22,9 @@ from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
 import numpy as np
-from numba import float64, njit, types, void
+from numba import float64, types, void
+
+from ..jit import lazy_njit  # noqa: F401 (re-exported: plant modules, generated ones too, import it from here)
 
 RHS_SIGNATURE = void(float64, float64[::1], float64[::1], float64[::1], float64[::1])
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
@@ -31,32 +33,6 @@ RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 #: control: the lanes kernel refills a lane with the next trajectory when one ends, so lanes are
 #: at different times).
 RHS_LANES_SIGNATURE = void(float64[::1], float64[:, ::1], float64[::1], float64[::1], float64[:, ::1])
-
-
-class lazy_njit:
-    """``@lazy_njit(signature, **options)``: compile with ``njit(signature, cache=True, ...)`` on
-    first use instead of at import (an explicit signature otherwise compiles eagerly), for code
-    that only some runs need. ``.get()`` returns the compiled dispatcher (to pass into jitted code
-    as a first-class function); calling the object calls it. The function stays in its own source
-    file, so numba's on-disk cache works as for ``njit``."""
-
-    def __init__(self, signature, **options):
-        self.signature, self.options = signature, {"cache": True, **options}
-        self.py_func = None
-        self._compiled = None
-
-    def __call__(self, *args):
-        if self.py_func is None:                 # decorating
-            self.py_func = args[0]
-            self.__doc__ = self.py_func.__doc__
-            self.__name__ = self.py_func.__name__
-            return self
-        return self.get()(*args)
-
-    def get(self):
-        if self._compiled is None:
-            self._compiled = njit(self.signature, **self.options)(self.py_func)
-        return self._compiled
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,6 @@ import importlib.util
 import json
 import os
 import sys
-import tempfile
 import threading
 import types
 from pathlib import Path
@@ -137,20 +136,12 @@ def cached_module(key: str) -> types.ModuleType | None:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``:
-    readers see the old file or the whole new one, never a partial one. Processes writing the same
-    content at once are safe (the last rename wins)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``text`` to ``path`` atomically and on disk before the rename: readers see the old
+    file or the whole new one, never a partial one; processes writing the same content at once
+    are safe (the last rename wins)."""
+    from ...io.atomic import atomic_write_text
+
+    atomic_write_text(path, text, fsync=True)
 
 
 def store_and_import(key: str, source: str) -> types.ModuleType:

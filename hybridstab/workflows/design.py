@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .config import ConfigError, Experiment, state_defaults
-from .design import design_report
+from ..config import ConfigError, Experiment, state_defaults
+from ..design import design_report
 
 
 def design_from_experiment(exp: Experiment) -> dict:
@@ -23,7 +23,7 @@ def design_from_experiment(exp: Experiment) -> dict:
         else:
             kwargs["gains"] = lin.gains
     if bar is not None:
-        from .problem import resolve_normal   # "auto" resolved exactly as the kernel will use it
+        from ..problem import resolve_normal
         kwargs.update(normal=list(resolve_normal(exp)), levels=bar.levels, controls=bar.controls)
     try:
         return design_report(plant, dict(exp.plant.params), target=list(state_defaults(exp).values()), **kwargs)

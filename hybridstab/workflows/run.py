@@ -1,7 +1,7 @@
 """Surveys written to disk tile by tile, resumable after any interruption (``hybridstab run``).
 
 :func:`run_to_file` computes a survey into ``DIR/<name>.h5.partial`` (layout and kill -9
-robustness: :mod:`hybridstab.results`, "partial results"), one tile at a time, and when every
+robustness: :mod:`hybridstab.io.partial`), one tile at a time, and when every
 point is done writes the finished ``DIR/<name>.h5`` in the contract layout and deletes the partial
 file. With ``resume=True`` an existing partial file of the *same* resolved config (same
 ``config_sha256``) and the same hybridstab version is continued: only the points not flagged done
@@ -20,15 +20,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from . import __version__
-from .config import ConfigError, LoadedConfig
-from .kernel import load_kernel
-from .points import PointResults
-from .problem import Problem, build_problem
-from .results import (PartialFile, PartialResultError, ResultExistsError, partial_path,
-                      write_result)
-from .survey import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_grid,
-                     set_threads, tile_spans)
+from .. import __version__
+from ..config import ConfigError, LoadedConfig
+from ..kernel import load_kernel
+from ..points import PointResults
+from ..problem import Problem, build_problem
+from ..io.partial import PartialFile, PartialResultError, partial_path
+from ..io.results import ResultExistsError, write_result
+from ..survey import DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_grid, set_threads, tile_spans
 
 
 class PartialExistsError(PartialResultError):

@@ -16,7 +16,7 @@ step                      library calls (as the command)
 ``hybridstab bound``      ``cycle_threshold`` per lambda
 ========================  ===========================================================================
 
-(``hybridstab run`` computes through a tile-by-tile partial file, :func:`hybridstab.resume.run_to_file`;
+(``hybridstab run`` computes through a tile-by-tile partial file, :func:`hybridstab.workflows.run.run_to_file`;
 its result is identical to :func:`hybridstab.survey.run_survey`'s, which the reproduction uses in memory.)
 Outputs are always overwritten (the printed commands carry ``--force``): a reproduction regenerates
 everything.
@@ -33,7 +33,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..config import load_experiment
+from ...config import load_experiment
 
 DEFAULT_OUT = Path("results")
 
@@ -99,9 +99,9 @@ def run_basin(ctx: Context, config: str, overrides: Sequence[str] = (), *, plot:
     Returns the survey summary with ``command``, ``output``, ``figure``, ``config``, ``overrides``
     and, under ``_result`` (dropped from the JSON), the :class:`~hybridstab.survey.SurveyResult`.
     """
-    from ..plots import plot_result
-    from ..results import write_result
-    from ..survey import run_survey
+    from ...plots.basin import plot_result
+    from ...io.results import write_result
+    from ...survey import run_survey
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     name = loaded.experiment.name
@@ -193,8 +193,8 @@ def run_trajectory_step(ctx: Context, config: str, x0: Sequence[float], override
                         plot: bool = True) -> dict:
     """``hybridstab trajectory CONFIG --x0 ... --force``: ``DIR/<name>_trajectory.h5`` and ``.png``
     (``plot=False``: ``--no-plot``, no figure)."""
-    from ..plots_trajectory import plot_trajectory
-    from ..trajectory import parse_x0, record_trajectory, write_trajectory
+    from ...plots.trajectory import plot_trajectory
+    from ...trajectory import parse_x0, record_trajectory, write_trajectory
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     exp = loaded.experiment
@@ -218,7 +218,8 @@ def run_trajectory_step(ctx: Context, config: str, x0: Sequence[float], override
 
 def run_phase_step(ctx: Context, config: str, overrides: Sequence[str] = ()) -> dict:
     """``hybridstab phase CONFIG --force``: the normal-form portrait ``DIR/<name>_phase.png`` and its numbers."""
-    from ..plots_phase import normal_form_pair, phase_portrait_data, plot_phase
+    from ...design.normal_form_study import normal_form_pair, phase_portrait_data
+    from ...plots.phase import plot_phase
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     exp = loaded.experiment
@@ -240,7 +241,7 @@ def design_command(config: str, overrides: Sequence[str] = ()) -> str:
 
 def run_design_step(ctx: Context, config: str, overrides: Sequence[str] = ()) -> dict:
     """``hybridstab design CONFIG``: linearization, gains, switching normal, barrier pairs' c/e."""
-    from ..design_config import design_from_experiment
+    from ..design import design_from_experiment
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     report = design_from_experiment(loaded.experiment)
@@ -250,7 +251,7 @@ def run_design_step(ctx: Context, config: str, overrides: Sequence[str] = ()) ->
 
 def run_bound_step(lambdas: Sequence[float]) -> dict:
     """``hybridstab bound LAMBDA...``: Table I bound and the actual threshold per lambda."""
-    from ..design import cycle_threshold
+    from ...design import cycle_threshold
 
     rows = []
     for lam in lambdas:

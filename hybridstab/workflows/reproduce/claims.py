@@ -1,10 +1,10 @@
 """Measure every claim C1-C11 of the paper (docs/paper.md) and the robustness of the working design.
 
-Each ``claim_*`` function runs its steps (:mod:`hybridstab.reproduce.steps`: the library calls of
+Each ``claim_*`` function runs its steps (:mod:`hybridstab.workflows.reproduce.steps`: the library calls of
 the ``hybridstab`` commands it lists) and returns a JSON-ready dict: ``id``, ``verdict`` (one of
 :data:`VERDICTS`, decided in code from the measured numbers by the criteria below), ``key`` (the
 one number of the summary table, as text) and the measured numbers and commands. The report
-(:mod:`hybridstab.reproduce.report`) is written from these dicts only.
+(:mod:`hybridstab.workflows.reproduce.report`) is written from these dicts only.
 
 Criteria (ours, not the paper's; the paper gives no tolerances):
 
@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 import numpy as np
 
-from ..config import load_experiment
+from ...config import load_experiment
 from . import paper
 from .steps import (Context, finite, fmt_value, named_run, run_bound_step, run_design_step, run_phase_step,
                     run_sweep_step, run_trajectory_step, vary_text)
@@ -232,7 +232,7 @@ def claim_c2(ctx: Context, plan: Plan) -> dict:
 def claim_c3_c4(ctx: Context) -> tuple[dict, dict, dict]:
     from scipy.signal import place_poles
 
-    from ..design import control_curve_tangent
+    from ...design import control_curve_tangent
 
     design = ctx.timed("design literal", lambda: run_design_step(ctx, CONFIGS["literal"]))
     exp = load_experiment(ctx.config(CONFIGS["literal"])).experiment
@@ -613,7 +613,7 @@ def pinned_controller(ctx: Context) -> list[str]:
     """Overrides fixing the nominal design's gains and switching normal (computed, not typed), so a
     perturbed plant runs the *nominal* controller (the config's ``poles`` and ``normal: auto`` would
     otherwise be re-derived from the perturbed plant's linearization)."""
-    from ..problem import resolve_gains, resolve_normal
+    from ...problem import resolve_gains, resolve_normal
 
     exp = load_experiment(ctx.config(CONFIGS["hybrid"])).experiment
     gains, normal = resolve_gains(exp), resolve_normal(exp)
@@ -657,7 +657,7 @@ def design_neighbourhood(ctx: Context, plan: Plan) -> dict:
     """``hybridstab sweep`` of the working design's levels and controls, each scaled by
     DESIGN_SCALES (all pairs together): how the captured fraction depends on the barrier geometry
     (levels) and strength (controls), with the Table I verdict of the scaled inner pair."""
-    from ..design_config import design_from_experiment
+    from ..design import design_from_experiment
 
     exp = load_experiment(ctx.config(CONFIGS["hybrid"])).experiment
     bar = exp.controller.barriers

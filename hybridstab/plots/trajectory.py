@@ -8,7 +8,7 @@ circles; (b), (c) the same near the target at two magnifications (3x and 0.3x th
 Below, against time: h(t) with the levels, the control, the distance to the target (log axis)
 with the enter/exit radii, and the mode.
 
-Same conventions as :mod:`hybridstab.plots`: a bare :class:`~matplotlib.figure.Figure` on an Agg
+Same conventions as :mod:`hybridstab.plots.basin`: a bare :class:`~matplotlib.figure.Figure` on an Agg
 canvas (no pyplot state), PNGs written atomically.
 """
 
@@ -24,8 +24,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
-from .plots import save_png
-from .trajectory import TrajectoryRecord
+from .output import save_png
+from ..trajectory import TrajectoryRecord
 
 __all__ = ["LINEAR_COLOR", "OPEN_LOOP_COLOR", "mode_colors", "plot_trajectory", "save_png",
            "symbol", "trajectory_figure"]

@@ -8,7 +8,7 @@ plant) is loaded once. For each config, in order:
 * a stored result ``DIR/<name>.h5`` with the same ``config_sha256`` and ``hybridstab_version``
   is ``skipped`` (reported with its stored summary) unless ``force``; a stored result of another
   config or version is stale and is recomputed and replaced (that is what a batch is for);
-* otherwise the experiment runs through :func:`hybridstab.resume.run_to_file` (``ran``): a
+* otherwise the experiment runs through :func:`hybridstab.workflows.run.run_to_file` (``ran``): a
   partial result of the same config left by an interrupted run or batch is continued, a partial
   result of another config is discarded.
 
@@ -26,11 +26,12 @@ from typing import Callable
 
 import h5py
 
-from . import __version__
-from .config import ConfigError, load_experiment
-from .kernel import OUTCOME_NAMES
-from .results import (PARTIAL_FORMAT, PartialResultError, ResultExistsError, atomic_write_text,
-                      partial_path, read_result, read_stored_identity)
+from .. import __version__
+from ..config import ConfigError, load_experiment
+from ..kernel import OUTCOME_NAMES
+from ..io.partial import PARTIAL_FORMAT, PartialResultError, partial_path
+from ..io.results import ResultExistsError, read_result, read_stored_identity
+from ..io.atomic import atomic_write_text
 
 SUMMARY_STEM = "batch_summary"
 STATUSES = ("ran", "skipped", "failed", "interrupted", "not run")
@@ -124,8 +125,8 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
     ``progress_factory(name, n_points)`` makes a progress callback for one experiment (an object
     with ``__call__(k)``, ``close()`` and optionally ``start(done)``).
     """
-    from .resume import run_to_file
-    from .survey import make_grid
+    from .run import run_to_file
+    from ..survey import make_grid
 
     out_dir = Path(out_dir)
     report = BatchReport([], out_dir)
@@ -188,7 +189,7 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
                 continue
             result = fr.result
             if plot:
-                from .plots import plot_result
+                from ..plots.basin import plot_result
 
                 row.figure = str(plot_result(h5.with_suffix(".png"), result))
             _from_summary(row, result.summary())

@@ -2,7 +2,7 @@
 
 These are the only numbers of the reproduction that are not computed: what the paper prints, so
 that the report can set each measured number beside the paper's. Everything measured comes from
-the library (see :mod:`hybridstab.reproduce.claims`).
+the library (see :mod:`hybridstab.workflows.reproduce.claims`).
 """
 
 from __future__ import annotations

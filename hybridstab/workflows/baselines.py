@@ -27,10 +27,10 @@ from typing import Any, Sequence
 
 import yaml
 
-from . import __version__
-from .config import ConfigError, load_experiment
-from .kernel import OUTCOME_NAMES
-from .results import atomic_write_text
+from .. import __version__
+from ..config import ConfigError, load_experiment
+from ..kernel import OUTCOME_NAMES
+from ..io.atomic import atomic_write_text
 
 FORMAT = "hybridstab-baselines/1"
 DEFAULT_TOLERANCE = {"kind": "binomial", "sigmas": 3.0, "floor": 2}
@@ -235,7 +235,7 @@ class Measured:
 
 def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Measured:
     """Run the entry's reduced survey and compare its counts with the entry's (if any)."""
-    from .survey import run_survey
+    from ..survey import run_survey
 
     t0 = time.perf_counter()
     loaded = load_experiment(entry.path, entry.overrides())

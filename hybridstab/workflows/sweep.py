@@ -25,9 +25,9 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import yaml
 
-from .config import ConfigError, load_experiment
-from .kernel import OUTCOME_NAMES
-from .results import atomic_write_text
+from ..config import ConfigError, load_experiment
+from ..kernel import OUTCOME_NAMES
+from ..io.atomic import atomic_write_text
 
 _KEY = re.compile(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*")
 
@@ -155,8 +155,8 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
               threads: int | None = None, progress_factory: Callable[[int], Callable[[int], None]] | None = None,
               save_dir: str | Path | None = None) -> SweepResult:
     """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``."""
-    from .results import write_result
-    from .survey import make_grid, run_survey, set_threads
+    from ..io.results import write_result
+    from ..survey import make_grid, run_survey, set_threads
 
     keys, values, runs = prepare_sweep(config, vary, resolution)
     set_threads(threads)
@@ -234,7 +234,7 @@ def heatmap_figure(sweep: SweepResult):
 
 def plot_heatmap(path: str | Path, sweep: SweepResult) -> Path:
     """Write :func:`heatmap_figure` as a PNG at ``path`` (temporary file + rename)."""
-    from .plots import save_png
+    from ..plots.output import save_png
 
     return save_png(heatmap_figure(sweep), path)
 

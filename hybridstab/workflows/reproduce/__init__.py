@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from .. import __version__
-from ..results import atomic_write_text
+from ... import __version__
+from ...io.atomic import atomic_write_text
 from .claims import CONFIGS, FULL_PLAN, QUICK_PLAN, VERDICTS, run_all
 from .report import CLAIM_IDS, render_report
 from .steps import DEFAULT_OUT, Context, shell
@@ -86,7 +86,7 @@ def reproduce(out: str | Path = DEFAULT_OUT, *, quick: bool = False, threads: in
     ``report`` defaults to :func:`default_report_path`; ``root`` (where ``configs/`` is) to
     :func:`repo_root`; ``log`` receives one line per step.
     """
-    from ..survey import set_threads
+    from ...survey import set_threads
     from .figures import plot_side_by_side
 
     t0 = time.perf_counter()
@@ -119,7 +119,7 @@ def reproduce(out: str | Path = DEFAULT_OUT, *, quick: bool = False, threads: in
     if report is not None:
         command += ["--report", str(report)]
     commit, dirty = _git(root)
-    from ..config import load_experiment
+    from ...config import load_experiment
 
     hyb = load_experiment(root / CONFIGS["hybrid"]).experiment
     meta = {

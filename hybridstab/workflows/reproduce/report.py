@@ -1,8 +1,8 @@
 """REPRODUCTION.md, written from the measured numbers of ``reproduction.json`` only.
 
-:func:`render_report` takes the document :func:`hybridstab.reproduce.reproduce` writes as
+:func:`render_report` takes the document :func:`hybridstab.workflows.reproduce.reproduce` writes as
 ``reproduction.json`` and returns the Markdown text. Every number in it is formatted from that
-document or, labelled "paper", from :mod:`hybridstab.reproduce.paper` (the paper's printed values).
+document or, labelled "paper", from :mod:`hybridstab.workflows.reproduce.paper` (the paper's printed values).
 """
 
 from __future__ import annotations

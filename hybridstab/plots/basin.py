@@ -20,9 +20,7 @@ fourth). Legend counts are always over the *whole* grid, not only the slices sho
 
 from __future__ import annotations
 
-import os
 import pathlib
-import tempfile
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -31,6 +29,8 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+
+from .output import save_png
 
 __all__ = ["OUTCOME_COLORS", "OUTCOME_NAMES", "basin_figure", "cell_edges", "plot_basin"]
 
@@ -334,23 +334,6 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
     fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
                loc="outside right center", fontsize="small", frameon=False)
     return fig
-
-
-def save_png(fig: Figure, path) -> pathlib.Path:
-    """Render ``fig`` as a PNG at ``path`` atomically: a temporary file in the same folder, then
-    ``os.replace``, so a reader never sees a partial image. Returns the path written."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".png", delete=False)
-    try:
-        with tmp:
-            fig.savefig(tmp, format="png", dpi=_DPI, bbox_inches="tight", pad_inches=0.15)
-        os.chmod(tmp.name, 0o644)  # NamedTemporaryFile creates 0600; a result image is for sharing
-        os.replace(tmp.name, path)
-    except BaseException:
-        pathlib.Path(tmp.name).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,

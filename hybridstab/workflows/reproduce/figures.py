@@ -1,7 +1,7 @@
 """The side-by-side basin maps of the reproduction (linear, literal hybrid, working hybrid).
 
-Same conventions as :mod:`hybridstab.plots`: a bare Figure on an Agg canvas (no pyplot state), the
-outcome colours of :data:`hybridstab.plots.OUTCOME_COLORS`, and an atomic PNG write.
+Same conventions as :mod:`hybridstab.plots.basin`: a bare Figure on an Agg canvas (no pyplot state), the
+outcome colours of :data:`hybridstab.plots.basin.OUTCOME_COLORS`, and an atomic PNG write.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from ..plots import OUTCOME_COLORS, OUTCOME_NAMES, cell_edges, save_png
+from ...plots.basin import OUTCOME_COLORS, OUTCOME_NAMES, cell_edges
+from ...plots.output import save_png
 
 
 def _percent(fraction: float) -> str:

@@ -1,0 +1,1 @@
+"""Files: result files, partial (resumable) result files, and the one atomic writer."""

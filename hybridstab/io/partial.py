@@ -1,0 +1,216 @@
+"""Partial result files: a run's per-point results written tile by tile, resumable after any
+interruption (the layout and its kill -9 robustness are described below)."""
+
+from __future__ import annotations
+
+import datetime as _dt
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .. import __version__
+from ..config import ConfigError
+from ..kernel import OUTCOME_NAMES
+from ..points import POINT_FIELDS, PointResults
+from .atomic import atomic_path
+
+# ----------------------------------------------------------------------------- partial results
+#
+# ``hybridstab run`` writes its result incrementally to ``DIR/<name>.h5.partial`` so that a run
+# stopped at any moment (Ctrl-C, SIGTERM, kill -9, power aside) can be resumed. Robustness rests
+# on one invariant: **after the file is set up, its HDF5 metadata is never modified again**.
+#
+# * The partial file is built complete (every dataset, attribute and group) under a temporary
+#   name, closed, and renamed into place: under its own name it is always a well-formed file.
+# * Every dataset is contiguous (no chunking, no compression, no resizable shapes) and is
+#   written in full with fill values at creation, so its storage is allocated up front. Writing a
+#   tile later is a plain in-place write of raw bytes at fixed file offsets; no object header, B-tree,
+#   heap or free-space record changes (tests/test_resume.py checks this byte for byte; the only
+#   other byte HDF5 touches is the superblock's "open for writing" flag, which the library ignores
+#   for this superblock version when the file is opened again).
+# * Per-point arrays are stored flat (C order over the grid), so a tile of consecutive points is
+#   one contiguous byte range per dataset.
+# * ``/progress/done`` (uint8 per point) says which points hold final values. A tile's data are
+#   written and flushed first; only then are its done flags set and flushed. A kill at any moment
+#   leaves some prefix of this order on disk: data without flags (recomputed on resume) or flags
+#   over data already on disk, never a flag over missing data. Flags of different points are
+#   independent bytes, so even a torn flag write is consistent.
+#
+# The finished result is not made by editing the partial file: it is read back and written fresh
+# by :func:`write_result` (temporary name + rename) in the contract layout, and the partial file
+# is deleted afterwards. A kill during that step leaves the partial file intact (all done), and
+# resuming just writes the result again.
+
+PARTIAL_SUFFIX = ".partial"
+PARTIAL_FORMAT = "hybridstab-partial/1"
+
+
+class PartialResultError(ConfigError):
+    """A partial result that cannot be used as asked (other config, other version, unreadable, busy)."""
+
+
+def partial_path(path: str | Path) -> Path:
+    """``DIR/<name>.h5`` -> ``DIR/<name>.h5.partial``."""
+    path = Path(path)
+    return path.with_name(path.name + PARTIAL_SUFFIX)
+
+
+def is_partial_file(path: str | Path) -> bool:
+    """Whether ``path`` is a hybridstab partial result (False for other or unreadable files)."""
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            return str(f.attrs.get("format", "")) == PARTIAL_FORMAT
+    except (OSError, KeyError):
+        return False
+
+
+def _open_h5(path: Path, mode: str, *, locking: bool = True) -> h5py.File:
+    try:
+        return h5py.File(path, mode, locking=locking)
+    except BlockingIOError:
+        raise PartialResultError(
+            f"{path} is locked by another process (is a hybridstab run on it still going?). Wait for "
+            "it to end or stop it, then try again.") from None
+    except OSError as exc:
+        raise PartialResultError(
+            f"{path}: cannot read this partial result ({exc}). Pass --force to discard it and "
+            "start over.") from None
+
+
+class PartialFile:
+    """An open partial result: flat per-point datasets, written tile by tile, and the done mask."""
+
+    def __init__(self, path: Path, f: h5py.File):
+        self.path = path
+        self.f = f
+        self.n_points = int(f.attrs["n_points"])
+        self.config_sha256 = str(f.attrs["config_sha256"])
+        self.version = str(f.attrs["hybridstab_version"])
+        self.done = f["progress/done"][()].astype(bool)
+        self.compute_seconds = float(f["progress/compute_seconds"][0])
+
+    # -- creation / opening
+
+    @classmethod
+    def create(cls, path: str | Path, *, name: str, config_yaml: str, config_sha256: str,
+               grid_shape: tuple[int, ...], axes: dict[str, np.ndarray], state_names, state_units,
+               target, gains=None, normal=None, tile_size: int) -> "PartialFile":
+        """Set up ``path`` (replacing any file there) with every dataset allocated, and open it."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        n = int(np.prod(grid_shape))
+        dim = len(state_names)
+        with atomic_path(path, force=True) as tmp, h5py.File(tmp, "w") as f:
+            # data= makes HDF5 allocate and write each (contiguous) dataset now
+            basin = f.create_group("basin")
+            for fld, array in PointResults.empty(n, dim).items():
+                basin.create_dataset(fld.name, data=array)
+            basin["outcome"].attrs["names"] = list(OUTCOME_NAMES)
+            prog = f.create_group("progress")
+            prog.create_dataset("done", data=np.zeros(n, dtype=np.uint8))
+            prog.create_dataset("compute_seconds", data=np.zeros(1))
+            ax = f.create_group("axes")
+            for axis, values in axes.items():
+                ax.create_dataset(axis, data=np.asarray(values, dtype=np.float64))
+            ctrl = f.create_group("controller")
+            if gains is not None:
+                ctrl.create_dataset("gains", data=np.asarray(gains, dtype=np.float64))
+            if normal is not None:
+                ctrl.create_dataset("normal", data=np.asarray(normal, dtype=np.float64))
+            f.attrs["format"] = PARTIAL_FORMAT
+            f.attrs["partial"] = True
+            f.attrs["name"] = name
+            f.attrs["config"] = config_yaml
+            f.attrs["config_sha256"] = config_sha256
+            f.attrs["hybridstab_version"] = __version__
+            f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            f.attrs["n_points"] = n
+            f.attrs["grid_shape"] = np.asarray(grid_shape, dtype=np.int64)
+            f.attrs["axis_names"] = list(axes)
+            f.attrs["tile_size"] = int(tile_size)
+            f.attrs["state_names"] = list(state_names)
+            f.attrs["state_units"] = list(state_units)
+            f.attrs["target"] = np.asarray(target, dtype=np.float64)
+        return cls.open(path)
+
+    @classmethod
+    def open(cls, path: str | Path) -> "PartialFile":
+        """Open an existing partial result for writing (PartialResultError if unusable or busy)."""
+        path = Path(path)
+        f = _open_h5(path, "r+")
+        try:
+            if str(f.attrs.get("format", "")) != PARTIAL_FORMAT:
+                raise PartialResultError(f"{path} is not a hybridstab partial result. Remove it or pass "
+                                         "--force to replace it.")
+            pf = cls(path, f)
+            for field in POINT_FIELDS:
+                if field.name not in f["basin"] or f["basin"][field.name].shape[0] != pf.n_points:
+                    raise PartialResultError(f"{path}: dataset basin/{field.name} does not have "
+                                             f"{pf.n_points} points. Pass --force to start over.")
+            return pf
+        except BaseException:
+            f.close()
+            raise
+
+    # -- writing
+
+    def write_tile(self, start: int, stop: int, r, compute_seconds: float) -> None:
+        """Store the kernel results ``r`` of points ``start:stop``, then mark them done (see above)."""
+        basin = self.f["basin"]
+        for fld, array in r.items():
+            basin[fld.name][start:stop] = array
+        self.f.flush()                       # the data are on disk (in the OS) before ...
+        self.f["progress/done"][start:stop] = 1
+        self.f["progress/compute_seconds"][0] = compute_seconds
+        self.f.flush()                       # ... the flags that vouch for them
+        self.done[start:stop] = True
+        self.compute_seconds = compute_seconds
+
+    def read_points(self) -> dict[str, np.ndarray]:
+        """The flat per-point arrays (``outcome``, ``time_to_capture``, ...) as stored."""
+        return {field.name: self.f["basin"][field.name][()] for field in POINT_FIELDS}
+
+    @property
+    def done_points(self) -> int:
+        return int(self.done.sum())
+
+    def close(self) -> None:
+        if self.f:
+            self.f.close()
+
+
+def read_partial_info(path: str | Path) -> dict:
+    """What ``show`` says about a partial result: progress and the counts of the points done.
+
+    Opens the file read-only without HDF5 file locking, so it works while a run is writing it
+    (the file's metadata does not change during a run; the counts may lag by a tile).
+    """
+    path = Path(path)
+    f = _open_h5(path, "r", locking=False)
+    with f:
+        if str(f.attrs.get("format", "")) != PARTIAL_FORMAT:
+            raise PartialResultError(f"{path} is not a hybridstab partial result.")
+        done = f["progress/done"][()].astype(bool)
+        outcome = f["basin/outcome"][()]
+        names = [str(a) for a in f.attrs["axis_names"]]
+        counts = np.bincount(outcome[done].astype(np.int64), minlength=len(OUTCOME_NAMES))
+        n = int(f.attrs["n_points"])
+        return {
+            "name": str(f.attrs["name"]),
+            "partial": True,
+            "n_points": n,
+            "done_points": int(done.sum()),
+            "done_fraction": float(done.sum()) / n if n else 1.0,
+            "grid_shape": [int(k) for k in f.attrs["grid_shape"]],
+            "axes": {a: [float(f["axes"][a][0]), float(f["axes"][a][-1]), int(f["axes"][a].shape[0])]
+                     for a in names},
+            "counts_so_far": {nm: int(counts[i]) for i, nm in enumerate(OUTCOME_NAMES)},
+            "compute_seconds": float(f["progress/compute_seconds"][0]),
+            "config_sha256": str(f.attrs["config_sha256"]),
+            "hybridstab_version": str(f.attrs["hybridstab_version"]),
+            "created": str(f.attrs["created"]),
+            "tile_size": int(f.attrs["tile_size"]),
+        }
+
+

@@ -1,0 +1,137 @@
+"""HDF5 result files (layout in README.md, "Results (HDF5)"), written atomically.
+
+    /basin/outcome            int8, grid shape (axis order as in the config); attr names
+    /basin/time_to_capture    float64, NaN where not captured
+    /basin/final_state        float64, grid shape + (n_states,); attr state_names
+    /basin/final_mode         int32 (barrier patch index, K = linear patch, -1 open loop)
+    /basin/switches           int32, number of mode changes
+    /basin/steps              int64, RK4 steps taken
+    /basin/target             int8, index of the capturing target (-1 none); attr names
+    /axes/<name>              float64 1-D per swept axis, attached as dimension scales
+    /controller/gains, /controller/normal   resolved values actually run (when present)
+    /  attrs: config, config_sha256, hybridstab_version, created, wall_seconds, summary, ...
+
+A file is written to a temporary name in the destination folder and renamed into place, so a
+crash never leaves a half-written result under the final name.
+
+``hybridstab run`` first computes into a *partial* result ``<name>.h5.partial`` (flat per-point
+datasets and a ``/progress/done`` mask, written tile by tile; see "partial results" below and
+:mod:`hybridstab.io.partial`, :mod:`hybridstab.workflows.run`) and then writes the finished file
+with :func:`write_result`.
+"""
+
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .. import __version__
+from ..kernel import OUTCOME_NAMES
+from ..survey import SurveyResult
+from .atomic import ResultExistsError, atomic_path, atomic_write_text
+
+__all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "read_result", "read_stored_identity",
+           "write_result"]
+
+
+def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
+                 extra_summary: dict | None = None) -> Path:
+    """Write ``result`` to ``path`` (temporary file, then rename). Refuses to overwrite unless ``force``."""
+    path = Path(path)
+    summary = result.summary() | (extra_summary or {})
+    with atomic_path(path, force=force) as tmp, h5py.File(tmp, "w") as f:
+        basin = f.create_group("basin")
+        point_sets = []
+        for fld, array in result.points.items():
+            compression = "gzip" if fld.name == "outcome" else None
+            ds = basin.create_dataset(fld.name, data=array.astype(fld.dtype), compression=compression)
+            ds.attrs["long_name"] = fld.long_name
+            point_sets.append(ds)
+        basin["outcome"].attrs["names"] = list(OUTCOME_NAMES)
+        basin["outcome"].attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
+        basin["time_to_capture"].attrs["units"] = "time units of the plant (g = 1 for the pendulum)"
+        basin["final_state"].attrs["state_names"] = list(result.state_names)
+        basin["target"].attrs["names"] = list(result.target_names)
+        if result.targets is not None:
+            basin["target"].attrs["states"] = np.asarray(result.targets, dtype=np.float64)
+        axes = f.create_group("axes")
+        for i, (name, values) in enumerate(zip(result.grid.names, result.grid.values)):
+            ds_ax = axes.create_dataset(name, data=np.asarray(values, dtype=np.float64))
+            ds_ax.make_scale(name)
+            ds_ax.attrs["units"] = result.grid.units[i]
+            if result.grid.axis_index[i] < 0:
+                ds_ax.attrs["along"] = result.grid.directions[i]
+                ds_ax.attrs["along_state_names"] = list(result.state_names)
+            for ds in point_sets:
+                ds.dims[i].attach_scale(ds_ax)
+                ds.dims[i].label = name
+        ctrl = f.create_group("controller")
+        if result.gains is not None:
+            ctrl.create_dataset("gains", data=result.gains)
+        if result.normal is not None:
+            ctrl.create_dataset("normal", data=result.normal)
+        f.attrs["config"] = result.config_yaml
+        f.attrs["config_sha256"] = result.config_sha256
+        f.attrs["hybridstab_version"] = __version__
+        f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        f.attrs["wall_seconds"] = float(result.wall_seconds)
+        f.attrs["summary"] = json.dumps(summary)
+        f.attrs["name"] = result.name
+        f.attrs["state_names"] = list(result.state_names)
+        f.attrs["state_units"] = list(result.state_units)
+        f.attrs["target"] = np.asarray(result.target, dtype=np.float64)
+        f.attrs["threads"] = int(result.threads)
+    return path
+
+
+@dataclass(frozen=True)
+class StoredResult:
+    """What ``show`` and later tools read back from a result file."""
+
+    path: Path
+    summary: dict
+    config_yaml: str
+    config_sha256: str
+    version: str
+    created: str
+    axes: dict[str, np.ndarray]
+    outcome: np.ndarray
+    time_to_capture: np.ndarray
+    attrs: dict
+
+
+def read_result(path: str | Path) -> StoredResult:
+    """Read a result file written by :func:`write_result` (OSError / KeyError if it is not one)."""
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        labels = [d.label for d in f["basin/outcome"].dims]
+        axes = {name: f["axes"][name][()] for name in labels}
+        return StoredResult(
+            path=path,
+            summary=json.loads(f.attrs["summary"]),
+            config_yaml=str(f.attrs["config"]),
+            config_sha256=str(f.attrs["config_sha256"]),
+            version=str(f.attrs["hybridstab_version"]),
+            created=str(f.attrs["created"]),
+            axes=axes,
+            outcome=f["basin/outcome"][()],
+            time_to_capture=f["basin/time_to_capture"][()],
+            attrs={k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in f.attrs.items()},
+        )
+
+
+def read_stored_identity(path: str | Path) -> tuple[str, str] | None:
+    """``(config_sha256, hybridstab_version)`` of a finished result, or None if it is not one."""
+    try:
+        with h5py.File(path, "r") as f:
+            if "summary" not in f.attrs or "basin" not in f:
+                return None
+            return str(f.attrs["config_sha256"]), str(f.attrs["hybridstab_version"])
+    except (OSError, KeyError):
+        return None
