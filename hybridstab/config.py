@@ -555,7 +555,13 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
         errors += [("plant.params", m) for m in plant.check_params(merged)]
     if exp.target is not None and len(exp.target) != plant.n_states:
         errors.append(("target", f"expected {plant.n_states} values ({known}), got {len(exp.target)}"))
+    from .points import FIELD_NAMES
+
     for axis, spec in exp.grid.axes.items():
+        if axis in FIELD_NAMES or axis == "state":
+            errors.append((f"grid.axes.{axis}", f"{axis!r} names a dataset of the result file (/basin/{axis}); "
+                                                "an axis needs another name (rename the state or the line axis)"))
+            continue
         if spec.along is None and axis not in names:
             errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known} "
                                                 "(or give the axis a direction with along: {...})"))

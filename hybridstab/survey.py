@@ -130,6 +130,8 @@ class SurveyResult:
     threads: int
     target_names: tuple[str, ...] = ("target",)
     targets: np.ndarray | None = None
+    #: names of the automaton's modes 0, 1, ... (barrier patches, then the linear patch)
+    mode_names: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
 
     outcome = property(lambda self: self.points.outcome)
@@ -236,6 +238,7 @@ def assemble(loaded: LoadedConfig, problem: Problem, grid: Grid, arrays: PointRe
         normal=problem.normal if exp.controller.barriers is not None else None,
         points=arrays.reshaped(grid.shape), wall_seconds=wall_seconds, threads=threads,
         target_names=problem.target_names, targets=problem.all_targets,
+        mode_names=tuple(f"patch_{i}" for i in range(len(problem.levels))) + (("linear",) if problem.has_linear else ()),
     )
 
 
