@@ -273,36 +273,53 @@ def write_trajectory(path, rec: TrajectoryRecord, *, force: bool = False) -> Pat
     import h5py
 
     from .io.atomic import atomic_path
+    from .io.netcdf import CONVENTIONS, coordinate, flags
 
     path = Path(path)
+    states = np.array(rec.state_names, dtype=h5py.string_dtype())
+
+    def on(ds, *dims):
+        for k, sc in enumerate(dims):
+            ds.dims[k].attach_scale(sc)
+        return ds
+
     with atomic_path(path, force=force) as tmp, h5py.File(tmp, "w") as f:
         g = f.create_group("trajectory")
-        g.create_dataset("t", data=rec.t)
-        ds_x = g.create_dataset("x", data=rec.x)
+        time = coordinate(g, "time", rec.t, units="1", long_name="time, in the plant's time unit")
+        state = coordinate(g, "state", states, long_name="state coordinate")
+        on(g.create_dataset("t", data=rec.t), time)
+        ds_x = on(g.create_dataset("x", data=rec.x), time, state)
         ds_x.attrs["state_names"] = list(rec.state_names)
         ds_x.attrs["state_units"] = list(rec.state_units)
-        ds_m = g.create_dataset("mode", data=rec.mode.astype(np.int32))
+        ds_m = on(g.create_dataset("mode", data=rec.mode.astype(np.int32)), time)
         ds_m.attrs["labels"] = json.dumps({str(k): v for k, v in rec.mode_labels().items()})
         ds_m.attrs["meaning"] = "0..K-1 barrier patches, K linear patch, -1 open loop; held over the step"
-        ds_u = g.create_dataset("u", data=rec.u)
+        codes = sorted(set(rec.mode_labels()) | {-1})
+        flags(ds_m, codes, ["open_loop" if m < 0 else f"patch_{m}" if m < rec.n_patches else "linear" for m in codes])
+        ds_u = on(g.create_dataset("u", data=rec.u), time)
         ds_u.attrs["control_name"] = rec.control_name
-        ds_h = g.create_dataset("h", data=rec.h)
+        ds_h = on(g.create_dataset("h", data=rec.h), time)
         ds_h.attrs["definition"] = "h = normal . d(x), d(x) = x - target (angles wrapped if wrap_angles)"
-        ds_d = g.create_dataset("distance", data=rec.distance)
+        ds_d = on(g.create_dataset("distance", data=rec.distance), time)
         ds_d.attrs["definition"] = "|d(x)|, d(x) = x - target (angles wrapped if wrap_angles)"
         modes = f.create_group("modes")
-        modes.create_dataset("start_index", data=rec.runs.start_index.astype(np.int64))
-        modes.create_dataset("start_time", data=rec.runs.start_time)
-        modes.create_dataset("mode", data=rec.runs.mode.astype(np.int32))
-        modes.create_dataset("duration", data=rec.runs.duration)
+        run = coordinate(modes, "run", np.arange(len(rec.runs.mode), dtype=np.int64), long_name="index of the mode run")
+        on(modes.create_dataset("start_index", data=rec.runs.start_index.astype(np.int64)), run)
+        on(modes.create_dataset("start_time", data=rec.runs.start_time), run)
+        on(modes.create_dataset("mode", data=rec.runs.mode.astype(np.int32)), run)
+        on(modes.create_dataset("duration", data=rec.runs.duration), run)
         ctrl = f.create_group("controller")
+        if rec.gains is not None or rec.normal is not None:
+            cstate = coordinate(ctrl, "state", states)
         if rec.gains is not None:
-            ctrl.create_dataset("gains", data=rec.gains)
+            on(ctrl.create_dataset("gains", data=rec.gains), cstate)
         if rec.normal is not None:
-            ctrl.create_dataset("normal", data=rec.normal)
-            ctrl.create_dataset("levels", data=rec.levels)
-            ctrl.create_dataset("controls", data=rec.controls)
+            on(ctrl.create_dataset("normal", data=rec.normal), cstate)
+            level = coordinate(ctrl, "level", np.arange(len(rec.levels), dtype=np.int64), long_name="barrier level index")
+            on(ctrl.create_dataset("levels", data=rec.levels), level)
+            on(ctrl.create_dataset("controls", data=rec.controls), level)
         a = f.attrs
+        a["Conventions"] = CONVENTIONS
         a["kind"] = FORMAT_KIND
         a["config"] = rec.config_yaml
         a["config_sha256"] = rec.config_sha256

@@ -109,3 +109,22 @@ def test_an_axis_named_like_a_result_dataset_is_refused():
         mp.setenv("HYBRIDSTAB_CACHE_DIR", str(REPO / ".pytest-plant-cache-unused"))
         with pytest.raises(ConfigError, match="names a dataset of the result file"):
             experiment(tree)
+
+
+@pytest.mark.parametrize("engine", ["h5netcdf", "netcdf4"])
+def test_trajectory_files_open_as_netcdf_with_a_time_dimension(tmp_path, engine):
+    from hybridstab.trajectory import read_trajectory, record_trajectory, write_trajectory
+
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml", ["integrator.t_max=30"])
+    rec = record_trajectory(loaded, [2.9, 3.3, 0.0, 0.0])
+    path = write_trajectory(tmp_path / "tr.h5", rec)
+    with xr.open_dataset(path, engine=engine, group="trajectory") as ds:
+        assert ds.x.dims == ("time", "state") and ds.mode.dims == ("time",)
+        np.testing.assert_array_equal(ds.time.values, rec.t)
+        np.testing.assert_array_equal(ds.x.sel(state="q2").values, rec.x[:, 1])
+        assert set(_decode(ds.mode)) <= {f"patch_{i}" for i in range(8)} | {"linear"}
+    for group in ("modes", "controller"):
+        with xr.open_dataset(path, engine=engine, group=group) as ds:
+            assert ds.sizes
+    back = read_trajectory(path)                    # the h5py reader of the same keys
+    np.testing.assert_array_equal(back.x, rec.x) and np.testing.assert_array_equal(back.mode, rec.mode)

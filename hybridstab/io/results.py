@@ -35,6 +35,7 @@ from .. import __version__
 from ..kernel import OUTCOME_NAMES
 from ..survey import SurveyResult
 from .atomic import ResultExistsError, atomic_path, atomic_write_text
+from .netcdf import CONVENTIONS, coordinate, flags, udunits
 
 __all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "read_result", "read_stored_identity",
            "write_result"]
@@ -42,27 +43,6 @@ __all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "read_resul
 
 #: the result file's layout version (root attribute ``format``); files without it are version 1
 RESULT_FORMAT = "hybridstab-result/2"
-
-
-def _udunits(unit: str) -> str:
-    """A state unit as CF's ``units`` (UDUNITS): dimensionless coordinates are ``1``."""
-    return unit if unit else "1"
-
-
-def _flags(ds, values, meanings) -> None:
-    """CF flag attributes: ``flag_values`` (the codes) and ``flag_meanings`` (one word each)."""
-    ds.attrs["flag_values"] = np.asarray(values, dtype=ds.dtype)
-    ds.attrs["flag_meanings"] = " ".join(m.replace(" ", "_") for m in meanings)
-
-
-def _scale(group, name: str, values, **attrs):
-    """A coordinate variable (HDF5 dimension scale) ``name`` in ``group``: netCDF-4 sees the
-    dimensions of a group's variables only among the scales of that group and its ancestors."""
-    ds = group.create_dataset(name, data=values)
-    ds.make_scale(name)
-    for k, v in attrs.items():
-        ds.attrs[k] = v
-    return ds
 
 
 def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
@@ -83,19 +63,19 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
         axes = f.create_group("axes")
         old_scales = []
         for i, (name, values) in enumerate(zip(names, result.grid.values)):
-            ds_ax = _scale(axes, name, np.asarray(values, dtype=np.float64), units=result.grid.units[i])
+            ds_ax = coordinate(axes, name, np.asarray(values, dtype=np.float64), units=result.grid.units[i])
             if result.grid.axis_index[i] < 0:
                 ds_ax.attrs["along"] = result.grid.directions[i]
                 ds_ax.attrs["along_state_names"] = list(result.state_names)
             old_scales.append(ds_ax)
         scales = []
         for i, (name, values) in enumerate(zip(names, result.grid.values)):
-            attrs = {"units": _udunits(result.grid.units[i]), "long_name": f"initial {name}"}
+            attrs = {"units": udunits(result.grid.units[i]), "long_name": f"initial {name}"}
             if result.grid.axis_index[i] < 0:
                 attrs.update(long_name=f"initial distance along a line through the base state ({name})",
                              along=result.grid.directions[i], along_state_names=list(result.state_names))
-            scales.append(_scale(basin, name, np.asarray(values, dtype=np.float64), **attrs))
-        state = _scale(basin, "state", np.array(result.state_names, dtype=h5py.string_dtype()),
+            scales.append(coordinate(basin, name, np.asarray(values, dtype=np.float64), **attrs))
+        state = coordinate(basin, "state", np.array(result.state_names, dtype=h5py.string_dtype()),
                        long_name="state coordinate")
         point_sets = []
         for fld, array in result.points.items():
@@ -114,19 +94,19 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
         out = basin["outcome"]
         out.attrs["names"] = list(OUTCOME_NAMES)
         out.attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
-        _flags(out, range(len(OUTCOME_NAMES)), OUTCOME_NAMES)
+        flags(out, range(len(OUTCOME_NAMES)), OUTCOME_NAMES)
         basin["time_to_capture"].attrs["units"] = "1"
         basin["time_to_capture"].attrs["long_name"] = ("time to capture, in the plant's time unit (g = 1 for "
                                                        "the pendulum); NaN where not captured")
         basin["final_state"].attrs["state_names"] = list(result.state_names)
         for key in ("switches", "steps"):
             basin[key].attrs["units"] = "1"
-        _flags(basin["final_mode"], [-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names])
+        flags(basin["final_mode"], [-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names])
         tgt = basin["target"]
         tgt.attrs["names"] = list(result.target_names)
-        _flags(tgt, range(-1, len(result.target_names)), ["none", *result.target_names])
+        flags(tgt, range(-1, len(result.target_names)), ["none", *result.target_names])
         if result.targets is not None:      # netCDF attributes are 1-D: the target states are a variable
-            tnames = _scale(basin, "target_name", np.array(result.target_names, dtype=h5py.string_dtype()),
+            tnames = coordinate(basin, "target_name", np.array(result.target_names, dtype=h5py.string_dtype()),
                             long_name="name of the target")
             ts = basin.create_dataset("target_state", data=np.asarray(result.targets, dtype=np.float64))
             ts.attrs["long_name"] = "state of each target (row 0: the controller's target)"
@@ -134,12 +114,12 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
             ts.dims[1].attach_scale(state)
         ctrl = f.create_group("controller")
         if result.gains is not None or result.normal is not None:
-            cstate = _scale(ctrl, "state", np.array(result.state_names, dtype=h5py.string_dtype()))
+            cstate = coordinate(ctrl, "state", np.array(result.state_names, dtype=h5py.string_dtype()))
             for key, value in (("gains", result.gains), ("normal", result.normal)):
                 if value is not None:
                     ds = ctrl.create_dataset(key, data=value)
                     ds.dims[0].attach_scale(cstate)
-        f.attrs["Conventions"] = "CF-1.8"
+        f.attrs["Conventions"] = CONVENTIONS
         f.attrs["format"] = RESULT_FORMAT
         f.attrs["title"] = f"hybridstab basin survey {result.name}"
         f.attrs["config"] = result.config_yaml
