@@ -24,12 +24,12 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Mapping, Sequence, Union
+from typing import Annotated, Any, Literal, Mapping, Sequence, Union
 
 import numpy as np
 import yaml
-from pydantic import (BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr, ValidationError,
-                      field_validator, model_serializer, model_validator)
+from pydantic import (AllowInfNan, BaseModel, ConfigDict, Field, Strict, StrictFloat, StrictInt, StrictStr,
+                      ValidationError, field_validator, model_serializer, model_validator)
 
 from .plants import EQUATIONS, Plant, PlantLoadError, get_plant, is_registered, load_plant_file, plant_names
 
@@ -45,7 +45,12 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-FiniteFloat = Field(allow_inf_nan=False)
+#: a finite number: YAML booleans (``true`` is not 1), strings, NaN and infinities are refused
+Real = Annotated[float, Strict(), AllowInfNan(False)]
+#: a number that may be infinite (radii and bounds that stand for "everywhere")
+ExtendedReal = Annotated[float, Strict()]
+#: an integer (not a boolean)
+Integer = Annotated[int, Strict()]
 
 
 #: a number or an expression (text) in a config: YAML booleans are refused, not read as 0/1
@@ -73,7 +78,7 @@ class PlantConfig(_Model):
 
     model: str | None = None
     python: str | None = None
-    params: dict[str, float] = {}
+    params: dict[str, Real] = {}
     name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
     description: str = ""
     states: list[StrictStr] | None = Field(default=None, min_length=1, max_length=64)
@@ -131,8 +136,8 @@ class PlantConfig(_Model):
 class LQRConfig(_Model):
     """``controller.linear.lqr``: weights of the cost integral of x'Qx + u'Ru."""
 
-    Q: list[list[float]]
-    R: list[list[float]] | float
+    Q: list[list[Real]]
+    R: list[list[Real]] | Real
 
 
 class LinearConfig(_Model):
@@ -145,12 +150,12 @@ class LinearConfig(_Model):
     exit_radius2 (hysteresis, paper §III); without barriers the linear law acts everywhere.
     """
 
-    gains: list[float] | None = None
-    poles: list[float] | None = None
+    gains: list[Real] | None = None
+    poles: list[Real] | None = None
     lqr: LQRConfig | None = None
     features: Literal["identity", "sine"] = "identity"
-    enter_radius2: float | None = Field(default=None, gt=0)
-    exit_radius2: float | None = Field(default=None, gt=0)
+    enter_radius2: ExtendedReal | None = Field(default=None, gt=0)
+    exit_radius2: ExtendedReal | None = Field(default=None, gt=0)
 
     @model_validator(mode="after")
     def _one_source_and_hysteresis(self) -> "LinearConfig":
@@ -177,9 +182,9 @@ class BarrierConfig(_Model):
     ``lower`` / ``upper`` the one with the smaller / larger index.
     """
 
-    normal: list[float] | Literal["auto"]
-    levels: list[float] = Field(min_length=1)
-    controls: list[float] = Field(min_length=1)
+    normal: list[Real] | Literal["auto"]
+    levels: list[Real] = Field(min_length=1)
+    controls: list[Real] = Field(min_length=1)
     initial_patch: Literal["nearest", "lower", "upper"] = "nearest"
 
     @field_validator("levels")
@@ -230,8 +235,8 @@ class IntegratorConfig(_Model):
 
     method: Literal["rk4"] = "rk4"
     kernel: Literal["lanes", "reference"] = "lanes"
-    dt: float = Field(gt=0, allow_inf_nan=False)
-    t_max: float = Field(gt=0, allow_inf_nan=False)
+    dt: Real = Field(gt=0)
+    t_max: Real = Field(gt=0)
 
     @model_validator(mode="after")
     def _horizon(self) -> "IntegratorConfig":
@@ -253,10 +258,10 @@ class AxisConfig(_Model):
     then a free label (not a state coordinate), e.g. the distance across the diagonal.
     """
 
-    min: float = Field(allow_inf_nan=False)
-    max: float = Field(allow_inf_nan=False)
-    n: int = Field(ge=2)
-    along: dict[str, float] | None = None
+    min: Real
+    max: Real
+    n: Integer = Field(ge=2)
+    along: dict[str, Real] | None = None
 
     @model_validator(mode="after")
     def _nondegenerate(self) -> "AxisConfig":
@@ -272,7 +277,7 @@ class GridConfig(_Model):
     """
 
     axes: dict[str, AxisConfig] = Field(min_length=1, max_length=4)
-    fixed: dict[str, float] = {}
+    fixed: dict[str, Real] = {}
 
 
 class ClassifyConfig(_Model):
@@ -287,10 +292,10 @@ class ClassifyConfig(_Model):
     The controller's target comes first; it takes the name of a listed target equal to it, and
     is called ``target`` otherwise."""
 
-    capture_radius2: float = Field(default=1e-8, gt=0)
-    escape_radius: float = Field(default=10.0, gt=0)
-    bounds: dict[str, tuple[float, float]] = {}
-    hold_time: float | None = Field(default=None, ge=0, allow_inf_nan=False)
+    capture_radius2: Real = Field(default=1e-8, gt=0)
+    escape_radius: ExtendedReal = Field(default=10.0, gt=0)
+    bounds: dict[str, tuple[ExtendedReal, ExtendedReal]] = {}
+    hold_time: Real | None = Field(default=None, ge=0)
     targets: dict[str, list[NumberOrExpression]] = Field(default={}, max_length=100)
 
     @field_validator("targets")
@@ -309,8 +314,8 @@ class NoiseConfig(_Model):
     point i of the grid draws from its own stream derived from (seed, i).
     """
 
-    sigma: float | dict[str, float] = 0.0
-    seed: int = Field(default=0, ge=0, lt=2**63)
+    sigma: Real | dict[str, Real] = 0.0
+    seed: Integer = Field(default=0, ge=0, lt=2**63)
 
     @field_validator("sigma")
     @classmethod
@@ -336,7 +341,7 @@ class Experiment(_Model):
     name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$")
     description: str = ""
     plant: PlantConfig
-    target: list[float] | None = None
+    target: list[Real] | None = None
     controller: ControllerConfig = ControllerConfig()
     integrator: IntegratorConfig
     grid: GridConfig
@@ -407,6 +412,42 @@ class _Sources:
         return best
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a mapping with a repeated key (plain YAML keeps the last
+    one silently, so a config would run with a value its author did not mean)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: dict = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                first = seen.get(key)
+            except TypeError:             # an unhashable key: the base class reports it
+                break
+            if first is not None:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {str(key)[:60]!r} appears twice, at line {first + 1} and line "
+                                f"{key_node.start_mark.line + 1}; keep one", key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.1 (PyYAML) reads 1e-8 or 1.0e6 as strings: its floats need a dot and a signed exponent.
+# Configs are read with YAML 1.2's float syntax instead, so they mean what they look like.
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)?
+                 |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                 |[-+]?\.(?:inf|Inf|INF)
+                 |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def safe_load_unique(text: str):
+    """``yaml.safe_load`` of ``text``, refusing repeated keys (``yaml.YAMLError`` naming both lines)."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no tags beyond plain data
+
+
 def _read_yaml(path: Path, what: str) -> Any:
     try:
         text = path.read_text()
@@ -415,7 +456,7 @@ def _read_yaml(path: Path, what: str) -> Any:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{what}: cannot read {path}: {exc}.") from None
     try:
-        return yaml.safe_load(text)
+        return safe_load_unique(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -490,7 +531,7 @@ def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
         raise ConfigError(f"--set {text!r}: expected KEY=VALUE with KEY a dotted path such as "
                           "grid.axes.q1.n=41.")
     try:
-        value = yaml.safe_load(raw)
+        value = safe_load_unique(raw)
     except yaml.YAMLError as exc:
         raise ConfigError(f"--set {text!r}: the value is not valid YAML: {exc}.") from None
     return tuple(key.strip().split(".")), value
@@ -528,7 +569,8 @@ def _format_validation(err: ValidationError, sources: _Sources) -> str:
             msg = "required key is missing"
         got = e.get("input")
         quiet = e["type"] == "missing" or isinstance(got, dict) or "got " in msg
-        got_text = "" if quiet else f" (got {got!r})"
+        shown = repr(got)
+        got_text = "" if quiet else f" (got {shown if len(shown) <= 80 else shown[:77] + '...'})"
         lines.append(f"{sources.origin(loc)}: key {key}: {msg}{got_text}.")
     uniq = list(dict.fromkeys(lines))
     return " ".join(uniq[:6]) + (f" ... and {len(uniq) - 6} more." if len(uniq) > 6 else "")
@@ -654,7 +696,7 @@ def load_experiment(path: str | Path, overrides: Sequence[str] = ()) -> LoadedCo
 def experiment_from_yaml_text(text: str, origin: str = "<stored config>") -> Experiment:
     """Validate a resolved config stored as YAML text (e.g. the ``config`` attribute of a result)."""
     try:
-        tree = yaml.safe_load(text)
+        tree = safe_load_unique(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{origin}: malformed YAML: {exc}.") from None
     return validate_tree(tree, _Sources(origin))

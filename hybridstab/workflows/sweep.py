@@ -25,7 +25,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import yaml
 
-from ..config import ConfigError, load_experiment
+from ..config import ConfigError, load_experiment, safe_load_unique
 from ..kernel import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
@@ -40,7 +40,7 @@ def parse_vary(text: str) -> tuple[str, list[Any]]:
         raise ConfigError(f"--vary {text!r}: expected KEY=V1,V2,... with KEY a dotted path such as "
                           "controller.barriers.controls.")
     try:
-        values = yaml.safe_load(f"[{raw}]")
+        values = safe_load_unique(f"[{raw}]")
     except yaml.YAMLError as exc:
         problem = getattr(exc, "problem", None) or str(exc)
         raise ConfigError(f"--vary {text!r}: the values are not a valid comma-separated YAML list "
