@@ -223,6 +223,16 @@ def _legend_handles(arr, outcome_names, colors, target_kinds):
     return handles
 
 
+def _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn) -> Figure:
+    """Subtitle, title and legend of a one-panel (1-D strip or 2-D map) figure."""
+    if sub:
+        ax.set_title(sub, fontsize="small")
+    fig.suptitle(main, fontsize="medium")
+    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
+               loc="outside right center", fontsize="small", frameon=False)
+    return fig
+
+
 def _slice_indices(n: int) -> list[int]:
     return sorted({int(round(i)) for i in np.linspace(0, n - 1, min(_MAX_SLICES, n))})
 
@@ -286,24 +296,14 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
         if target and names[0] in target and _in_range(float(target[names[0]]), xe):
             drawn.add(_draw_target(ax, float(target[names[0]]), 0.5,
                                    _target_in_plane(target, (names[0],), {}, fixed)))
-        if sub:
-            ax.set_title(sub, fontsize="small")
-        fig.suptitle(main, fontsize="medium")
-        fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
-                   loc="outside right center", fontsize="small", frameon=False)
-        return fig
+        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn)
 
     if arr.ndim == 2:
         fig.set_size_inches(6.6, 5.2)
         ax = fig.add_subplot()
         drawn.add(_map_panel(ax, arr, names[0], names[1], values[0], values[1],
                              cmap, norm, units, target, {}, fixed))
-        if sub:
-            ax.set_title(sub, fontsize="small")
-        fig.suptitle(main, fontsize="medium")
-        fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
-                   loc="outside right center", fontsize="small", frameon=False)
-        return fig
+        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn)
 
     # 3-D / 4-D: small multiples over the first two axes
     idx3 = _slice_indices(arr.shape[2])
