@@ -11,10 +11,10 @@ from .common import EXIT_FAILED, Progress, echo_json, user_errors
 
 
 class _Bar(Progress):
-    def start(self, done: int) -> None:
+    def start(self, done: int, total: int) -> None:
         from .run import start_bar
 
-        start_bar(self, done)
+        start_bar(self, done, total)
 
 
 def _fmt(value, spec: str) -> str:
@@ -24,11 +24,12 @@ def _fmt(value, spec: str) -> str:
 def format_batch_table(rows) -> str:
     from hybridstab.kernel import OUTCOME_NAMES
 
-    head = ["name", "points", "captured frac", *OUTCOME_NAMES, "wall s", "status", "output"]
+    head = ["name", "points", "captured frac", "interval", *OUTCOME_NAMES, "wall s", "status", "output"]
     table = []
     for r in rows:
         counts = r.counts or {}
-        table.append([r.name or Path(r.config).name, _fmt(r.n_points, "d"), _fmt(r.captured_fraction, ".4f"),
+        interval = "-" if r.captured_interval is None else f"[{r.captured_interval[0]:.4f}, {r.captured_interval[1]:.4f}]"
+        table.append([r.name or Path(r.config).name, _fmt(r.n_points, "d"), _fmt(r.captured_fraction, ".4f"), interval,
                       *[_fmt(counts.get(k) if r.counts else None, "d") for k in OUTCOME_NAMES],
                       _fmt(r.wall_seconds, ".2f"), r.status, r.output or "-"])
     widths = [max(len(h), *(len(t[i]) for t in table)) if table else len(h) for i, h in enumerate(head)]

@@ -18,7 +18,8 @@ from .common import EXIT_FAILED, echo_json, user_errors
               help="Recompute and rewrite the stored counts (of CONFIG..., or of every entry); adds "
                    "entries for configs not in the file yet.")
 @click.option("--resolution", type=int, default=None,
-              help="With --update: points per grid axis of entries added now (default 21).")
+              help="With --update: points per grid axis of entries added now (default 21), or the number "
+                   "of points of a sampled config (default its own n).")
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
 @user_errors
@@ -29,7 +30,7 @@ def check_command(configs, baselines_file, update, resolution, threads, as_json)
     within its tolerance, 1 when one drifts (naming the config, the outcome and by how much),
     2 on bad input. --update rewrites the counts instead (deliberately; review the diff).
     """
-    from hybridstab.workflows.baselines import DEFAULT_RESOLUTION, load_baselines, measure, select
+    from hybridstab.workflows.baselines import load_baselines, measure, select
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
     from hybridstab.survey import set_threads
@@ -41,7 +42,7 @@ def check_command(configs, baselines_file, update, resolution, threads, as_json)
     set_threads(threads)
     baselines = load_baselines(baselines_file, missing_ok=update and bool(configs))
     entries = select(baselines, configs, add_missing=update,
-                     resolution=DEFAULT_RESOLUTION if resolution is None else resolution)
+                     resolution=resolution)
     if not entries:
         raise ConfigError(f"{baselines_file}: no baselines to check (the file lists none).")
     measured = []

@@ -12,9 +12,49 @@ from .common import Progress, echo_json, format_counts, user_errors
 
 
 def _grid_text(summary: dict) -> str:
+    if "sample" in summary:
+        return _sample_text(summary["sample"])
+    if summary.get("kind") == "sample":
+        return "sampled"
     shape = " x ".join(str(n) for n in summary["grid_shape"])
     axes = ", ".join(f"{k} in [{v[0]:g}, {v[1]:g}]" for k, v in summary["axes"].items())
     return f"{shape} grid over {axes}"
+
+
+def _sample_text(spec: dict) -> str:
+    def law(v):
+        if "normal" in v:
+            return f"N({v['normal']['mean']:g}, {v['normal']['std']:g}^2)"
+        return f"[{v['min']:g}, {v['max']:g})"
+
+    region = ", ".join(f"{k} ~ {law(v)}" for k, v in spec["region"].items())
+    reps = f", {spec['replicates']} scramblings" if spec["replicates"] > 1 else ""
+    return f"{spec['method']} sample, seed {spec['seed']}{reps}, over {region}"
+
+
+def _fractions_text(summary: dict) -> str:
+    """The fractions with their intervals (sampled), or the note that a grid's is an area."""
+    if "fractions" not in summary:
+        return (f"captured fraction {summary['captured_fraction']:.4f} (of the grid points: a deterministic "
+                "area estimate, without a sampling error)")
+    spec = summary["sample"]
+    conf = f"{100 * spec['confidence']:g}%"
+    rows = [f"fractions ({conf} intervals):"]
+    entries = list(summary["fractions"].items())
+    if len(summary["fractions_by_target"]) > 1:
+        entries += [(f"by {t}", f) for t, f in summary["fractions_by_target"].items()]
+    width = max(len(k) for k, _ in entries)
+    for k, f in entries:
+        rows.append(f"  {k:<{width}}  {f['fraction']:.4f}  [{f['low']:.4f}, {f['high']:.4f}]  {f['method']}")
+    if spec["precision"] is not None:
+        state = "met" if spec["precision_met"] else "NOT met (n_max reached)"
+        rows.append(f"precision {spec['precision']:g} {state} with n = {spec['n']} after "
+                    f"{len(spec['rounds'])} round(s)")
+    elif spec["n"] != spec["n_requested"]:
+        rows.append(f"note: n = {spec['n_requested']} was rounded up to {spec['n']} "
+                    + ("(a power of two per scrambling keeps Sobol's balance)" if spec["method"] == "sobol"
+                       else "(whole replicates)"))
+    return "\n".join(rows)
 
 
 @click.command("run")
@@ -45,7 +85,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     timings = {"cli_start": clock - STARTED}
     from hybridstab.config import load_experiment
     from hybridstab.workflows.run import run_to_file
-    from hybridstab.survey import make_grid
+    from hybridstab.survey import initial_conditions
 
     from .signals import EXIT_SIGINT, graceful_stop, resume_command
 
@@ -56,13 +96,13 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     name = loaded.experiment.name
     h5 = out_dir / f"{name}.h5"
     png = h5.with_suffix(".png")
-    n_points = make_grid(loaded.experiment).n_points
+    n_points = initial_conditions(loaded.experiment).n_points
     bar = Progress(n_points, name, quiet or as_json)
     fr, signame, code = None, None, EXIT_SIGINT
     with graceful_stop() as stop:
         try:
             fr = run_to_file(loaded, h5, resume=resume, force=force, threads=threads, tile_size=tile_size,
-                             progress=bar, on_start=lambda done: start_bar(bar, done),
+                             progress=bar, on_start=lambda done, total: start_bar(bar, done, total),
                              should_stop=stop.requested)
             if fr.interrupted:
                 signame, code = stop.name, stop.exit_code
@@ -77,7 +117,8 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         from hybridstab.io.partial import partial_path, read_partial_info
 
         partial = partial_path(h5)
-        done = read_partial_info(partial)["done_points"] if partial.exists() else 0
+        info = read_partial_info(partial) if partial.exists() else {"done_points": 0, "n_points": n_points}
+        done, n_points = info["done_points"], info["n_points"]
         cmd = resume_command(config, out_dir, overrides)
         click.echo(f"interrupted by {signame} after {done} of {n_points} points; the partial result is "
                    f"{partial}. Resume with:\n  {cmd}", err=True)
@@ -104,15 +145,16 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
                f"in {summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)"
                + (f", resumed ({fr.computed_points} points computed now)" if fr.resumed else ""))
     click.echo(format_counts(summary))
-    click.echo(f"captured fraction {summary['captured_fraction']:.4f}")
+    click.echo(_fractions_text(summary))
     click.echo(f"wrote {h5}" + ("" if no_plot else f" and {png}"))
 
 
-def start_bar(bar: Progress, done: int) -> None:
-    """Start ``bar`` at ``done`` points (a resumed run), so its rate and ETA count new points only."""
-    if done:
-        bar.bar.initial = bar.bar.n = done
-        bar.bar.refresh()
+def start_bar(bar: Progress, done: int, total: int) -> None:
+    """Start ``bar`` (again, at each round of a sampled run) at ``done`` of ``total`` points, so its
+    rate and ETA count new points only."""
+    bar.bar.total = total
+    bar.bar.initial = bar.bar.n = done
+    bar.bar.refresh()
 
 
 @click.command("show")
@@ -145,7 +187,7 @@ def show_command(file, as_json):
     click.echo(f"  created {stored.created} by hybridstab {stored.version}, "
                f"{summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)")
     click.echo(format_counts(summary))
-    click.echo(f"captured fraction {summary['captured_fraction']:.4f}")
+    click.echo(_fractions_text(summary))
     click.echo(f"config sha256 {stored.config_sha256}")
 
 

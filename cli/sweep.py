@@ -15,9 +15,17 @@ def format_sweep_table(sweep) -> str:
     from hybridstab.kernel import OUTCOME_NAMES
     from hybridstab.workflows.sweep import value_label
 
-    head = ["#", *sweep.keys, "points", "captured frac", *OUTCOME_NAMES, "wall s"]
+    sampled = any(r.captured is not None for r in sweep.rows)
+    head = ["#", *sweep.keys, "points", "captured frac", *(["interval"] if sampled else []), *OUTCOME_NAMES, "wall s"]
+
+    def interval(r):
+        if not sampled:
+            return []
+        return ["-" if r.captured is None else f"[{r.captured['low']:.4f}, {r.captured['high']:.4f}]"]
+
     table = [[str(r.index), *[value_label(r.values[k]) for k in sweep.keys], str(r.n_points),
-              f"{r.captured_fraction:.4f}", *[str(r.counts[k]) for k in OUTCOME_NAMES], f"{r.wall_seconds:.2f}"]
+              f"{r.captured_fraction:.4f}", *interval(r), *[str(r.counts[k]) for k in OUTCOME_NAMES],
+              f"{r.wall_seconds:.2f}"]
              for r in sweep.rows]
     widths = [max(len(h), *(len(t[i]) for t in table)) for i, h in enumerate(head)]
     left = set(range(1, 1 + len(sweep.keys)))
@@ -34,7 +42,8 @@ def format_sweep_table(sweep) -> str:
               help="Values of one config key (dotted path; a YAML list without its brackets); repeatable, "
                    "the combinations are the cartesian product.")
 @click.option("--resolution", type=int, default=None,
-              help="Points per grid axis for every combination (default: the config's grid).")
+              help="Points per grid axis for every combination (default: the config's grid); for a "
+                   "sampled config, the number of points (sample.n).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
               show_default=True, help="Folder for <name>_sweep.csv / .json / .png.")
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")

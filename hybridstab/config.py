@@ -280,6 +280,70 @@ class GridConfig(_Model):
     fixed: dict[str, Real] = {}
 
 
+#: ways to draw the initial conditions of ``sample`` (scipy.stats.qmc for the quasi-random ones)
+SAMPLE_METHODS = ("uniform", "sobol", "halton", "latin")
+#: the most points a sampled survey may use (``n``, ``n_max``): a run preallocates its partial file
+MAX_SAMPLES = 100_000_000
+
+
+class NormalSpec(_Model):
+    """``normal: {mean, std}``: a Gaussian coordinate."""
+
+    mean: Real
+    std: Real = Field(gt=0)
+
+
+class RegionSpec(_Model):
+    """One sampled coordinate: uniform on [min, max) (``min``, ``max``) or Gaussian (``normal``)."""
+
+    min: Real | None = None
+    max: Real | None = None
+    normal: NormalSpec | None = None
+
+    @model_validator(mode="after")
+    def _one_law(self) -> "RegionSpec":
+        if self.normal is not None:
+            if self.min is not None or self.max is not None:
+                raise ValueError("expected either {min, max} or {normal: {mean, std}}, not both")
+        elif self.min is None or self.max is None:
+            raise ValueError("expected {min: A, max: B} (uniform on [A, B)) or {normal: {mean: M, std: S}}")
+        elif not self.max > self.min:
+            raise ValueError(f"expected max > min, got min={self.min}, max={self.max}")
+        return self
+
+
+class SampleConfig(_Model):
+    """``sample``: ``n`` initial conditions drawn from ``region`` (instead of a ``grid``).
+
+    Point i is a pure function of (``seed``, i) (:mod:`hybridstab.sampling.design`): ``uniform``
+    draws independent uniform (or normal) coordinates; ``sobol``, ``halton`` and ``latin`` are
+    scrambled quasi-random designs from ``scipy.stats.qmc`` in ``scramblings`` independent
+    replicates (point i belongs to replicate i mod k), whose spread gives the error bar. Fractions
+    carry ``confidence`` intervals (Wilson for ``uniform``, Student t over the replicates
+    otherwise). With ``precision`` the run doubles n in rounds until every interval's half-width
+    is at most ``precision`` or ``n_max`` is reached.
+    """
+
+    n: Integer = Field(ge=1, le=MAX_SAMPLES)
+    seed: Integer = Field(default=0, ge=0, lt=2**63)
+    method: Literal["uniform", "sobol", "halton", "latin"] = "uniform"
+    region: dict[str, RegionSpec] = Field(min_length=1, max_length=64)
+    fixed: dict[str, Real] = {}
+    scramblings: Integer = Field(default=8, ge=2, le=1024)
+    confidence: Real = Field(default=0.95, gt=0.5, lt=1)
+    precision: Real | None = Field(default=None, gt=0, lt=0.5)
+    n_max: Integer | None = Field(default=None, ge=1, le=MAX_SAMPLES)
+
+    @model_validator(mode="after")
+    def _sizes(self) -> "SampleConfig":
+        if self.n_max is not None:
+            if self.precision is None:
+                raise ValueError("n_max is the limit of precision mode: set precision too (or drop n_max)")
+            if self.n_max < self.n:
+                raise ValueError(f"expected n_max >= n, got n={self.n}, n_max={self.n_max}")
+        return self
+
+
 class ClassifyConfig(_Model):
     """``classify``: capture when in the linear patch with |x - target|^2 < capture_radius2, or,
     with ``hold_time`` set, when the trajectory has stayed in the linear patch for hold_time (the
@@ -344,9 +408,28 @@ class Experiment(_Model):
     target: list[Real] | None = None
     controller: ControllerConfig = ControllerConfig()
     integrator: IntegratorConfig
-    grid: GridConfig
+    grid: GridConfig | None = None
     classify: ClassifyConfig = ClassifyConfig()
     noise: NoiseConfig = NoiseConfig()
+    sample: SampleConfig | None = None
+
+    @model_validator(mode="after")
+    def _grid_or_sample(self) -> "Experiment":
+        if (self.grid is None) == (self.sample is None):
+            raise ValueError("expected exactly one of grid (a lattice of initial conditions) or sample "
+                             "(random or quasi-random initial conditions)"
+                             + (", got both" if self.grid is not None else ""))
+        return self
+
+    @model_serializer(mode="wrap")
+    def _drop_absent(self, handler):
+        """Dump ``grid`` or ``sample``, whichever is given (grid configs keep their hashes)."""
+        data = handler(self)
+        return {k: v for k, v in data.items() if not (k in ("grid", "sample") and v is None)}
+
+    @property
+    def sampled(self) -> bool:
+        return self.sample is not None
 
     @property
     def plant_model(self) -> Plant:
@@ -599,29 +682,40 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
         errors.append(("target", f"expected {plant.n_states} values ({known}), got {len(exp.target)}"))
     from .points import FIELD_NAMES
 
-    for axis, spec in exp.grid.axes.items():
-        if axis in FIELD_NAMES or axis == "state":
-            errors.append((f"grid.axes.{axis}", f"{axis!r} names a dataset of the result file (/basin/{axis}); "
-                                                "an axis needs another name (rename the state or the line axis)"))
-            continue
-        if spec.along is None and axis not in names:
-            errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known} "
-                                                "(or give the axis a direction with along: {...})"))
-        elif spec.along is not None:
-            if axis in names:
-                errors.append((f"grid.axes.{axis}", "an axis with along: needs a name that is not a state coordinate"))
-            for k in spec.along:
-                if k not in names:
-                    errors.append((f"grid.axes.{axis}.along.{k}", f"not a state coordinate; expected one of {known}"))
-                elif k in exp.grid.axes and exp.grid.axes[k].along is None:
-                    errors.append((f"grid.axes.{axis}.along.{k}", "is also a swept coordinate axis"))
-            if not any(v != 0 for v in spec.along.values()):
-                errors.append((f"grid.axes.{axis}.along", "expected a nonzero direction"))
-    for k in exp.grid.fixed:
-        if k not in names:
-            errors.append((f"grid.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
-        elif k in exp.grid.axes:
-            errors.append((f"grid.fixed.{k}", "is also a swept axis; a coordinate is either swept or fixed"))
+    if exp.grid is not None:
+        for axis, spec in exp.grid.axes.items():
+            if axis in FIELD_NAMES or axis == "state":
+                errors.append((f"grid.axes.{axis}", f"{axis!r} names a dataset of the result file (/basin/{axis}); "
+                                                    "an axis needs another name (rename the state or the line axis)"))
+                continue
+            if spec.along is None and axis not in names:
+                errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known} "
+                                                    "(or give the axis a direction with along: {...})"))
+            elif spec.along is not None:
+                if axis in names:
+                    errors.append((f"grid.axes.{axis}", "an axis with along: needs a name that is not a state coordinate"))
+                for k in spec.along:
+                    if k not in names:
+                        errors.append((f"grid.axes.{axis}.along.{k}", f"not a state coordinate; expected one of {known}"))
+                    elif k in exp.grid.axes and exp.grid.axes[k].along is None:
+                        errors.append((f"grid.axes.{axis}.along.{k}", "is also a swept coordinate axis"))
+                if not any(v != 0 for v in spec.along.values()):
+                    errors.append((f"grid.axes.{axis}.along", "expected a nonzero direction"))
+        for k in exp.grid.fixed:
+            if k not in names:
+                errors.append((f"grid.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
+            elif k in exp.grid.axes:
+                errors.append((f"grid.fixed.{k}", "is also a swept axis; a coordinate is either swept or fixed"))
+    if exp.sample is not None:
+        for k in exp.sample.region:
+            if k not in names:
+                errors.append((f"sample.region.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
+        for k in exp.sample.fixed:
+            if k not in names:
+                errors.append((f"sample.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
+            elif k in exp.sample.region:
+                errors.append((f"sample.fixed.{k}", "is also sampled (in sample.region); a coordinate is either "
+                                                    "sampled or fixed"))
     for k, (lo, hi) in exp.classify.bounds.items():
         if k not in names:
             errors.append((f"classify.bounds.{k}", f"not a state coordinate; expected one of {known}"))

@@ -80,6 +80,13 @@ class PointResults:
         for f, array in self.items():
             array[start:stop] = getattr(other, f.name)
 
+    def resized(self, n_points: int) -> "PointResults":
+        """Flat arrays of ``n_points`` points: these points first (cut or padded with fill values)."""
+        out = PointResults.empty(n_points, self.final_state.shape[-1])
+        m = min(n_points, self.size)
+        out.fill(0, m, PointResults(**{f.name: a[:m] for f, a in self.items()}))
+        return out
+
     def reshaped(self, shape: tuple[int, ...]) -> "PointResults":
         """The same data shaped like a grid (``final_state``: grid shape + (n_states,))."""
         return PointResults(**{f.name: a.reshape(shape + a.shape[1:]) for f, a in self.items()})

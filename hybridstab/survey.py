@@ -1,11 +1,13 @@
-"""Basin survey: grid of initial conditions -> tiles -> parallel kernel -> outcome arrays.
+"""Basin survey: initial conditions (a grid or a sample) -> tiles -> parallel kernel -> outcomes.
 
 The grid is the cartesian product of the swept axes in config order (``indexing='ij'``), flattened
 in C order; coordinates that are not swept take their ``grid.fixed`` value, or the target's.
 Points are integrated in tiles (blocks of consecutive flat points, :func:`tile_spans`) so progress
 can be shown and a run can be written to disk tile by tile and resumed (:mod:`hybridstab.workflows.run`);
 each point is independent (with noise, its random stream is chosen by its flat index), so the
-results are identical for any tile size and thread count.
+results are identical for any tile size and thread count. A sampled survey (``sample:``) draws its
+points instead (:class:`hybridstab.sampling.SampleDesign`, point i a pure function of the seed and
+i) and reports fractions with confidence intervals (:mod:`hybridstab.sampling.intervals`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from .config import ConfigError, Experiment, LoadedConfig, state_defaults
 from .kernel import OUTCOME_NAMES, run_batch
 from .points import PointResults
 from .problem import Problem, build_problem
+from .sampling import Fraction, SampleDesign, fraction_of, round_sizes
 
 #: Points per tile of a survey (the unit of progress, partial-file writes, resume and Ctrl-C).
 #: Each tile ends with the lanes kernel draining its lanes; at 2048 points that drain cost ~30%
@@ -107,9 +110,93 @@ def make_grid(exp: Experiment) -> Grid:
                 tuple(index), tuple(directions), tuple(units))
 
 
+def make_design(exp: Experiment, n_points: int | None = None) -> SampleDesign:
+    """The sample design of ``exp`` (its ``sample:``), sized ``n_points`` (default: the first
+    round, ``n`` rounded up to whole replicates; see :func:`hybridstab.sampling.round_sizes`)."""
+    cfg = exp.sample
+    plant = exp.plant_model
+    base = dict(state_defaults(exp))
+    base.update(cfg.fixed)
+    names = tuple(cfg.region)
+    law = tuple("normal" if spec.normal is not None else "uniform" for spec in cfg.region.values())
+    a = np.array([spec.normal.mean if spec.normal is not None else spec.min for spec in cfg.region.values()])
+    b = np.array([spec.normal.std if spec.normal is not None else spec.max for spec in cfg.region.values()])
+    if n_points is None:
+        n_points = sample_rounds(exp)[0]
+    return SampleDesign(cfg.method, cfg.seed, names, tuple(plant.state_names.index(k) for k in names), law, a, b,
+                        np.array([base[s] for s in plant.state_names], dtype=float), cfg.scramblings,
+                        int(n_points), tuple(plant.state_units[plant.state_names.index(k)] for k in names))
+
+
+#: points of precision mode when ``n_max`` is not given
+DEFAULT_N_MAX = 1_000_000
+
+
+def sample_rounds(exp: Experiment) -> list[int]:
+    """Sizes of the rounds of a sampled survey: one, or doubling up to ``n_max`` with ``precision``."""
+    cfg = exp.sample
+    n_max = None if cfg.precision is None else (cfg.n_max if cfg.n_max is not None else max(cfg.n, DEFAULT_N_MAX))
+    return round_sizes(cfg.method, cfg.n, cfg.scramblings, n_max)
+
+
+#: keys of ``sample`` that size a run without changing any of its points
+SIZE_KEYS = ("n", "precision", "n_max")
+
+
+def points_sha256(loaded: LoadedConfig) -> str:
+    """What fixes the per-point results: a grid survey's config hash; for a sampled survey the hash
+    of its config without the size keys (:data:`SIZE_KEYS`) and, for scipy's quasi-random designs,
+    with scipy's version, so that runs differing only in size share their points (extension)."""
+    exp = loaded.experiment
+    if not exp.sampled:
+        return loaded.sha256
+    import hashlib
+
+    import yaml
+
+    data = exp.model_dump(mode="json")
+    data["sample"] = {k: v for k, v in data["sample"].items() if k not in SIZE_KEYS}
+    if exp.sample.method != "uniform":
+        import scipy
+
+        data["sample"]["scipy"] = scipy.__version__
+    return hashlib.sha256(yaml.safe_dump(data, sort_keys=False).encode()).hexdigest()
+
+
+def initial_conditions(exp: Experiment) -> "Grid | SampleDesign":
+    """The grid, or the (first round of the) sample, of ``exp``."""
+    return make_design(exp) if exp.sample is not None else make_grid(exp)
+
+
+def category_fractions(points: PointResults, target_names: tuple[str, ...], design: SampleDesign,
+                       confidence: float) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
+    """Fraction with interval of every outcome, and of capture by every target."""
+    rep = design.replicate(0, points.size) if design.replicated else None
+    k = design.replicates
+    outcome = points.outcome.ravel()
+    by_outcome = {name: fraction_of(outcome == i, rep, k, confidence) for i, name in enumerate(OUTCOME_NAMES)}
+    captured_by = (outcome == 0) & (points.target.ravel()[None, :] == np.arange(len(target_names))[:, None])
+    by_target = {name: fraction_of(captured_by[i], rep, k, confidence) for i, name in enumerate(target_names)}
+    return by_outcome, by_target
+
+
+@dataclass(frozen=True)
+class SampleRun:
+    """How a sampled survey chose its size: ``n_requested`` (the config's n), the ``rounds``
+    run (sizes), the ``precision`` asked for (None: a fixed n) and whether it was met."""
+
+    n_requested: int
+    rounds: tuple[int, ...]
+    confidence: float
+    precision: float | None = None
+    precision_met: bool | None = None
+    n_max: int | None = None
+
+
 @dataclass(frozen=True)
 class SurveyResult:
-    """A finished survey: per-point results shaped like the grid (``points``), and its summary.
+    """A finished survey: per-point results shaped like the grid, or flat over the sample
+    (``points``), and its summary. ``design`` is the :class:`Grid` or the :class:`SampleDesign`.
 
     ``targets`` (m, n) are the states a trajectory can be captured by, named ``target_names``:
     row 0 the controller's target (``target``), further rows ``classify.targets``;
@@ -119,7 +206,7 @@ class SurveyResult:
     name: str
     config_yaml: str
     config_sha256: str
-    grid: Grid
+    design: "Grid | SampleDesign"
     state_names: tuple[str, ...]
     state_units: tuple[str, ...]
     target: np.ndarray
@@ -133,6 +220,10 @@ class SurveyResult:
     #: names of the automaton's modes 0, 1, ... (barrier patches, then the linear patch)
     mode_names: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
+    #: for a sampled survey: how its size was chosen
+    sample_run: SampleRun | None = None
+    #: what fixes the per-point results (:func:`points_sha256`; a run reuses points only of its own)
+    points_sha256: str = ""
 
     outcome = property(lambda self: self.points.outcome)
     time_to_capture = property(lambda self: self.points.time_to_capture)
@@ -141,6 +232,21 @@ class SurveyResult:
     switches = property(lambda self: self.points.switches)
     steps = property(lambda self: self.points.steps)
     target_index = property(lambda self: self.points.target)
+
+    @property
+    def sampled(self) -> bool:
+        return isinstance(self.design, SampleDesign)
+
+    @property
+    def grid(self) -> Grid:
+        """The grid of a grid survey (AttributeError for a sampled one)."""
+        if self.sampled:
+            raise AttributeError("a sampled survey has no grid (see .design)")
+        return self.design
+
+    def fractions(self) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
+        """For a sampled survey: the fraction with interval of every outcome and every target."""
+        return category_fractions(self.points, self.target_names, self.design, self.sample_run.confidence)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -159,13 +265,28 @@ class SurveyResult:
         return self.counts["captured"] / self.outcome.size
 
     def summary(self) -> dict:
-        """The JSON summary (``run --json`` prints it with ``output`` added)."""
+        """The JSON summary (``run --json`` prints it with ``output`` added).
+
+        A grid survey gives its shape and axes; a sampled one its design (``sample``) and the
+        ``fractions`` of every outcome (and ``fractions_by_target``), each with the keys
+        ``fraction``, ``low``, ``high`` and ``method``.
+        """
         steps = int(self.steps.sum())
-        return {
-            "name": self.name,
-            "n_points": int(self.outcome.size),
-            "grid_shape": list(self.grid.shape),
-            "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in zip(self.grid.names, self.grid.values)},
+        head = {"name": self.name, "n_points": int(self.outcome.size)}
+        if self.sampled:
+            run = self.sample_run
+            by_outcome, by_target = self.fractions()
+            head |= {
+                "sample": self.design.spec() | {"n_requested": run.n_requested, "confidence": run.confidence,
+                                                "precision": run.precision, "n_max": run.n_max,
+                                                "precision_met": run.precision_met, "rounds": list(run.rounds)},
+                "fractions": {k: f.as_dict() for k, f in by_outcome.items()},
+                "fractions_by_target": {k: f.as_dict() for k, f in by_target.items()},
+            }
+        else:
+            head |= {"grid_shape": list(self.grid.shape),
+                     "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in zip(self.grid.names, self.grid.values)}}
+        return head | {
             "counts": self.counts,
             "captured_fraction": self.captured_fraction,
             "captured_by_target": self.captured_by_target,
@@ -206,7 +327,8 @@ def tile_spans(n_points: int, tile_size: int, todo: np.ndarray | None = None) ->
     return [(s, min(stop, s + tile_size)) for start, stop in runs for s in range(start, stop, tile_size)]
 
 
-def compute_tiles(problem: Problem, grid: Grid, spans, on_tile: Callable[[int, int, PointResults], None], *,
+def compute_tiles(problem: Problem, design: "Grid | SampleDesign", spans,
+                  on_tile: Callable[[int, int, PointResults], None], *,
                   progress: Callable[[int], None] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> bool:
     """Run the kernel over each tile of ``spans`` and hand its results to ``on_tile(start, stop, r)``.
@@ -219,41 +341,81 @@ def compute_tiles(problem: Problem, grid: Grid, spans, on_tile: Callable[[int, i
     for start, stop in spans:
         if should_stop is not None and should_stop():
             return False
-        r = run_batch(problem, grid.points(start, stop), first_index=start)
+        r = run_batch(problem, design.points(start, stop), first_index=start)
         on_tile(start, stop, r)
         if progress is not None:
             progress(stop - start)
     return True
 
 
-def assemble(loaded: LoadedConfig, problem: Problem, grid: Grid, arrays: PointResults, *,
-             wall_seconds: float, threads: int) -> SurveyResult:
+def precision_met(points: PointResults, target_names: tuple[str, ...], design: SampleDesign,
+                  confidence: float, precision: float) -> bool:
+    """Whether every fraction of ``points`` (outcomes and targets) has a half-width <= ``precision``."""
+    by_outcome, by_target = category_fractions(points, target_names, design, confidence)
+    return all(f.half_width <= precision for f in (*by_outcome.values(), *by_target.values()))
+
+
+def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesign", arrays: PointResults, *,
+             wall_seconds: float, threads: int, sample_run: SampleRun | None = None) -> SurveyResult:
     """The :class:`SurveyResult` of a finished survey from its flat per-point arrays."""
     exp = loaded.experiment
     return SurveyResult(
-        name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, grid=grid,
+        name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, design=design,
         state_names=problem.plant.state_names, state_units=problem.plant.state_units,
         target=problem.target,
         gains=problem.gains if exp.controller.linear is not None else None,
         normal=problem.normal if exp.controller.barriers is not None else None,
-        points=arrays.reshaped(grid.shape), wall_seconds=wall_seconds, threads=threads,
+        points=arrays.reshaped(design.shape), wall_seconds=wall_seconds, threads=threads,
         target_names=problem.target_names, targets=problem.all_targets,
         mode_names=tuple(f"patch_{i}" for i in range(len(problem.levels))) + (("linear",) if problem.has_linear else ()),
+        sample_run=sample_run, points_sha256=points_sha256(loaded),
     )
+
+
+def sample_run_info(exp: Experiment, rounds, met: bool | None) -> SampleRun:
+    """The :class:`SampleRun` of a sampled survey of ``exp`` that ran ``rounds``."""
+    cfg = exp.sample
+    return SampleRun(n_requested=cfg.n, rounds=tuple(int(r) for r in rounds), confidence=cfg.confidence,
+                     precision=cfg.precision, precision_met=met,
+                     n_max=None if cfg.precision is None else sample_rounds(exp)[-1])
+
+
+def round_done(exp: Experiment, points: PointResults, target_names: tuple[str, ...], size: int) -> bool | None:
+    """After a round of ``size`` points: None without precision (a fixed n), else whether it is met."""
+    cfg = exp.sample
+    if cfg.precision is None:
+        return None
+    return precision_met(points, target_names, make_design(exp, size), cfg.confidence, cfg.precision)
 
 
 def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: int = DEFAULT_TILE,
                progress: Callable[[int], None] | None = None, problem: Problem | None = None) -> SurveyResult:
-    """Integrate every grid point of ``loaded`` in memory and collect the outcomes.
+    """Integrate every point of ``loaded`` (its grid, or its sample in rounds) in memory.
 
     ``progress(k)`` is called after each tile with the number of points it finished. (``hybridstab
     run`` uses :func:`hybridstab.workflows.run.run_to_file` instead, which writes each tile to disk.)
     """
     exp = loaded.experiment
     problem = problem or build_problem(exp)
-    grid = make_grid(exp)
     threads = set_threads(threads)
-    arrays = PointResults.empty(grid.n_points, problem.plant.n_states)
     t0 = time.perf_counter()
-    compute_tiles(problem, grid, tile_spans(grid.n_points, tile_size), arrays.fill, progress=progress)
-    return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads)
+    if not exp.sampled:
+        grid = make_grid(exp)
+        arrays = PointResults.empty(grid.n_points, problem.plant.n_states)
+        compute_tiles(problem, grid, tile_spans(grid.n_points, tile_size), arrays.fill, progress=progress)
+        return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads)
+    sizes = sample_rounds(exp)
+    arrays = PointResults.empty(0, problem.plant.n_states)
+    rounds = []
+    for size in sizes:
+        done = arrays.size
+        arrays = arrays.resized(size)
+        design = make_design(exp, size)
+        compute_tiles(problem, design, tile_spans(size, tile_size, todo=np.arange(size) >= done), arrays.fill,
+                      progress=progress)
+        rounds.append(size)
+        met = round_done(exp, arrays, problem.target_names, size)
+        if met is not False:
+            break
+    return assemble(loaded, problem, design, arrays, wall_seconds=time.perf_counter() - t0, threads=threads,
+                    sample_run=sample_run_info(exp, rounds, met))

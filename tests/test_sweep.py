@@ -63,7 +63,7 @@ def test_sweep_of_one_key_text_table_and_bad_input(tmp_path):
                               "--out", str(out), "--threads", "1", "--save-results"])
     assert res.exit_code == 0, res.output
     assert "3 combination(s) at 5 points per axis" in res.stdout and "plant.params.lambda1" in res.stdout
-    assert not (out / "normal_form_sweep.png").exists()       # a heat map only for two keys
+    assert (out / "normal_form_sweep.png").exists()           # one key: a curve of the captured fraction
     assert sorted(p.name for p in (out / "normal_form_sweep").iterdir()) == ["000.h5", "001.h5", "002.h5"]
     bad = runner.invoke(cli, ["sweep", str(cfg), "--vary", "controller.barriers.controls=[1,2,3]", "--out", str(out)])
     assert bad.exit_code == 2 and "levels and controls must have equal length" in bad.stderr

@@ -86,6 +86,8 @@ class PartialFile:
         self.f = f
         self.n_points = int(f.attrs["n_points"])
         self.config_sha256 = str(f.attrs["config_sha256"])
+        self.points_sha256 = str(f.attrs.get("points_sha256", self.config_sha256))
+        self.sampled = str(f.attrs.get("kind", "grid")) == "sample"
         self.version = str(f.attrs["hybridstab_version"])
         self.done = f["progress/done"][()].astype(bool)
         self.compute_seconds = float(f["progress/compute_seconds"][0])
@@ -95,21 +97,38 @@ class PartialFile:
     @classmethod
     def create(cls, path: str | Path, *, name: str, config_yaml: str, config_sha256: str,
                grid_shape: tuple[int, ...], axes: dict[str, np.ndarray], state_names, state_units,
-               target, gains=None, normal=None, tile_size: int) -> "PartialFile":
-        """Set up ``path`` (replacing any file there) with every dataset allocated, and open it."""
+               target, gains=None, normal=None, tile_size: int, points_sha256: str = "",
+               sampled: bool = False, prefill: "tuple[PointResults, np.ndarray, float] | None" = None,
+               ) -> "PartialFile":
+        """Set up ``path`` (replacing any file there) with every dataset allocated, and open it.
+
+        ``prefill`` = (points, done, compute_seconds): results of earlier points (of the same
+        ``points_sha256``: a partial or finished run of a smaller sampled survey) written in
+        before the file appears under its name, their done flags set.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         n = int(np.prod(grid_shape))
         dim = len(state_names)
+        arrays = PointResults.empty(n, dim)
+        done = np.zeros(n, dtype=np.uint8)
+        seconds = 0.0
+        if prefill is not None:
+            earlier, earlier_done, seconds = prefill
+            m = min(n, earlier.size)
+            keep = np.asarray(earlier_done[:m], dtype=bool)
+            for fld, array in arrays.items():
+                array[:m][keep] = getattr(earlier, fld.name)[:m][keep]
+            done[:m] = keep
         with atomic_path(path, force=True) as tmp, h5py.File(tmp, "w") as f:
             # data= makes HDF5 allocate and write each (contiguous) dataset now
             basin = f.create_group("basin")
-            for fld, array in PointResults.empty(n, dim).items():
+            for fld, array in arrays.items():
                 basin.create_dataset(fld.name, data=array)
             basin["outcome"].attrs["names"] = list(OUTCOME_NAMES)
             prog = f.create_group("progress")
-            prog.create_dataset("done", data=np.zeros(n, dtype=np.uint8))
-            prog.create_dataset("compute_seconds", data=np.zeros(1))
+            prog.create_dataset("done", data=done)
+            prog.create_dataset("compute_seconds", data=np.array([float(seconds)]))
             ax = f.create_group("axes")
             for axis, values in axes.items():
                 ax.create_dataset(axis, data=np.asarray(values, dtype=np.float64))
@@ -132,6 +151,8 @@ class PartialFile:
             f.attrs["state_names"] = list(state_names)
             f.attrs["state_units"] = list(state_units)
             f.attrs["target"] = np.asarray(target, dtype=np.float64)
+            f.attrs["points_sha256"] = points_sha256 or config_sha256
+            f.attrs["kind"] = "sample" if sampled else "grid"
         return cls.open(path)
 
     @classmethod
@@ -167,9 +188,9 @@ class PartialFile:
         self.done[start:stop] = True
         self.compute_seconds = compute_seconds
 
-    def read_points(self) -> dict[str, np.ndarray]:
-        """The flat per-point arrays (``outcome``, ``time_to_capture``, ...) as stored."""
-        return {field.name: self.f["basin"][field.name][()] for field in POINT_FIELDS}
+    def read_points(self, stop: int | None = None) -> PointResults:
+        """The flat per-point results (of points ``:stop``) as stored."""
+        return PointResults.from_mapping({field.name: self.f["basin"][field.name][:stop] for field in POINT_FIELDS})
 
     @property
     def done_points(self) -> int:
@@ -199,6 +220,7 @@ def read_partial_info(path: str | Path) -> dict:
         return {
             "name": str(f.attrs["name"]),
             "partial": True,
+            "kind": str(f.attrs.get("kind", "grid")),
             "n_points": n,
             "done_points": int(done.sum()),
             "done_fraction": float(done.sum()) / n if n else 1.0,

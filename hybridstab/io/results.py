@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import __version__
 from ..kernel import OUTCOME_NAMES
+from ..points import FIELD_NAMES, PointResults
 from ..survey import SurveyResult
 from .atomic import ResultExistsError, atomic_path, atomic_write_text
 from .netcdf import CONVENTIONS, coordinate, flags, udunits
@@ -49,69 +50,20 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
                  extra_summary: dict | None = None) -> Path:
     """Write ``result`` to ``path`` (temporary file, then rename). Refuses to overwrite unless ``force``.
 
-    The layout is netCDF-4 (and so xarray, ``ncdump``) readable with CF attributes: in ``/basin``
-    the swept axes and ``state`` are coordinate variables (dimension scales) of the per-point
-    variables, the codes carry ``flag_values`` / ``flag_meanings``; ``/axes/<name>`` keeps the
-    swept values for readers of format 1 (attached first to each dimension, as format 1 had it;
-    netCDF-4 uses the second, ``/basin``'s own), and ``/controller`` has its own ``state``.
+    The layout is netCDF-4 (and so xarray, ``ncdump``) readable with CF attributes. A grid survey
+    goes to ``/basin``: the swept axes and ``state`` are coordinate variables (dimension scales) of
+    the per-point variables, the codes carry ``flag_values`` / ``flag_meanings``; ``/axes/<name>``
+    keeps the swept values for readers of format 1 (attached first to each dimension, as format 1
+    had it; netCDF-4 uses the second, ``/basin``'s own). A sampled survey goes to ``/samples``
+    instead (:func:`_write_samples`). ``/controller`` has its own ``state``.
     """
     path = Path(path)
     summary = result.summary() | (extra_summary or {})
-    names = result.grid.names
     with atomic_path(path, force=force) as tmp, h5py.File(tmp, "w") as f:
-        basin = f.create_group("basin")
-        axes = f.create_group("axes")
-        old_scales = []
-        for i, (name, values) in enumerate(zip(names, result.grid.values)):
-            ds_ax = coordinate(axes, name, np.asarray(values, dtype=np.float64), units=result.grid.units[i])
-            if result.grid.axis_index[i] < 0:
-                ds_ax.attrs["along"] = result.grid.directions[i]
-                ds_ax.attrs["along_state_names"] = list(result.state_names)
-            old_scales.append(ds_ax)
-        scales = []
-        for i, (name, values) in enumerate(zip(names, result.grid.values)):
-            attrs = {"units": udunits(result.grid.units[i]), "long_name": f"initial {name}"}
-            if result.grid.axis_index[i] < 0:
-                attrs.update(long_name=f"initial distance along a line through the base state ({name})",
-                             along=result.grid.directions[i], along_state_names=list(result.state_names))
-            scales.append(coordinate(basin, name, np.asarray(values, dtype=np.float64), **attrs))
-        state = coordinate(basin, "state", np.array(result.state_names, dtype=h5py.string_dtype()),
-                       long_name="state coordinate")
-        point_sets = []
-        for fld, array in result.points.items():
-            compression = "gzip" if fld.name == "outcome" else None
-            fill = {"fillvalue": np.nan} if fld.name in ("time_to_capture", "final_state") else {}
-            ds = basin.create_dataset(fld.name, data=array.astype(fld.dtype), compression=compression, **fill)
-            ds.attrs["long_name"] = fld.long_name
-            for k, sc in enumerate(scales):
-                ds.dims[k].attach_scale(old_scales[k])   # first: format-1 readers take dims[k][0]
-                ds.dims[k].attach_scale(sc)              # netCDF-4 finds this one, in the same group
-                ds.dims[k].label = names[k]
-            if fld.per_state:
-                ds.dims[len(names)].attach_scale(state)
-                ds.dims[len(names)].label = "state"
-            point_sets.append(ds)
-        out = basin["outcome"]
-        out.attrs["names"] = list(OUTCOME_NAMES)
-        out.attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
-        flags(out, range(len(OUTCOME_NAMES)), OUTCOME_NAMES)
-        basin["time_to_capture"].attrs["units"] = "1"
-        basin["time_to_capture"].attrs["long_name"] = ("time to capture, in the plant's time unit (g = 1 for "
-                                                       "the pendulum); NaN where not captured")
-        basin["final_state"].attrs["state_names"] = list(result.state_names)
-        for key in ("switches", "steps"):
-            basin[key].attrs["units"] = "1"
-        flags(basin["final_mode"], [-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names])
-        tgt = basin["target"]
-        tgt.attrs["names"] = list(result.target_names)
-        flags(tgt, range(-1, len(result.target_names)), ["none", *result.target_names])
-        if result.targets is not None:      # netCDF attributes are 1-D: the target states are a variable
-            tnames = coordinate(basin, "target_name", np.array(result.target_names, dtype=h5py.string_dtype()),
-                            long_name="name of the target")
-            ts = basin.create_dataset("target_state", data=np.asarray(result.targets, dtype=np.float64))
-            ts.attrs["long_name"] = "state of each target (row 0: the controller's target)"
-            ts.dims[0].attach_scale(tnames)
-            ts.dims[1].attach_scale(state)
+        if result.sampled:
+            _write_samples(f, result, summary)
+        else:
+            _write_basin(f, result)
         ctrl = f.create_group("controller")
         if result.gains is not None or result.normal is not None:
             cstate = coordinate(ctrl, "state", np.array(result.state_names, dtype=h5py.string_dtype()))
@@ -121,7 +73,7 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
                     ds.dims[0].attach_scale(cstate)
         f.attrs["Conventions"] = CONVENTIONS
         f.attrs["format"] = RESULT_FORMAT
-        f.attrs["title"] = f"hybridstab basin survey {result.name}"
+        f.attrs["title"] = f"hybridstab basin {'stability sample' if result.sampled else 'survey'} {result.name}"
         f.attrs["config"] = result.config_yaml
         f.attrs["config_sha256"] = result.config_sha256
         f.attrs["hybridstab_version"] = __version__
@@ -133,7 +85,125 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
         f.attrs["state_units"] = list(result.state_units)
         f.attrs["target"] = np.asarray(result.target, dtype=np.float64)
         f.attrs["threads"] = int(result.threads)
+        if result.points_sha256:
+            f.attrs["points_sha256"] = result.points_sha256
     return path
+
+
+def _write_points(group, result: SurveyResult, scales, state, labels) -> None:
+    """The per-point variables of :data:`POINT_FIELDS` in ``group``, their dimensions the
+    coordinate variables ``scales`` (with ``labels``) and ``state``, with CF attributes; and the
+    targets (``target_name``, ``target_state``)."""
+    for fld, array in result.points.items():
+        compression = "gzip" if fld.name == "outcome" else None
+        fill = {"fillvalue": np.nan} if fld.name in ("time_to_capture", "final_state") else {}
+        ds = group.create_dataset(fld.name, data=array.astype(fld.dtype), compression=compression, **fill)
+        ds.attrs["long_name"] = fld.long_name
+        for k, sc in enumerate(scales):
+            for scale in sc:
+                ds.dims[k].attach_scale(scale)
+            ds.dims[k].label = labels[k]
+        if fld.per_state:
+            ds.dims[len(scales)].attach_scale(state)
+            ds.dims[len(scales)].label = "state"
+    out = group["outcome"]
+    out.attrs["names"] = list(OUTCOME_NAMES)
+    out.attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
+    flags(out, range(len(OUTCOME_NAMES)), OUTCOME_NAMES)
+    group["time_to_capture"].attrs["units"] = "1"
+    group["time_to_capture"].attrs["long_name"] = ("time to capture, in the plant's time unit (g = 1 for "
+                                                   "the pendulum); NaN where not captured")
+    group["final_state"].attrs["state_names"] = list(result.state_names)
+    for key in ("switches", "steps"):
+        group[key].attrs["units"] = "1"
+    flags(group["final_mode"], [-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names])
+    tgt = group["target"]
+    tgt.attrs["names"] = list(result.target_names)
+    flags(tgt, range(-1, len(result.target_names)), ["none", *result.target_names])
+    if result.targets is not None:      # netCDF attributes are 1-D: the target states are a variable
+        tnames = coordinate(group, "target_name", np.array(result.target_names, dtype=h5py.string_dtype()),
+                            long_name="name of the target")
+        ts = group.create_dataset("target_state", data=np.asarray(result.targets, dtype=np.float64))
+        ts.attrs["long_name"] = "state of each target (row 0: the controller's target)"
+        ts.dims[0].attach_scale(tnames)
+        ts.dims[1].attach_scale(state)
+
+
+def _write_basin(f, result: SurveyResult) -> None:
+    """``/basin`` (per-point variables over the grid) and ``/axes`` of a grid survey."""
+    grid, names = result.grid, result.grid.names
+    basin = f.create_group("basin")
+    axes = f.create_group("axes")
+    old_scales = []
+    for i, (name, values) in enumerate(zip(names, grid.values)):
+        ds_ax = coordinate(axes, name, np.asarray(values, dtype=np.float64), units=grid.units[i])
+        if grid.axis_index[i] < 0:
+            ds_ax.attrs["along"] = grid.directions[i]
+            ds_ax.attrs["along_state_names"] = list(result.state_names)
+        old_scales.append(ds_ax)
+    scales = []
+    for i, (name, values) in enumerate(zip(names, grid.values)):
+        attrs = {"units": udunits(grid.units[i]), "long_name": f"initial {name}"}
+        if grid.axis_index[i] < 0:
+            attrs.update(long_name=f"initial distance along a line through the base state ({name})",
+                         along=grid.directions[i], along_state_names=list(result.state_names))
+        scales.append(coordinate(basin, name, np.asarray(values, dtype=np.float64), **attrs))
+    state = coordinate(basin, "state", np.array(result.state_names, dtype=h5py.string_dtype()),
+                       long_name="state coordinate")
+    # /axes first: format-1 readers take dims[k][0]; netCDF-4 finds /basin's own, in the same group
+    _write_points(basin, result, list(zip(old_scales, scales)), state, names)
+
+
+def _write_samples(f, result: SurveyResult, summary: dict) -> None:
+    """``/samples`` of a sampled survey (netCDF dimensions ``sample``, ``state``, ``category``):
+
+    * ``x0`` (sample, state): the initial states; ``replicate`` (sample): the replicate of each
+      point (quasi-random designs);
+    * the per-point variables of :data:`POINT_FIELDS` over ``sample``;
+    * ``fraction``, ``fraction_low``, ``fraction_high`` (category): every outcome's fraction and
+      ``captured_by_<target>`` for each target, with the interval at the ``confidence`` level;
+    * attributes: the design (method, seed, n, n_requested, replicates, confidence, precision,
+      n_max, precision_met, rounds; region and fixed as JSON).
+    """
+    design, n = result.design, result.points.size
+    group = f.create_group("samples")
+    sample = coordinate(group, "sample", np.arange(n, dtype=np.int64), long_name="index of the sampled point",
+                        units="1")
+    state = coordinate(group, "state", np.array(result.state_names, dtype=h5py.string_dtype()),
+                       long_name="state coordinate")
+    x0 = group.create_dataset("x0", data=design.points(0, n))
+    x0.attrs["long_name"] = "initial state"
+    x0.dims[0].attach_scale(sample)
+    x0.dims[1].attach_scale(state)
+    if design.replicated:
+        rep = group.create_dataset("replicate", data=design.replicate(0, n))
+        rep.attrs["long_name"] = "independent scrambling (replicate) the point belongs to"
+        rep.attrs["units"] = "1"
+        rep.dims[0].attach_scale(sample)
+    _write_points(group, result, [(sample,)], state, ("sample",))
+    categories = [*summary["fractions"], *(f"captured_by_{t}" for t in summary["fractions_by_target"])]
+    values = [*summary["fractions"].values(), *summary["fractions_by_target"].values()]
+    cat = coordinate(group, "category", np.array(categories, dtype=h5py.string_dtype()),
+                     long_name="outcome, or capture by a target")
+    conf = summary["sample"]["confidence"]
+    for key, what in (("fraction", "fraction of the sampled points"),
+                      ("low", f"lower end of the {100 * conf:g}% confidence interval of the fraction"),
+                      ("high", f"upper end of the {100 * conf:g}% confidence interval of the fraction")):
+        name = "fraction" if key == "fraction" else f"fraction_{key}"
+        ds = group.create_dataset(name, data=np.array([v[key] for v in values], dtype=np.float64))
+        ds.attrs["long_name"] = what
+        ds.attrs["units"] = "1"
+        ds.attrs["method"] = " ".join(v["method"] for v in values)
+        ds.dims[0].attach_scale(cat)
+    spec = summary["sample"]
+    for key in ("method", "seed", "n", "n_requested", "replicates", "confidence", "rounds"):
+        group.attrs[key] = spec[key]
+    for key in ("precision", "n_max", "precision_met"):
+        if spec[key] is not None:
+            group.attrs[key] = spec[key]
+    group.attrs["region"] = json.dumps(spec["region"])
+    group.attrs["fixed"] = json.dumps({name: float(design.base_state[j]) for j, name in enumerate(result.state_names)
+                                       if j not in design.axis_index})
 
 
 @dataclass(frozen=True)
@@ -156,7 +226,8 @@ def read_result(path: str | Path) -> StoredResult:
     """Read a result file written by :func:`write_result` (OSError / KeyError if it is not one)."""
     path = Path(path)
     with h5py.File(path, "r") as f:
-        labels = [d.label for d in f["basin/outcome"].dims]
+        group = "samples" if "samples" in f else "basin"
+        labels = [d.label for d in f["basin/outcome"].dims] if group == "basin" else []
         axes = {name: f["axes"][name][()] for name in labels}
         return StoredResult(
             path=path,
@@ -166,17 +237,26 @@ def read_result(path: str | Path) -> StoredResult:
             version=str(f.attrs["hybridstab_version"]),
             created=str(f.attrs["created"]),
             axes=axes,
-            outcome=f["basin/outcome"][()],
-            time_to_capture=f["basin/time_to_capture"][()],
+            outcome=f[group]["outcome"][()],
+            time_to_capture=f[group]["time_to_capture"][()],
             attrs={k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in f.attrs.items()},
         )
+
+
+def read_sample_points(path: str | Path) -> tuple[PointResults, dict]:
+    """The flat per-point results of a finished sampled result and its root attributes
+    (OSError / KeyError if it is not one)."""
+    with h5py.File(path, "r") as f:
+        group = f["samples"]
+        points = PointResults.from_mapping({k: group[k][()] for k in FIELD_NAMES if k in group})
+        return points, {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in f.attrs.items()}
 
 
 def read_stored_identity(path: str | Path) -> tuple[str, str] | None:
     """``(config_sha256, hybridstab_version)`` of a finished result, or None if it is not one."""
     try:
         with h5py.File(path, "r") as f:
-            if "summary" not in f.attrs or "basin" not in f:
+            if "summary" not in f.attrs or ("basin" not in f and "samples" not in f):
                 return None
             return str(f.attrs["config_sha256"]), str(f.attrs["hybridstab_version"])
     except (OSError, KeyError):

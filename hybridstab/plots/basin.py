@@ -355,7 +355,12 @@ def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
 
 
 def plot_result(path, result) -> pathlib.Path:
-    """Write the basin map of a :class:`~hybridstab.survey.SurveyResult` as a PNG at ``path``."""
+    """Write the basin map of a :class:`~hybridstab.survey.SurveyResult` as a PNG at ``path``
+    (for a sampled survey, the figure of :mod:`hybridstab.plots.samples`)."""
+    if result.sampled:
+        from .samples import plot_samples
+
+        return plot_samples(path, result)
     names, grid = result.state_names, result.grid
     swept = {names[j] for j in grid.axis_index if j >= 0}
     fixed = {n: float(v) for n, v in zip(names, grid.base_state) if n not in swept}

@@ -11,8 +11,16 @@ whose expected count is ``e`` on ``N`` points passes when
 deviations of a count of N independent Bernoulli(p) points, never tighter than ``floor`` points.
 The computation is deterministic; the tolerance lets harmless numerical changes (another CPU,
 compiler or library version moving a few boundary points) pass and catches changes of the basin
-itself. ``{kind: absolute, count: K}`` allows a fixed ``|c - e| <= K``. An entry may carry its own
-``tolerance``. Config paths are relative to the baselines file.
+itself. ``{kind: absolute, count: K}`` allows a fixed ``|c - e| <= K``; ``{kind: exact}`` no
+difference at all. An entry may carry its own ``tolerance``. Config paths are relative to the
+baselines file.
+
+A sampled config (``sample:``) is checked at ``n = resolution`` points (or its own n with
+``resolution: null``), and its counts are the numbers of sampled points with each outcome. Unless
+the entry says otherwise its tolerance is ``{kind: interval}``: an outcome passes when its expected
+fraction e / N lies within the half-width of the recomputed fraction's confidence interval,
+``|c - e| <= N * half_width`` (the run's own error bar; with the same seed on the same platform
+the counts are reproduced exactly, so ``{kind: exact}`` is the strict choice there).
 
 The counts are only ever written by :func:`update` (``hybridstab check --update``), atomically.
 """
@@ -35,6 +43,8 @@ from ..io.atomic import atomic_write_text
 FORMAT = "hybridstab-baselines/1"
 DEFAULT_TOLERANCE = {"kind": "binomial", "sigmas": 3.0, "floor": 2}
 DEFAULT_RESOLUTION = 21
+#: the tolerance of a sampled config's entry that does not give its own
+SAMPLED_TOLERANCE = {"kind": "interval"}
 
 HEADER = """\
 # Basin-size baselines for `hybridstab check`, the CI regression of basin sizes
@@ -49,7 +59,10 @@ HEADER = """\
 # expected count e on N points passes when
 #     |c - e| <= max(floor, sigmas * sqrt(N * p * (1 - p))),   p = e / N
 # (binomial-style: `sigmas` standard deviations of a count of N Bernoulli(p) points, never
-# tighter than `floor` points). `{kind: absolute, count: K}` allows |c - e| <= K instead.
+# tighter than `floor` points). `{kind: absolute, count: K}` allows |c - e| <= K instead, and
+# `{kind: exact}` no difference. A sampled config (sample:) is checked with `n = resolution`
+# points; unless its entry says otherwise, a count passes when |c - e| <= N * (the half-width of
+# the recomputed fraction's confidence interval) (`{kind: interval}`).
 #
 # Written by `hybridstab check --update`. Never edit the counts by hand: when a change of the
 # basin sizes is intended, rerun that command deliberately and review the diff.
@@ -104,11 +117,17 @@ class Baselines:
         return atomic_write_text(self.path, self.dump())
 
 
+#: the keys each tolerance kind takes
+TOLERANCE_KEYS = {"binomial": ("sigmas", "floor"), "absolute": ("count",), "exact": (), "interval": ()}
+
+
 def _check_tolerance(tol: Any, where: str) -> dict:
-    if not isinstance(tol, dict) or tol.get("kind") not in ("binomial", "absolute"):
-        raise ConfigError(f"{where}: key tolerance: expected {{kind: binomial, sigmas: S, floor: F}} or "
-                          f"{{kind: absolute, count: K}}, got {tol!r}.")
-    need = ("sigmas", "floor") if tol["kind"] == "binomial" else ("count",)
+    if not isinstance(tol, dict) or tol.get("kind") not in TOLERANCE_KEYS:
+        shown = repr(tol)
+        raise ConfigError(f"{where}: key tolerance: expected {{kind: binomial, sigmas: S, floor: F}}, "
+                          f"{{kind: absolute, count: K}}, {{kind: exact}} or {{kind: interval}} (sampled configs), "
+                          f"got {shown if len(shown) <= 80 else shown[:77] + '...'}.")
+    need = TOLERANCE_KEYS[tol["kind"]]
     for k in need:
         v = tol.get(k)
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not v >= 0 or not math.isfinite(v):
@@ -178,10 +197,18 @@ def load_baselines(path: str | Path, *, missing_ok: bool = False) -> Baselines:
     return out
 
 
-def allowed_deviation(expected: int, n_points: int, tol: dict) -> float:
-    """The largest |count - expected| that passes (see the module docstring)."""
+def allowed_deviation(expected: int, n_points: int, tol: dict, half_width: float | None = None) -> float:
+    """The largest |count - expected| that passes (see the module docstring); ``half_width`` is
+    the recomputed fraction's interval half-width (kind ``interval``)."""
     if tol["kind"] == "absolute":
         return float(tol["count"])
+    if tol["kind"] == "exact":
+        return 0.0
+    if tol["kind"] == "interval":
+        if half_width is None:
+            raise ConfigError("tolerance {kind: interval} applies to sampled configs only (sample:); a grid "
+                              "has no sampling interval: use kind binomial, absolute or exact.")
+        return n_points * half_width
     p = expected / n_points if n_points else 0.0
     p = min(max(p, 0.0), 1.0)
     return max(float(tol["floor"]), float(tol["sigmas"]) * math.sqrt(n_points * p * (1.0 - p)))
@@ -245,16 +272,24 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Mea
     comps = []
     if entry.counts is not None:
         ref_n = entry.n_points or n
-        tol = entry.tolerance or tolerance
-        comps = [Comparison(k, entry.counts.get(k, 0), counts[k], allowed_deviation(entry.counts.get(k, 0), ref_n, tol))
-                 for k in OUTCOME_NAMES]
+        tol = entry.tolerance or (SAMPLED_TOLERANCE if result.sampled else tolerance)
+        half = ({k: f.half_width for k, f in result.fractions()[0].items()} if result.sampled
+                else dict.fromkeys(OUTCOME_NAMES))
+        try:
+            comps = [Comparison(k, entry.counts.get(k, 0), counts[k],
+                                allowed_deviation(entry.counts.get(k, 0), ref_n, tol, half[k]))
+                     for k in OUTCOME_NAMES]
+        except ConfigError as exc:
+            raise ConfigError(f"{entry.path}: {exc}") from None
     return Measured(entry, counts, n, loaded.sha256, time.perf_counter() - t0, comps, result.outcome.shape,
                     loaded.experiment.name)
 
 
 def select(baselines: Baselines, configs: Sequence[str | Path], *, add_missing: bool = False,
-           resolution: int | None = DEFAULT_RESOLUTION) -> list[Entry]:
-    """The entries for ``configs`` (all when empty); unknown configs are added if ``add_missing``."""
+           resolution: int | None = None) -> list[Entry]:
+    """The entries for ``configs`` (all when empty); unknown configs are added if ``add_missing``,
+    at ``resolution`` (default: :data:`DEFAULT_RESOLUTION` points per grid axis, a sampled
+    config's own n)."""
     if not configs:
         return list(baselines.entries)
     chosen = []
@@ -268,7 +303,10 @@ def select(baselines: Baselines, configs: Sequence[str | Path], *, add_missing: 
             if not p.is_file():
                 raise ConfigError(f"{c}: config file does not exist.")
             rel = Path(_relpath(p, baselines.path.parent.resolve()))
-            e = Entry(config=rel.as_posix(), path=p, resolution=resolution, set={}, counts=None)
+            res = resolution
+            if res is None and not load_experiment(p).experiment.sampled:
+                res = DEFAULT_RESOLUTION
+            e = Entry(config=rel.as_posix(), path=p, resolution=res, set={}, counts=None)
             baselines.entries.append(e)
         chosen.append(e)
     return chosen

@@ -46,6 +46,8 @@ class BatchRow:
     name: str | None = None
     n_points: int | None = None
     captured_fraction: float | None = None
+    #: a sampled result's interval of the captured fraction (low, high, method)
+    captured_interval: tuple[float, float, str] | None = None
     counts: dict[str, int] | None = None
     wall_seconds: float | None = None
     output: str | None = None
@@ -81,12 +83,14 @@ class BatchReport:
     def to_csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(["config", "name", "status", "n_points", "captured_fraction", *OUTCOME_NAMES,
-                    "wall_seconds", "output", "message"])
+        w.writerow(["config", "name", "status", "n_points", "captured_fraction", "captured_low", "captured_high",
+                    "interval_method", *OUTCOME_NAMES, "wall_seconds", "output", "message"])
         for r in self.rows:
             counts = r.counts or {}
+            low, high, method = r.captured_interval or ("", "", "")
             w.writerow([r.config, r.name or "", r.status, "" if r.n_points is None else r.n_points,
                         "" if r.captured_fraction is None else repr(r.captured_fraction),
+                        repr(low) if low != "" else "", repr(high) if high != "" else "", method,
                         *["" if r.counts is None else counts.get(k, 0) for k in OUTCOME_NAMES],
                         "" if r.wall_seconds is None else f"{r.wall_seconds:.3f}", r.output or "",
                         r.message])
@@ -104,14 +108,21 @@ def _from_summary(row: BatchRow, summary: dict) -> None:
     row.counts = {k: int(v) for k, v in summary["counts"].items()}
     row.captured_fraction = float(summary["captured_fraction"])
     row.wall_seconds = float(summary["wall_seconds"])
+    if "fractions" in summary:
+        f = summary["fractions"]["captured"]
+        row.captured_fraction = float(f["fraction"])
+        row.captured_interval = (float(f["low"]), float(f["high"]), str(f["method"]))
 
 
-def _partial_identity(path: Path) -> tuple[str, str] | None:
+def _points_identity(path: Path, *, partial: bool) -> tuple[str, str] | None:
+    """(points_sha256, hybridstab_version) of a partial or finished result (None if unreadable):
+    whether its points can be reused (continued, or a sample extended)."""
     try:
         with h5py.File(path, "r", locking=False) as f:
-            if str(f.attrs.get("format", "")) != PARTIAL_FORMAT:
+            if partial and str(f.attrs.get("format", "")) != PARTIAL_FORMAT:
                 return None
-            return str(f.attrs["config_sha256"]), str(f.attrs["hybridstab_version"])
+            return (str(f.attrs.get("points_sha256", f.attrs["config_sha256"])),
+                    str(f.attrs["hybridstab_version"]))
     except (OSError, KeyError):
         return None
 
@@ -123,10 +134,13 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
     """Run (or skip) each config of ``configs`` into ``out_dir``; see the module docstring.
 
     ``progress_factory(name, n_points)`` makes a progress callback for one experiment (an object
-    with ``__call__(k)``, ``close()`` and optionally ``start(done)``).
+    with ``__call__(k)``, ``close()`` and optionally ``start(done, total)``).
+
+    A sampled experiment whose stored result or partial file holds the same sample with another
+    size (only ``sample.n``, ``precision`` or ``n_max`` changed) is extended from its points.
     """
     from .run import run_to_file
-    from ..survey import make_grid
+    from ..survey import initial_conditions, points_sha256
 
     out_dir = Path(out_dir)
     report = BatchReport([], out_dir)
@@ -148,6 +162,8 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
                                   f"this batch; both would write {h5}. Give one of them another name.")
             names[name] = str(config)
             replace = force
+            reuse = (points_sha256(loaded), __version__)
+            resume = False
             if h5.exists() and not force:
                 identity = read_stored_identity(h5)
                 if identity == (loaded.sha256, __version__):
@@ -159,17 +175,20 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
                 if identity is None:
                     raise ResultExistsError(f"{h5} exists but is not a readable hybridstab result; pass "
                                             "--force to overwrite it.")
-                replace = True
-                row.notes.append("replaced a stale result (config or version changed)")
+                if loaded.experiment.sampled and _points_identity(h5, partial=False) == reuse:
+                    resume = True
+                else:
+                    replace = True
+                    row.notes.append("replaced a stale result (config or version changed)")
             partial = partial_path(h5)
-            resume = False
             if partial.exists() and not force:
-                if _partial_identity(partial) == (loaded.sha256, __version__):
+                if _points_identity(partial, partial=True) == (reuse if loaded.experiment.sampled
+                                                               else (loaded.sha256, __version__)):
                     resume = True
                 else:
                     partial.unlink()
                     row.notes.append("discarded a partial result of another config or version")
-            bar = progress_factory(name, make_grid(loaded.experiment).n_points) if progress_factory else None
+            bar = progress_factory(name, initial_conditions(loaded.experiment).n_points) if progress_factory else None
             try:
                 fr = run_to_file(loaded, h5, resume=resume, force=replace, threads=threads,
                                  tile_size=tile_size, progress=bar,

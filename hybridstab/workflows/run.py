@@ -20,14 +20,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from .. import __version__
 from ..config import ConfigError, LoadedConfig
 from ..kernel import load_kernel
 from ..points import PointResults
 from ..problem import Problem, build_problem
 from ..io.partial import PartialFile, PartialResultError, partial_path
-from ..io.results import ResultExistsError, write_result
-from ..survey import DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_grid, set_threads, tile_spans
+from ..io.results import ResultExistsError, read_sample_points, write_result
+from ..survey import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_design, make_grid, points_sha256,
+                      round_done, sample_rounds, sample_run_info, set_threads, tile_spans)
 
 
 class PartialExistsError(PartialResultError):
@@ -40,7 +43,7 @@ class FileRun:
 
     output: Path                   # DIR/<name>.h5
     partial: Path                  # DIR/<name>.h5.partial
-    n_points: int
+    n_points: int                  # points of the run (of its last round, for a sample)
     done_points: int               # points done when the call returned
     computed_points: int           # points computed by this call
     resumed: bool                  # continued an existing partial file
@@ -55,26 +58,43 @@ class FileRun:
 
 def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = False, force: bool = False,
                 threads: int | None = None, tile_size: int | None = None,
-                progress: Callable[[int], None] | None = None, on_start: Callable[[int], None] | None = None,
+                progress: Callable[[int], None] | None = None,
+                on_start: Callable[[int, int], None] | None = None,
                 should_stop: Callable[[], bool] | None = None, problem: Problem | None = None) -> FileRun:
     """Compute the survey of ``loaded`` into ``output`` (an ``.h5`` path) through a partial file.
 
-    * ``output`` exists and not ``force``: :class:`ResultExistsError` (before any work).
-    * A partial file exists: with ``resume`` it is continued (its config_sha256 and hybridstab
-      version must match, else :class:`PartialResultError`); with ``force`` (and no ``resume``)
-      it is discarded; with neither, :class:`PartialExistsError`.
+    * ``output`` exists and not ``force``: :class:`ResultExistsError` (before any work), except
+      that a sampled result is *extended* with ``resume``: a finished run of the same sample
+      (same :func:`~hybridstab.survey.points_sha256`, e.g. only ``sample.n`` raised) lends its
+      points, and the new result replaces it.
+    * A partial file exists: with ``resume`` it is continued (its config_sha256, or for a sample
+      its points_sha256, and its hybridstab version must match, else :class:`PartialResultError`);
+      with ``force`` (and no ``resume``) it is discarded; with neither, :class:`PartialExistsError`.
     * ``tile_size``: points per tile (default: the partial file's when resuming, else
       ``DEFAULT_TILE``). Results do not depend on it.
-    * ``on_start(done)`` is called once with the number of points already done (for a progress
-      bar), ``progress(k)`` after each tile with its number of points.
+    * A sampled survey runs in rounds (:func:`~hybridstab.survey.sample_rounds`; one without
+      ``precision``): each round grows the partial file, keeping the points done, and the run
+      ends after the first round whose intervals all meet the precision (or the last).
+    * ``on_start(done, total)`` is called at the start of each round with the points already done
+      and the round's size (for a progress bar), ``progress(k)`` after each tile with its size.
     """
     output = Path(output)
     partial = partial_path(output)
     if tile_size is not None and tile_size < 1:
         raise ConfigError(f"--tile-size: expected a positive integer, got {tile_size}.")
-    if output.exists() and not force:
-        raise ResultExistsError(f"{output} already exists; pass --force to overwrite it.")
     exp = loaded.experiment
+    identity = points_sha256(loaded)
+    earlier = None                      # (points, done, seconds) of a finished run being extended
+    notes: list[str] = []
+    overwrite = force
+    if output.exists() and not force:
+        earlier = _extensible(output, loaded, identity) if resume else None
+        if earlier is None:
+            hint = (" (or --resume to extend it, if it is a run of this sample with a smaller n)"
+                    if exp.sampled and not resume else "")
+            raise ResultExistsError(f"{output} already exists; pass --force to overwrite it{hint}.")
+        notes.append(f"extending {output}: reusing its {earlier[0].size} points")
+        overwrite = True
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     problem = problem or build_problem(exp)
@@ -83,20 +103,22 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
     load_kernel(problem)
     timings["load_kernel"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    grid = make_grid(exp)
+    sizes = sample_rounds(exp) if exp.sampled else [make_grid(exp).n_points]
     threads = set_threads(threads)
-    notes: list[str] = []
     pf: PartialFile | None = None
-    resumed = False
+    resumed = earlier is not None
     if partial.exists():
         if resume:
             pf = PartialFile.open(partial)
             try:
-                _check_resumable(pf, loaded)
+                _check_resumable(pf, loaded, identity)
             except BaseException:
                 pf.close()
                 raise
             resumed = True
+            if pf.config_sha256 != loaded.sha256:
+                notes.append(f"reusing the {pf.done_points} points done in {partial} (a run of the same sample "
+                             "with other sizes)")
         elif force:
             partial.unlink()
             notes.append(f"discarded the partial result {partial}")
@@ -104,57 +126,97 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
             raise PartialExistsError(
                 f"{partial} holds an unfinished run of {exp.name}. Pass --resume to continue it "
                 "(same config and --set flags), or --force to discard it and start over.")
-    elif resume:
+    elif resume and earlier is None:
         notes.append(f"no partial result {partial} to resume; starting from scratch")
     if tile_size is None:
         tile_size = int(pf.f.attrs["tile_size"]) if pf is not None else DEFAULT_TILE
-    if pf is None:
-        spans = tile_spans(grid.n_points, tile_size)
-        pf = PartialFile.create(
-            partial, name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256,
-            grid_shape=grid.shape, axes=dict(zip(grid.names, grid.values)),
-            state_names=problem.plant.state_names, state_units=problem.plant.state_units,
-            target=problem.target,
-            gains=problem.gains if exp.controller.linear is not None else None,
-            normal=problem.normal if exp.controller.barriers is not None else None,
-            tile_size=tile_size)
-    else:
-        spans = tile_spans(grid.n_points, tile_size, todo=~pf.done)
-    done_before = pf.done_points
-    if on_start is not None:
-        on_start(done_before)
-    seconds_before = pf.compute_seconds
+    done_before = None
     t0 = time.perf_counter()
     timings["write"] = t0 - clock
+    rounds: list[int] = []
+    met = None
     try:
-        completed = compute_tiles(
-            problem, grid, spans,
-            lambda start, stop, r: pf.write_tile(start, stop, r, seconds_before + time.perf_counter() - t0),
-            progress=progress, should_stop=should_stop)
+        for size in sizes:
+            if pf is None or pf.n_points < size or pf.config_sha256 != loaded.sha256:
+                source = earlier
+                if pf is not None:
+                    source = (pf.read_points(), pf.done.copy(), pf.compute_seconds)
+                    pf.close()
+                design = make_design(exp, size) if exp.sampled else make_grid(exp)
+                pf = _create_partial(partial, loaded, problem, design, identity, tile_size, source, size)
+                earlier = None
+            design = make_design(exp, size) if exp.sampled else make_grid(exp)
+            if done_before is None:
+                done_before = int(pf.done[:sizes[-1]].sum())
+            if on_start is not None:
+                on_start(int(pf.done[:size].sum()), size)
+            seconds_before = pf.compute_seconds
+            t_round = time.perf_counter()
+            completed = compute_tiles(
+                problem, design, tile_spans(size, tile_size, todo=~pf.done[:size]),
+                lambda start, stop, r: pf.write_tile(start, stop, r, seconds_before + time.perf_counter() - t_round),
+                progress=progress, should_stop=should_stop)
+            if not completed or not pf.done[:size].all():
+                timings["integration"] = time.perf_counter() - t0
+                done = int(pf.done[:size].sum())
+                return FileRun(output, partial, size, done, max(0, done - done_before), resumed, True, None,
+                               tuple(notes), timings)
+            rounds.append(size)
+            if exp.sampled:
+                met = round_done(exp, pf.read_points(size), problem.target_names, size)
+                if met is not False:
+                    break
         timings["integration"] = time.perf_counter() - t0
-        done = pf.done_points
-        if not completed or done < grid.n_points:
-            return FileRun(output, partial, grid.n_points, done, done - done_before, resumed, True, None,
-                           tuple(notes), timings)
-        points = pf.read_points()
+        final = rounds[-1]
+        arrays = pf.read_points(final)
         wall = pf.compute_seconds
     finally:
-        pf.close()
-    arrays = PointResults.from_mapping(points)
+        if pf is not None:
+            pf.close()
     if (arrays.outcome < 0).any():       # cannot happen with every point flagged done
         raise PartialResultError(f"{partial}: points flagged done without an outcome; pass --force "
                                  "to start over.")
-    result = assemble(loaded, problem, grid, arrays, wall_seconds=wall, threads=threads)
+    result = assemble(loaded, problem, design, arrays, wall_seconds=wall, threads=threads,
+                      sample_run=sample_run_info(exp, rounds, met) if exp.sampled else None)
     clock = time.perf_counter()
-    write_result(output, result, force=force)
+    write_result(output, result, force=overwrite)
     partial.unlink(missing_ok=True)
     timings["write"] += time.perf_counter() - clock
-    return FileRun(output, partial, grid.n_points, grid.n_points, grid.n_points - done_before, resumed,
-                   False, result, tuple(notes), timings)
+    return FileRun(output, partial, final, final, max(0, final - done_before), resumed, False, result, tuple(notes),
+                   timings)
 
 
-def _check_resumable(pf: PartialFile, loaded: LoadedConfig) -> None:
-    if pf.config_sha256 != loaded.sha256:
+def _create_partial(partial: Path, loaded: LoadedConfig, problem: Problem, design, identity: str,
+                    tile_size: int, source, size: int) -> PartialFile:
+    exp = loaded.experiment
+    return PartialFile.create(
+        partial, name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256,
+        grid_shape=(size,) if exp.sampled else design.shape,
+        axes={} if exp.sampled else dict(zip(design.names, design.values)),
+        state_names=problem.plant.state_names, state_units=problem.plant.state_units,
+        target=problem.target,
+        gains=problem.gains if exp.controller.linear is not None else None,
+        normal=problem.normal if exp.controller.barriers is not None else None,
+        tile_size=tile_size, points_sha256=identity, sampled=exp.sampled, prefill=source)
+
+
+def _extensible(output: Path, loaded: LoadedConfig, identity: str):
+    """(points, done, seconds) of the finished sampled result ``output`` when it is a run of the
+    same sample by this version (so its points can be reused), else None."""
+    if not loaded.experiment.sampled:
+        return None
+    try:
+        points, attrs = read_sample_points(output)
+    except (OSError, KeyError):
+        return None
+    if attrs.get("points_sha256") != identity or attrs.get("hybridstab_version") != __version__:
+        return None
+    return points, np.ones(points.size, dtype=bool), float(attrs.get("wall_seconds", 0.0))
+
+
+def _check_resumable(pf: PartialFile, loaded: LoadedConfig, identity: str) -> None:
+    same = (pf.points_sha256 == identity) if loaded.experiment.sampled else (pf.config_sha256 == loaded.sha256)
+    if not same:
         raise PartialResultError(
             f"{pf.path} was started from a different config (config_sha256 {pf.config_sha256[:12]}..., "
             f"the current config {loaded.experiment.name} with these --set flags has "
@@ -164,5 +226,5 @@ def _check_resumable(pf: PartialFile, loaded: LoadedConfig) -> None:
         raise PartialResultError(
             f"{pf.path} was started by hybridstab {pf.version}, this is {__version__}; results of "
             "two versions are not mixed. Pass --force without --resume to start over.")
-    if pf.n_points != make_grid(loaded.experiment).n_points:     # implied by the hash; belt and braces
+    if not loaded.experiment.sampled and pf.n_points != make_grid(loaded.experiment).n_points:
         raise PartialResultError(f"{pf.path}: grid size differs from the config's. Pass --force to start over.")

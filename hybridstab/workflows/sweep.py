@@ -65,14 +65,17 @@ def value_label(value: Any) -> str:
 
 
 def resolution_overrides(config: str | Path, overrides: Sequence[str], resolution: int | None) -> list[str]:
-    """``overrides`` plus ``grid.axes.<axis>.n=resolution`` for every grid axis (after ``overrides``)."""
+    """``overrides`` plus ``grid.axes.<axis>.n=resolution`` for every grid axis (after ``overrides``);
+    for a sampled config, ``sample.n=resolution`` (the number of points)."""
     overrides = list(overrides)
     if resolution is None:
         return overrides
     if resolution < 2:
         raise ConfigError(f"--resolution: expected an integer >= 2 (points per grid axis), got {resolution}.")
-    axes = load_experiment(config, overrides).experiment.grid.axes
-    return overrides + [f"grid.axes.{a}.n={int(resolution)}" for a in axes]
+    exp = load_experiment(config, overrides).experiment
+    if exp.sampled:
+        return overrides + [f"sample.n={int(resolution)}"]
+    return overrides + [f"grid.axes.{a}.n={int(resolution)}" for a in exp.grid.axes]
 
 
 @dataclass
@@ -86,6 +89,9 @@ class SweepRow:
     wall_seconds: float
     config_sha256: str
     output: str | None = None
+    #: a sampled survey's captured fraction with its interval (keys fraction, low, high, method)
+    captured: dict | None = None
+    confidence: float | None = None
 
 
 @dataclass
@@ -105,6 +111,7 @@ class SweepResult:
             "wall_seconds": self.wall_seconds,
             "rows": [{"index": r.index, "values": r.values, "name": r.name, "n_points": r.n_points,
                       "counts": r.counts, "captured_fraction": r.captured_fraction,
+                      **({"captured": r.captured, "confidence": r.confidence} if r.captured is not None else {}),
                       "wall_seconds": r.wall_seconds, "config_sha256": r.config_sha256, "output": r.output}
                      for r in self.rows],
         }
@@ -112,10 +119,14 @@ class SweepResult:
     def to_csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(["index", *self.keys, "n_points", "captured_fraction", *OUTCOME_NAMES, "wall_seconds"])
+        w.writerow(["index", *self.keys, "n_points", "captured_fraction", "captured_low", "captured_high",
+                    "interval_method", *OUTCOME_NAMES, "wall_seconds"])
         for r in self.rows:
+            c = r.captured
+            interval = ["", "", ""] if c is None else [repr(c["low"]), repr(c["high"]), c["method"]]
             w.writerow([r.index, *[value_label(r.values[k]) for k in self.keys], r.n_points,
-                        repr(r.captured_fraction), *[r.counts[k] for k in OUTCOME_NAMES], f"{r.wall_seconds:.3f}"])
+                        repr(r.captured_fraction), *interval, *[r.counts[k] for k in OUTCOME_NAMES],
+                        f"{r.wall_seconds:.3f}"])
         return buf.getvalue()
 
     def fraction_grid(self) -> np.ndarray:
@@ -156,13 +167,13 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
               save_dir: str | Path | None = None) -> SweepResult:
     """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``."""
     from ..io.results import write_result
-    from ..survey import make_grid, run_survey, set_threads
+    from ..survey import initial_conditions, run_survey, set_threads
 
     keys, values, runs = prepare_sweep(config, vary, resolution)
     set_threads(threads)
     name = runs[0][1].experiment.name
     sweep = SweepResult(config=str(config), name=name, keys=keys, values=values, resolution=resolution)
-    total = sum(make_grid(loaded.experiment).n_points for _, loaded in runs)
+    total = sum(initial_conditions(loaded.experiment).n_points for _, loaded in runs)
     progress = progress_factory(total) if progress_factory else None
     t0 = time.perf_counter()
     for index, (combination, loaded) in enumerate(runs):
@@ -171,23 +182,27 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
         if save_dir is not None:
             output = str(write_result(Path(save_dir) / f"{name}_sweep" / f"{index:03d}.h5", result, force=True,
                                       extra_summary={"sweep_values": combination}))
+        captured = result.fractions()[0]["captured"].as_dict() if result.sampled else None
         sweep.rows.append(SweepRow(index=index, values=combination, name=result.name,
                                    n_points=int(result.outcome.size), counts=result.counts,
-                                   captured_fraction=result.captured_fraction,
+                                   captured_fraction=captured["fraction"] if captured else result.captured_fraction,
                                    wall_seconds=result.wall_seconds, config_sha256=result.config_sha256,
-                                   output=output))
+                                   output=output, captured=captured,
+                                   confidence=result.sample_run.confidence if result.sampled else None))
     sweep.wall_seconds = time.perf_counter() - t0
     return sweep
 
 
 def write_sweep(sweep: SweepResult, out_dir: str | Path, stem: str | None = None) -> dict[str, Path | None]:
-    """Write ``<stem>.csv``, ``<stem>.json`` and, with two varied keys, ``<stem>.png`` in ``out_dir``."""
+    """Write ``<stem>.csv``, ``<stem>.json`` and, with one or two varied keys, ``<stem>.png`` in
+    ``out_dir`` (a curve of the captured fraction, with its intervals for a sampled survey, or a
+    heat map)."""
     out_dir = Path(out_dir)
     stem = stem or f"{sweep.name}_sweep"
     paths: dict[str, Path | None] = {"csv": out_dir / f"{stem}.csv", "json": out_dir / f"{stem}.json",
-                                     "figure": out_dir / f"{stem}.png" if len(sweep.keys) == 2 else None}
+                                     "figure": out_dir / f"{stem}.png" if len(sweep.keys) in (1, 2) else None}
     if paths["figure"] is not None:
-        plot_heatmap(paths["figure"], sweep)
+        plot_heatmap(paths["figure"], sweep) if len(sweep.keys) == 2 else plot_curve(paths["figure"], sweep)
     doc = sweep.to_json() | {"csv": str(paths["csv"]),
                              "figure": None if paths["figure"] is None else str(paths["figure"])}
     atomic_write_text(paths["csv"], sweep.to_csv())
@@ -232,6 +247,53 @@ def heatmap_figure(sweep: SweepResult):
     return fig
 
 
+def curve_figure(sweep: SweepResult):
+    """Captured fraction against the one varied key: a curve, with the confidence intervals as
+    error bars when the surveys are sampled; numeric values on a numeric axis, others in order."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if len(sweep.keys) != 1:
+        raise ValueError(f"a curve needs exactly one varied key, got {len(sweep.keys)}")
+    (key,) = sweep.keys
+    raw = sweep.values[key]
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw)
+    x = np.array(raw, dtype=float) if numeric else np.arange(len(raw), dtype=float)
+    y = np.array([r.captured_fraction for r in sweep.rows])
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained", dpi=150)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    sampled = all(r.captured is not None for r in sweep.rows)
+    if sampled:
+        lo = np.array([r.captured["low"] for r in sweep.rows])
+        hi = np.array([r.captured["high"] for r in sweep.rows])
+        ax.errorbar(x, y, yerr=np.vstack([y - lo, hi - y]), fmt="o-", color="#009E73", ecolor="black",
+                    capsize=3, lw=1.2, ms=4)
+    else:
+        ax.plot(x, y, "o-", color="#009E73", lw=1.2, ms=4)
+    if not numeric:
+        ax.set_xticks(x, [_short(value_label(v)) for v in raw], rotation=30 if len(raw) > 3 else 0)
+    ax.set_xlabel(key)
+    ax.set_ylabel("captured fraction")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(True, lw=0.4, color="0.9")
+    if sampled:
+        methods = sorted({r.captured["method"] for r in sweep.rows})
+        levels = "/".join(sorted({f"{100 * r.confidence:g}%" for r in sweep.rows}))
+        what = f"basin stability with {levels} intervals ({', '.join(methods)})"
+    else:
+        what = "captured fraction of the grid"
+    ax.set_title(f"{sweep.name}: {what}", fontsize="medium")
+    return fig
+
+
+def plot_curve(path: str | Path, sweep: SweepResult) -> Path:
+    """Write :func:`curve_figure` as a PNG at ``path`` (temporary file + rename)."""
+    from ..plots.output import save_png
+
+    return save_png(curve_figure(sweep), path)
+
+
 def plot_heatmap(path: str | Path, sweep: SweepResult) -> Path:
     """Write :func:`heatmap_figure` as a PNG at ``path`` (temporary file + rename)."""
     from ..plots.output import save_png
@@ -240,4 +302,5 @@ def plot_heatmap(path: str | Path, sweep: SweepResult) -> Path:
 
 
 __all__ = ["SweepResult", "SweepRow", "parse_vary", "prepare_sweep", "run_sweep", "write_sweep",
-           "override_text", "value_label", "resolution_overrides", "heatmap_figure", "plot_heatmap"]
+           "override_text", "value_label", "resolution_overrides", "heatmap_figure", "plot_heatmap", "curve_figure",
+           "plot_curve"]
