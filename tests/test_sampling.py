@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 from scipy import stats
 from scipy.stats import qmc
 
@@ -21,20 +22,10 @@ from hybridstab.sampling import LATIN_BLOCK, planned_size, replicate_t, round_si
 from hybridstab.sampling.intervals import fraction_of
 from hybridstab.survey import make_design, run_survey
 
-from .conftest import write_yaml
+from .conftest import REPO, write_yaml
 
-#: the unit disk's basin: x' = -x (1 - |x|^2) sends |x| < 1 to the origin and |x| > 1 to infinity,
-#: and the circle |x| = 1 is a circle of equilibria that RK4 keeps exactly (the field vanishes on
-#: it; each ray is invariant), so the captured fraction of the square [-1.25, 1.25]^2 is pi / 6.25
-DISK = {
-    "name": "disk",
-    "plant": {"model": "equations", "name": "radial", "states": ["x", "y"],
-              "equations": {"x": "-x*(1 - x**2 - y**2)", "y": "-y*(1 - x**2 - y**2)"}, "equilibrium": [0, 0]},
-    "integrator": {"dt": 0.05, "t_max": 40.0},
-    "classify": {"capture_radius2": 1e-6, "escape_radius": 5.0},
-    "sample": {"n": 1024, "seed": 1, "method": "uniform",
-               "region": {"x": {"min": -1.25, "max": 1.25}, "y": {"min": -1.25, "max": 1.25}}},
-}
+#: a flow whose captured fraction is exactly pi / 6.25 (see the config's description)
+DISK = yaml.safe_load((REPO / "configs" / "examples" / "unit_disk_sample.yaml").read_text()) | {"name": "disk"}
 DISK_FRACTION = math.pi / 6.25
 Z95 = stats.norm.ppf(0.975)
 
@@ -422,3 +413,28 @@ def test_sweep_batch_and_check_of_a_sampled_config(tmp_path):
     write_yaml(cfg, tree)
     drift = runner.invoke(cli, ["check", "--baselines", str(baselines)])
     assert drift.exit_code == 1 and "captured" in drift.output
+
+
+def test_the_shipped_4d_example_is_the_paper_hybrid_design_and_matches_readme(tmp_path):
+    """configs/examples/double_pendulum_hybrid_4d_sample.yaml runs the controller of
+    configs/paper/double_pendulum_hybrid.yaml over four sampled coordinates; its first 4096 Sobol
+    points give an interval that holds the basin stability README states for the full run."""
+    import re
+
+    from .conftest import PAPER_CONFIGS
+
+    cfg = REPO / "configs" / "examples" / "double_pendulum_hybrid_4d_sample.yaml"
+    exp = load_experiment(cfg).experiment
+    paper = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml").experiment
+    assert exp.controller == paper.controller and exp.plant == paper.plant and exp.integrator == paper.integrator
+    assert set(exp.sample.region) == {"q1", "q2", "p1", "p2"} and exp.sample.region["p1"].max > 0
+    readme = (REPO / "README.md").read_text()
+    stated = re.search(r"three\s+rounds, 65536 Sobol points.*?: ([0-9.]+)% captured\s+\(95% interval "
+                       r"\[([0-9.]+)%, ([0-9.]+)%\]\)", readme, re.S)
+    assert stated, "README no longer states the 4-D example's result"
+    value = float(stated.group(1)) / 100
+    r = run_survey(load_experiment(cfg, ["sample.n=4096", "sample.precision=null", "sample.n_max=null"]))
+    f = r.summary()["fractions"]["captured"]
+    assert r.outcome.size == 4096 and f["method"] == "student_t"
+    assert f["low"] <= value <= f["high"], (f, value)
+    assert float(stated.group(2)) / 100 <= value <= float(stated.group(3)) / 100

@@ -4,7 +4,7 @@ description: >
   paper's linear controller, 0.002 / 0.005 hand-over and the designed barriers) in four
   dimensions: both angles over [2.5, 3.7] and both momenta over [-0.5, 0.5], so the initial
   states leave the plane p1 = p2 = 0 of the paper's figures. Scrambled Sobol points in 8
-  replicates; rounds double n until every 95% interval is at most 0.005 wide on each side.
+  replicates; rounds double n until every 95% interval is at most 0.001 wide on each side.
 plant: ../plants/double_pendulum_paper.yaml
 controller:
   linear: ../gains/paper_poles.yaml
@@ -20,5 +20,5 @@ sample:
     q2: {min: 2.5, max: 3.7}
     p1: {min: -0.5, max: 0.5}
     p2: {min: -0.5, max: 0.5}
-  precision: 0.005
+  precision: 0.001
   n_max: 200000

@@ -21,6 +21,8 @@ from .output import save_png
 
 #: at most this many points are drawn (an evenly spaced subset of indices; the bars use all)
 MAX_DRAWN = 20000
+#: the basin maps' light "escaped" (a background there) is too faint for scattered points
+SCATTER_COLORS = {"escaped": "#7F8FA6"}
 
 
 def _category_colors(names) -> list[str]:
@@ -30,7 +32,7 @@ def _category_colors(names) -> list[str]:
             out.append(TARGET_COLORS[k % len(TARGET_COLORS)])
             k += 1
         else:
-            out.append(OUTCOME_COLORS.get(name, "#000000"))
+            out.append(SCATTER_COLORS.get(name, OUTCOME_COLORS.get(name, "#000000")))
     return out
 
 
@@ -60,11 +62,12 @@ def samples_figure(result) -> Figure:
         xs, ys = x0[:, design.axis_index[0]], shown
         ax.set_xlabel(label(design.names[0]))
         ax.set_ylabel("sample index")
-    size = max(1.0, min(12.0, 4000.0 / len(shown)))
-    for code, (name, color) in enumerate(zip(names, colors)):
+    size = max(1.5, min(12.0, 4000.0 / len(shown)))
+    drawn = np.bincount(codes[shown].astype(np.int64), minlength=len(names))
+    for code in np.argsort(-drawn, kind="stable"):        # the most common first, the rare on top
         sel = codes[shown] == code
         if sel.any():
-            ax.scatter(xs[sel], ys[sel], s=size, c=color, linewidths=0, rasterized=True)
+            ax.scatter(xs[sel], ys[sel], s=size, c=colors[code], linewidths=0, rasterized=True)
     handles = [Line2D([], [], marker="o", linestyle="none", markerfacecolor=c, markeredgecolor="none", label=nm)
                for code, (nm, c) in enumerate(zip(names, colors)) if (codes == code).any()]
     ax.legend(handles=handles, fontsize="small", loc="best", framealpha=0.85)

@@ -25,7 +25,6 @@ import numpy as np
 from .. import __version__
 from ..config import ConfigError, LoadedConfig
 from ..kernel import load_kernel
-from ..points import PointResults
 from ..problem import Problem, build_problem
 from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, read_sample_points, write_result
