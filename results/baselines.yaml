@@ -10,7 +10,10 @@
 # expected count e on N points passes when
 #     |c - e| <= max(floor, sigmas * sqrt(N * p * (1 - p))),   p = e / N
 # (binomial-style: `sigmas` standard deviations of a count of N Bernoulli(p) points, never
-# tighter than `floor` points). `{kind: absolute, count: K}` allows |c - e| <= K instead.
+# tighter than `floor` points). `{kind: absolute, count: K}` allows |c - e| <= K instead, and
+# `{kind: exact}` no difference. A sampled config (sample:) is checked with `n = resolution`
+# points; unless its entry says otherwise, a count passes when |c - e| <= N * (the half-width of
+# the recomputed fraction's confidence interval) (`{kind: interval}`).
 #
 # Written by `hybridstab check --update`. Never edit the counts by hand: when a change of the
 # basin sizes is intended, rerun that command deliberately and review the diff.
@@ -44,4 +47,18 @@ baselines:
   n_points: 441
   counts: {captured: 441, bounded: 0, escaped: 0, diverged: 0}
   config_sha256: f50ac3ba83d82bc9a8290f9eca8681b6327825625a67036e05545a3434fdd789
+  hybridstab_version: 0.2.0
+- config: ../configs/examples/unit_disk_sample.yaml
+  resolution: 4096
+  set: {sample.method: sobol}
+  n_points: 4096
+  counts: {captured: 2058, bounded: 0, escaped: 2038, diverged: 0}
+  config_sha256: 20fd32433e392913297d56df0cffd1a89ea7b12b194f7bf4aeb78b52df1b3217
+  hybridstab_version: 0.2.0
+- config: ../configs/examples/double_pendulum_hybrid_4d_sample.yaml
+  resolution: 1024
+  set: {sample.precision: null, sample.n_max: null}
+  n_points: 1024
+  counts: {captured: 1004, bounded: 0, escaped: 20, diverged: 0}
+  config_sha256: 5b488d0318e6cce276b89d4e04743bf892180e5d207e6667ccaa4373128899a1
   hybridstab_version: 0.2.0
