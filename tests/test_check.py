@@ -21,6 +21,7 @@ from .conftest import REPO
 BASELINES = REPO / "results" / "baselines.yaml"
 PAPER = ["configs/paper/double_pendulum_linear.yaml", "configs/paper/double_pendulum_literal.yaml",
          "configs/paper/normal_form.yaml", "configs/paper/double_pendulum_hybrid.yaml"]
+SAMPLED = ["configs/examples/unit_disk_sample.yaml", "configs/examples/double_pendulum_hybrid_4d_sample.yaml"]
 
 
 def test_the_baselines_file_covers_the_paper_configs():
@@ -28,9 +29,12 @@ def test_the_baselines_file_covers_the_paper_configs():
     assert "max(floor, sigmas * sqrt(N * p * (1 - p)))" in text       # the tolerance, stated in the header
     b = load_baselines(BASELINES)
     assert b.tolerance == DEFAULT_TOLERANCE
-    assert sorted(e.path for e in b.entries) == sorted((REPO / p).resolve() for p in PAPER)
+    assert sorted(e.path for e in b.entries) == sorted((REPO / p).resolve() for p in PAPER + SAMPLED)
     for e in b.entries:
-        assert e.resolution == 21 and e.n_points == 441 and sum(e.counts.values()) == 441
+        if str(e.path).endswith(tuple(PAPER)):
+            assert e.resolution == 21 and e.n_points == 441 and sum(e.counts.values()) == 441
+        else:                      # a sampled config: resolution is its number of points
+            assert e.n_points == e.resolution and sum(e.counts.values()) == e.n_points
 
 
 def test_allowed_deviation_is_the_binomial_bound():
@@ -44,7 +48,7 @@ def test_allowed_deviation_is_the_binomial_bound():
 def test_check_passes_on_the_committed_baselines():
     res = CliRunner().invoke(cli, ["check", "--baselines", str(BASELINES), "--threads", "2"])
     assert res.exit_code == 0, res.output
-    n = len(PAPER)
+    n = len(PAPER + SAMPLED)
     assert f"ok: {n} config(s), {4 * n} counts within tolerance" in res.stdout
 
 
