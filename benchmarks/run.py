@@ -146,7 +146,7 @@ def short_horizon(args, pb, x0, exe, protos_ok):
     if protos_ok:
         import proto_numba as P
 
-        from hybridstab.survey import set_threads
+        from hybridstab.surveying import set_threads
 
         set_threads(1)
         for v in PROTO_VARIANTS:
@@ -253,7 +253,7 @@ def run_protos(args, pb, x0, exe):
     """Part-3 prototypes and C lanes on the full workload."""
     import proto_numba as P
 
-    from hybridstab.survey import set_threads
+    from hybridstab.surveying import set_threads
 
     T = W.threads_all()
     out = {}
@@ -467,7 +467,7 @@ COUNT_SCRIPT = textwrap.dedent("""
     sys.path.insert(0, sys.argv[1])
     import numpy as np
     import workload as W
-    from hybridstab.survey import set_threads
+    from hybridstab.surveying import set_threads
     lib = ctypes.CDLL(sys.argv[2])
     def counts():
         return [ctypes.c_ulong.in_dll(lib, n).value for n in ("n_sin", "n_cos", "n_sincos")]
@@ -593,7 +593,7 @@ def main(argv=None) -> int:
     t_start = time.perf_counter()
     WAIT_BUDGET["left"] = args.wait_budget if args.wait_quiet > 0 else 0.0
 
-    from hybridstab.survey import set_threads
+    from hybridstab.surveying import set_threads
 
     T = W.threads_all()
     exp, pb, x0 = W.load_workload(args.n, args.steps)

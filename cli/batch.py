@@ -61,7 +61,7 @@ def batch_command(configs, out_dir, force, threads, as_json, quiet, no_plot, til
     Exit 1 if any experiment failed.
     """
     from hybridstab.workflows.batch import run_batch_configs
-    from hybridstab.survey import set_threads
+    from hybridstab.surveying import set_threads
 
     from .signals import graceful_stop
 

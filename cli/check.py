@@ -33,7 +33,7 @@ def check_command(configs, baselines_file, update, resolution, threads, as_json)
     from hybridstab.workflows.baselines import load_baselines, measure, select
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
-    from hybridstab.survey import set_threads
+    from hybridstab.surveying import set_threads
 
     if resolution is not None and not update:
         raise ConfigError("--resolution: only used with --update (for entries added to the baselines file).")

@@ -12,9 +12,11 @@ import click  # noqa: E402
 from hybridstab import __version__  # noqa: E402
 
 from .batch import batch_command  # noqa: E402
+from .catalog import plants_command  # noqa: E402
 from .check import check_command  # noqa: E402
 from .design import bound_command, design_command  # noqa: E402
 from .reproduce import reproduce_command  # noqa: E402
+from .results import export_command, plot_command  # noqa: E402
 from .run import run_command, show_command  # noqa: E402
 from .sweep import sweep_command  # noqa: E402
 from .trajectory import phase_command, trajectory_command  # noqa: E402
@@ -28,6 +30,8 @@ def cli():
 
 cli.add_command(run_command)
 cli.add_command(show_command)
+cli.add_command(plot_command)
+cli.add_command(export_command)
 cli.add_command(design_command)
 cli.add_command(bound_command)
 cli.add_command(trajectory_command)
@@ -36,6 +40,7 @@ cli.add_command(batch_command)
 cli.add_command(sweep_command)
 cli.add_command(check_command)
 cli.add_command(reproduce_command)
+cli.add_command(plants_command)
 
 
 def main() -> None:

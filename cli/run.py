@@ -85,7 +85,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     timings = {"cli_start": clock - STARTED}
     from hybridstab.config import load_experiment
     from hybridstab.workflows.run import run_to_file
-    from hybridstab.survey import initial_conditions
+    from hybridstab.surveying import initial_conditions
 
     from .signals import EXIT_SIGINT, graceful_stop, resume_command
 

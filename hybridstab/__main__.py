@@ -1,3 +1,3 @@
-from cli.main import main
+from hybridstab_cli.main import main
 
 main()

@@ -143,7 +143,9 @@ class LQRConfig(_Model):
 class LinearConfig(_Model):
     """``controller.linear``: alpha = gains . features(x), applied inside the linear patch.
 
-    Exactly one of ``gains``, ``poles`` (paper §IV pole placement) or ``lqr`` gives the gains.
+    Exactly one of ``gains``, ``poles`` (paper §IV pole placement), ``lqr`` or ``K`` gives the
+    gains. The sign is the paper's, alpha = +gains . f(x): a gain matrix K of python-control or
+    scipy (u = -K x) is entered as ``K: [...]`` (stored as gains = -K) or as ``gains`` = -K.
     ``features: sine`` uses sin(x_i - target_i) for angle coordinates (= -sin q at q = pi, the
     paper's choice) and x_i - target_i for the others; ``identity`` uses x - target throughout.
     The patch is entered when |x - target|^2 < enter_radius2 and left when it exceeds
@@ -156,6 +158,25 @@ class LinearConfig(_Model):
     features: Literal["identity", "sine"] = "identity"
     enter_radius2: ExtendedReal | None = Field(default=None, gt=0)
     exit_radius2: ExtendedReal | None = Field(default=None, gt=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _python_control_k(cls, data: Any) -> Any:
+        """``K: [...]`` (python-control's and scipy's u = -K x, a list or a 1 x n matrix) is
+        read as ``gains = -K``: the tool's law is alpha = +gains . features(x)."""
+        if not isinstance(data, dict) or "K" not in data:
+            return data
+        if "gains" in data:
+            raise ValueError("give either gains (alpha = +gains . features) or K (u = -K x), not both")
+        k = data["K"]
+        if isinstance(k, list) and len(k) == 1 and isinstance(k[0], list):
+            k = k[0]
+        if not isinstance(k, list) or not k or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in k):
+            shown = repr(data["K"])
+            raise ValueError("K: expected a list of finite numbers (or a 1 x n matrix [[...]]), the feedback "
+                             f"u = -K x, got {shown if len(shown) <= 80 else shown[:77] + '...'}")
+        return {key: v for key, v in data.items() if key != "K"} | {"gains": [-float(x) for x in k]}
 
     @model_validator(mode="after")
     def _one_source_and_hysteresis(self) -> "LinearConfig":
@@ -785,6 +806,22 @@ def load_experiment(path: str | Path, overrides: Sequence[str] = ()) -> LoadedCo
     exp = validate_tree(tree, sources)
     text = canonical_yaml(exp)
     return LoadedConfig(exp, path, text, hashlib.sha256(text.encode()).hexdigest())
+
+
+def experiment_from_mapping(tree: Mapping, *, base_dir: str | Path = ".", overrides: Sequence[str] = (),
+                            origin: str = "<config dict>") -> LoadedConfig:
+    """Like :func:`load_experiment` for a config given as a mapping (the YAML's structure):
+    relative include paths are taken from ``base_dir``; the same validation and messages, with
+    ``origin`` in place of the file name."""
+    if not isinstance(tree, Mapping):
+        raise ConfigError(f"{origin}: expected a mapping (the config's keys), got {type(tree).__name__}.")
+    sources = _Sources(origin)
+    tree = copy.deepcopy(dict(tree))
+    _inline_includes(tree, Path(base_dir), origin, sources)
+    tree = apply_overrides(tree, overrides, sources)
+    exp = validate_tree(tree, sources)
+    text = canonical_yaml(exp)
+    return LoadedConfig(exp, Path(origin), text, hashlib.sha256(text.encode()).hexdigest())
 
 
 def experiment_from_yaml_text(text: str, origin: str = "<stored config>") -> Experiment:

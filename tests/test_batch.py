@@ -8,7 +8,7 @@ import json
 import yaml
 from click.testing import CliRunner
 
-from cli.main import cli
+from hybridstab_cli.main import cli
 from hybridstab.config import load_experiment
 from hybridstab.io.partial import partial_path
 from hybridstab.io.results import read_result

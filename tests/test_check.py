@@ -13,7 +13,7 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from cli.main import cli
+from hybridstab_cli.main import cli
 from hybridstab.workflows.baselines import DEFAULT_TOLERANCE, allowed_deviation, load_baselines
 
 from .conftest import REPO

@@ -5,7 +5,7 @@ import math
 
 from click.testing import CliRunner
 
-from cli.main import cli
+from hybridstab_cli.main import cli
 
 from .conftest import PAPER_CONFIGS
 

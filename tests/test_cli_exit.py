@@ -10,7 +10,7 @@ import pytest
 
 from .conftest import REPO
 
-SCRIPT = "import sys; sys.argv[0] = 'hybridstab'; from cli.main import main; main()"
+SCRIPT = "import sys; sys.argv[0] = 'hybridstab'; from hybridstab_cli.main import main; main()"
 
 
 def _run(args, **env):
@@ -35,7 +35,7 @@ def test_output_that_cannot_be_written_fails_without_a_traceback(tmp_path):
               "        raise OSError(errno.ENOSPC, 'No space left on device')\n"
               "sys.stdout = Full()\n"
               "sys.argv[0] = 'hybridstab'\n"
-              "from cli.main import main; main()\n")
+              "from hybridstab_cli.main import main; main()\n")
     full = subprocess.run([sys.executable, "-c", script, "bound", "3"], cwd=REPO, capture_output=True, text=True,
                           timeout=300)
     assert full.returncode == 1 and "could not write the output" in full.stderr and "Traceback" not in full.stderr

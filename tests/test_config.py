@@ -6,7 +6,7 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from cli.main import cli
+from hybridstab_cli.main import cli
 from hybridstab.config import load_experiment, parse_override
 
 from .conftest import PAPER_CONFIGS, write_yaml

@@ -15,7 +15,7 @@ import yaml
 
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.problem import build_problem
-from hybridstab.survey import make_grid, run_survey
+from hybridstab.surveying import make_grid, run_survey
 
 from .conftest import REPO, experiment, write_yaml
 
@@ -187,7 +187,7 @@ def test_bad_targets_are_refused():
 def test_cli_error_shows_the_file_key_column_and_a_caret(tmp_path):
     from click.testing import CliRunner
 
-    from cli.main import cli
+    from hybridstab_cli.main import cli
 
     plant = yaml.safe_load((PLANTS / "damped_pendulum.yaml").read_text())
     plant["equations"]["omega"] = "-alpha*omega + T - K*sinn(theta) + u"

@@ -22,7 +22,7 @@ def _modules_after(code: str) -> set[str]:
 
 def test_cli_import_is_light():
     """``hybridstab --help`` (and a bad command line) need click only, not the library's numerics."""
-    mods = _modules_after("import cli.main")
+    mods = _modules_after("import hybridstab_cli.main")
     heavy = {"numba", "numpy", "scipy", "h5py", "matplotlib", "pydantic", "hybridstab.config",
              "hybridstab.io.results"}
     assert not heavy & mods
@@ -33,18 +33,23 @@ def test_survey_run_does_not_import_scipy_optimize():
     mods = _modules_after(
         "from hybridstab.config import load_experiment\n"
         "from hybridstab.problem import build_problem\n"
-        "import hybridstab.workflows.run, hybridstab.survey, hybridstab.io.results\n"
+        "import hybridstab.workflows.run, hybridstab.surveying, hybridstab.io.results\n"
         f"build_problem(load_experiment({str(PAPER_CONFIGS / 'double_pendulum_hybrid.yaml')!r}).experiment)\n")
     assert "hybridstab.design.gains" in mods and "hybridstab.design.normal_form" in mods
     assert not {"scipy.optimize", "scipy.special"} & mods
 
 
 def test_design_package_exports_every_name():
+    """``hybridstab.design.__all__`` lists exactly its public functions and classes, each defined in
+    one of its modules (a name added without listing it, or listed but gone, fails)."""
+    import inspect
+
     from hybridstab import design
 
+    public = {n for n, obj in vars(design).items() if not n.startswith("_") and not inspect.ismodule(obj)}
+    assert set(design.__all__) == public
     for name in design.__all__:
-        assert getattr(design, name) is not None
-    assert callable(design.linearize) and callable(design.normal_form) and callable(design.barrier_cycle)
+        assert getattr(design, name).__module__.startswith("hybridstab.design."), name
 
 
 @pytest.mark.parametrize("n", range(1, 9))

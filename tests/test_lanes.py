@@ -9,7 +9,7 @@ from hybridstab.config import load_experiment
 from hybridstab.kernel import run_batch, run_trajectory
 from hybridstab.plants.double_pendulum import sincos
 from hybridstab.problem import build_problem
-from hybridstab.survey import make_grid, run_survey, set_threads
+from hybridstab.surveying import make_grid, run_survey, set_threads
 
 from .conftest import PAPER_CONFIGS, linear_tree, problem
 

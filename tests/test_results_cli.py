@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from cli.main import cli
+from hybridstab_cli.main import cli
 from hybridstab.config import experiment_from_yaml_text, load_experiment
 from hybridstab.kernel import OUTCOME_NAMES
 from hybridstab.io.results import ResultExistsError, read_result, write_result
-from hybridstab.survey import make_grid, run_survey
+from hybridstab.surveying import make_grid, run_survey
 
 
 @pytest.fixture(scope="module")

@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from cli.main import cli
+from hybridstab_cli.main import cli
 from hybridstab.config import load_experiment
 from hybridstab.kernel import OUTCOME_NAMES
 from hybridstab.io.partial import PartialFile, partial_path, read_partial_info
 from hybridstab.workflows.run import run_to_file
-from hybridstab.survey import tile_spans
+from hybridstab.surveying import tile_spans
 
 from .conftest import write_yaml
 

@@ -20,7 +20,7 @@ from hybridstab.kernel import run_batch
 from hybridstab.problem import build_problem
 from hybridstab.sampling import LATIN_BLOCK, planned_size, replicate_t, round_sizes, wilson
 from hybridstab.sampling.intervals import fraction_of
-from hybridstab.survey import make_design, run_survey
+from hybridstab.surveying import make_design, run_survey
 
 from .conftest import REPO, write_yaml
 
@@ -308,7 +308,7 @@ def test_hdf5_layout_of_a_sampled_result(tmp_path):
 def test_cli_run_show_json_and_note(tmp_path):
     from click.testing import CliRunner
 
-    from cli.main import cli
+    from hybridstab_cli.main import cli
 
     cfg = _disk(tmp_path, method="sobol", n=1000)
     res = CliRunner().invoke(cli, ["run", str(cfg), "--out", str(tmp_path / "o"), "--json", "--no-plot"])
@@ -348,7 +348,7 @@ def _grid_disk(tmp_path):
 def test_bad_sample_specs_exit_2_naming_the_key(tmp_path, change, key):
     from click.testing import CliRunner
 
-    from cli.main import cli
+    from hybridstab_cli.main import cli
 
     cfg = _disk(tmp_path, **change)
     res = CliRunner().invoke(cli, ["run", str(cfg), "--out", str(tmp_path / "o")])
@@ -374,7 +374,7 @@ def test_sweep_batch_and_check_of_a_sampled_config(tmp_path):
 
     from click.testing import CliRunner
 
-    from cli.main import cli
+    from hybridstab_cli.main import cli
 
     tree = copy.deepcopy(DISK)
     tree["plant"]["params"] = {"R": 1.0}

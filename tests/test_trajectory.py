@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from cli.main import cli
+from hybridstab_cli.main import cli
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.kernel import run_trajectory
 from hybridstab.problem import build_problem
@@ -51,9 +51,9 @@ def test_cli_json_summary_and_files(short_run):
     h5, png, summary = short_run
     assert summary["name"] == "double_pendulum_literal"
     assert summary["x0"] == [2.5, 3.6, 0.0, 0.0]
-    assert summary["outcome"] in ("captured", "bounded", "escaped", "diverged")
     assert summary["output"] == str(h5) and summary["figure"] == str(png)
     assert summary["t_end"] == pytest.approx(2.0)         # --t-max 2 and (2.5, 3.6) does not escape by then
+    assert summary["outcome"] == "bounded"                # so it ran to the horizon inside the bounds
     assert summary["n_mode_runs"] == len(summary["mode_runs"]) >= 2
     assert summary["switches"] >= summary["n_mode_runs"] - 1
     assert h5.exists()

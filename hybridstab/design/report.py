@@ -123,7 +123,8 @@ def design_report(plant, params: Mapping[str, float] | None = None, target=None,
     paired as (levels[i], levels[K-1-i]); ``features``: see the module docstring.
 
     Keys: ``plant``, ``target``, ``control``, ``equilibrium_residual`` (|F(target, control)|),
-    ``A``, ``v``, ``eigenvalues`` and ``closed_loop_eigenvalues`` (lists of [re, im] pairs, by
+    ``A``, ``B`` (the n x 1 input matrix dF/du, python-control's name), ``v`` (its column, the
+    paper's name; kept for one release), ``eigenvalues`` and ``closed_loop_eigenvalues`` (lists of [re, im] pairs, by
     decreasing real part), ``gain_method``, ``gains`` (feature space), ``gains_state``,
     ``feature_scale``, ``closed_loop_stable``, ``switching_normal`` ({computed (unit, n.v > 0, or
     scaled onto configured), configured, angle_deg, scale} or {error}), ``normal_form`` ({matrix,
@@ -140,7 +141,7 @@ def design_report(plant, params: Mapping[str, float] | None = None, target=None,
     scale = feature_scale(plant, x0, features)
     report: dict = {
         "plant": plant.name, "target": _floats(x0), "control": float(control),
-        "equilibrium_residual": residual, "A": _floats(A), "v": _floats(v),
+        "equilibrium_residual": residual, "A": _floats(A), "B": _floats(B), "v": _floats(v),
         "eigenvalues": eigenvalue_pairs(A), "feature_scale": _floats(scale),
     }
     gx, how = _state_gains(A, v, poles, lqr, gains, scale)

@@ -34,11 +34,11 @@ import numpy as np
 from .. import __version__
 from ..kernel import OUTCOME_NAMES
 from ..points import FIELD_NAMES, PointResults
-from ..survey import SurveyResult
+from ..surveying import SurveyResult
 from .atomic import ResultExistsError, atomic_path, atomic_write_text
 from .netcdf import CONVENTIONS, coordinate, flags, udunits
 
-__all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "read_result", "read_stored_identity",
+__all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "open_survey", "read_result", "read_stored_identity",
            "write_result"]
 
 
@@ -250,6 +250,63 @@ def read_sample_points(path: str | Path) -> tuple[PointResults, dict]:
         group = f["samples"]
         points = PointResults.from_mapping({k: group[k][()] for k in FIELD_NAMES if k in group})
         return points, {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in f.attrs.items()}
+
+
+def open_survey(path: str | Path) -> SurveyResult:
+    """The :class:`SurveyResult` of a result file, as the run that wrote it returned it: the
+    stored config (validated again) gives the grid or the sample, the file the per-point results,
+    targets, modes, controller values and timings. ConfigError when the file is not a result or
+    its config cannot be rebuilt here (e.g. a Python plant file that moved)."""
+    from ..config import ConfigError, experiment_from_yaml_text
+    from ..result import SampleRun
+    from ..surveying import make_design, make_grid
+
+    path = Path(path)
+    try:
+        f = h5py.File(path, "r")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file.") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: not a readable HDF5 file ({exc}).") from None
+    with f:
+        group = f["samples"] if "samples" in f else f["basin"] if "basin" in f else None
+        if group is None or "config" not in f.attrs or "summary" not in f.attrs:
+            raise ConfigError(f"{path}: not a hybridstab result file (no /basin or /samples and summary).")
+        attrs = dict(f.attrs)
+        summary = json.loads(attrs["summary"])
+        exp = experiment_from_yaml_text(str(attrs["config"]), origin=f"{path} (its stored config)")
+        n_states = len(attrs["state_names"])
+        flat = {k: group[k][()].reshape((-1, n_states) if group[k].ndim > 1 and k == "final_state" else (-1,))
+                for k in FIELD_NAMES if k in group}
+        points = PointResults.from_mapping(flat)
+        target_names = tuple(str(t) for t in group["target"].attrs.get("names", ["target"])) \
+            if "target" in group else ("target",)
+        targets = group["target_state"][()] if "target_state" in group else None
+        meanings = str(group["final_mode"].attrs.get("flag_meanings", "open_loop")).split()
+        ctrl = f.get("controller")
+        gains = ctrl["gains"][()] if ctrl is not None and "gains" in ctrl else None
+        normal = ctrl["normal"][()] if ctrl is not None and "normal" in ctrl else None
+    sample_run = None
+    if "sample" in summary:
+        spec = summary["sample"]
+        design = make_design(exp, points.size)
+        sample_run = SampleRun(n_requested=spec["n_requested"], rounds=tuple(spec["rounds"]),
+                               confidence=spec["confidence"], precision=spec["precision"],
+                               precision_met=spec["precision_met"], n_max=spec["n_max"])
+    else:
+        design = make_grid(exp)
+        points = points.reshaped(design.shape)
+
+    def text(key: str) -> str:
+        return str(attrs.get(key, ""))
+
+    return SurveyResult(
+        name=text("name"), config_yaml=text("config"), config_sha256=text("config_sha256"), design=design,
+        state_names=tuple(str(s) for s in attrs["state_names"]), state_units=tuple(str(s) for s in attrs["state_units"]),
+        target=np.asarray(attrs["target"], dtype=np.float64), gains=gains, normal=normal, points=points,
+        wall_seconds=float(attrs.get("wall_seconds", 0.0)), threads=int(attrs.get("threads", 0)),
+        target_names=target_names, targets=targets, mode_names=tuple(meanings[1:]),
+        sample_run=sample_run, points_sha256=text("points_sha256"))
 
 
 def read_stored_identity(path: str | Path) -> tuple[str, str] | None:

@@ -354,13 +354,13 @@ def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
     return save_png(fig, path)
 
 
-def plot_result(path, result) -> pathlib.Path:
-    """Write the basin map of a :class:`~hybridstab.survey.SurveyResult` as a PNG at ``path``
-    (for a sampled survey, the figure of :mod:`hybridstab.plots.samples`)."""
+def result_figure(result) -> Figure:
+    """The figure of a :class:`~hybridstab.surveying.SurveyResult`: its basin map, or for a sampled
+    survey the figure of :mod:`hybridstab.plots.samples`."""
     if result.sampled:
-        from .samples import plot_samples
+        from .samples import samples_figure
 
-        return plot_samples(path, result)
+        return samples_figure(result)
     names, grid = result.state_names, result.grid
     swept = {names[j] for j in grid.axis_index if j >= 0}
     fixed = {n: float(v) for n, v in zip(names, grid.base_state) if n not in swept}
@@ -371,7 +371,11 @@ def plot_result(path, result) -> pathlib.Path:
     codes, outcome_names = result.outcome, OUTCOME_NAMES
     if len(result.target_names) > 1:
         codes, outcome_names = outcomes_by_target(result.outcome, result.target_index, result.target_names)
-    return plot_basin(path, codes, dict(zip(grid.names, grid.values)), outcome_names=outcome_names,
-                      units=dict(zip(grid.names, grid.units)),
-                      target=grid.target_on_axes(result.target),
-                      title=title, captured_fraction=result.captured_fraction, fixed=fixed)
+    return basin_figure(codes, dict(zip(grid.names, grid.values)), outcome_names=outcome_names,
+                        units=dict(zip(grid.names, grid.units)), target=grid.target_on_axes(result.target),
+                        title=title, captured_fraction=result.captured_fraction, fixed=fixed)
+
+
+def plot_result(path, result) -> pathlib.Path:
+    """Write :func:`result_figure` of ``result`` as a PNG at ``path``, atomically."""
+    return save_png(result_figure(result), path)

@@ -262,7 +262,7 @@ class Measured:
 
 def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Measured:
     """Run the entry's reduced survey and compare its counts with the entry's (if any)."""
-    from ..survey import run_survey
+    from ..surveying import run_survey
 
     t0 = time.perf_counter()
     loaded = load_experiment(entry.path, entry.overrides())
@@ -273,7 +273,7 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Mea
     if entry.counts is not None:
         ref_n = entry.n_points or n
         tol = entry.tolerance or (SAMPLED_TOLERANCE if result.sampled else tolerance)
-        half = ({k: f.half_width for k, f in result.fractions()[0].items()} if result.sampled
+        half = ({k: f.half_width for k, f in result.fractions.items()} if result.sampled
                 else dict.fromkeys(OUTCOME_NAMES))
         try:
             comps = [Comparison(k, entry.counts.get(k, 0), counts[k],

@@ -140,7 +140,7 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
     size (only ``sample.n``, ``precision`` or ``n_max`` changed) is extended from its points.
     """
     from .run import run_to_file
-    from ..survey import initial_conditions, points_sha256
+    from ..surveying import initial_conditions, points_sha256
 
     out_dir = Path(out_dir)
     report = BatchReport([], out_dir)

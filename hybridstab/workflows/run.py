@@ -28,7 +28,7 @@ from ..kernel import load_kernel
 from ..problem import Problem, build_problem
 from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, read_sample_points, write_result
-from ..survey import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_design, make_grid, points_sha256,
+from ..surveying import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_design, make_grid, points_sha256,
                       round_done, sample_rounds, sample_run_info, set_threads, tile_spans)
 
 
@@ -64,14 +64,14 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
 
     * ``output`` exists and not ``force``: :class:`ResultExistsError` (before any work), except
       that a sampled result is *extended* with ``resume``: a finished run of the same sample
-      (same :func:`~hybridstab.survey.points_sha256`, e.g. only ``sample.n`` raised) lends its
+      (same :func:`~hybridstab.surveying.points_sha256`, e.g. only ``sample.n`` raised) lends its
       points, and the new result replaces it.
     * A partial file exists: with ``resume`` it is continued (its config_sha256, or for a sample
       its points_sha256, and its hybridstab version must match, else :class:`PartialResultError`);
       with ``force`` (and no ``resume``) it is discarded; with neither, :class:`PartialExistsError`.
     * ``tile_size``: points per tile (default: the partial file's when resuming, else
       ``DEFAULT_TILE``). Results do not depend on it.
-    * A sampled survey runs in rounds (:func:`~hybridstab.survey.sample_rounds`; one without
+    * A sampled survey runs in rounds (:func:`~hybridstab.surveying.sample_rounds`; one without
       ``precision``): each round grows the partial file, keeping the points done, and the run
       ends after the first round whose intervals all meet the precision (or the last).
     * ``on_start(done, total)`` is called at the start of each round with the points already done

@@ -167,7 +167,7 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
               save_dir: str | Path | None = None) -> SweepResult:
     """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``."""
     from ..io.results import write_result
-    from ..survey import initial_conditions, run_survey, set_threads
+    from ..surveying import initial_conditions, run_survey, set_threads
 
     keys, values, runs = prepare_sweep(config, vary, resolution)
     set_threads(threads)
@@ -182,7 +182,7 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
         if save_dir is not None:
             output = str(write_result(Path(save_dir) / f"{name}_sweep" / f"{index:03d}.h5", result, force=True,
                                       extra_summary={"sweep_values": combination}))
-        captured = result.fractions()[0]["captured"].as_dict() if result.sampled else None
+        captured = result.fractions["captured"].as_dict() if result.sampled else None
         sweep.rows.append(SweepRow(index=index, values=combination, name=result.name,
                                    n_points=int(result.outcome.size), counts=result.counts,
                                    captured_fraction=captured["fraction"] if captured else result.captured_fraction,

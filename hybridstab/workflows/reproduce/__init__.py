@@ -86,7 +86,7 @@ def reproduce(out: str | Path = DEFAULT_OUT, *, quick: bool = False, threads: in
     ``report`` defaults to :func:`default_report_path`; ``root`` (where ``configs/`` is) to
     :func:`repo_root`; ``log`` receives one line per step.
     """
-    from ...survey import set_threads
+    from ...surveying import set_threads
     from .figures import plot_side_by_side
 
     t0 = time.perf_counter()

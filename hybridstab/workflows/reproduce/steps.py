@@ -17,7 +17,7 @@ step                      library calls (as the command)
 ========================  ===========================================================================
 
 (``hybridstab run`` computes through a tile-by-tile partial file, :func:`hybridstab.workflows.run.run_to_file`;
-its result is identical to :func:`hybridstab.survey.run_survey`'s, which the reproduction uses in memory.)
+its result is identical to :func:`hybridstab.surveying.run_survey`'s, which the reproduction uses in memory.)
 Outputs are always overwritten (the printed commands carry ``--force``): a reproduction regenerates
 everything.
 """
@@ -97,11 +97,11 @@ def run_basin(ctx: Context, config: str, overrides: Sequence[str] = (), *, plot:
     """``hybridstab run CONFIG --set ... --force``: survey, ``DIR/<name>.h5`` and ``.png``.
 
     Returns the survey summary with ``command``, ``output``, ``figure``, ``config``, ``overrides``
-    and, under ``_result`` (dropped from the JSON), the :class:`~hybridstab.survey.SurveyResult`.
+    and, under ``_result`` (dropped from the JSON), the :class:`~hybridstab.surveying.SurveyResult`.
     """
     from ...plots.basin import plot_result
     from ...io.results import write_result
-    from ...survey import run_survey
+    from ...surveying import run_survey
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     name = loaded.experiment.name

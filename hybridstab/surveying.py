@@ -13,17 +13,18 @@ i) and reports fractions with confidence intervals (:mod:`hybridstab.sampling.in
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numba
 import numpy as np
 
 from .config import ConfigError, Experiment, LoadedConfig, state_defaults
-from .kernel import OUTCOME_NAMES, run_batch
+from .kernel import run_batch
 from .points import PointResults
 from .problem import Problem, build_problem
-from .sampling import Fraction, SampleDesign, fraction_of, round_sizes
+from .result import SampleRun, SurveyResult, category_fractions
+from .sampling import SampleDesign, round_sizes
 
 #: Points per tile of a survey (the unit of progress, partial-file writes, resume and Ctrl-C).
 #: Each tile ends with the lanes kernel draining its lanes; at 2048 points that drain cost ~30%
@@ -166,136 +167,6 @@ def points_sha256(loaded: LoadedConfig) -> str:
 def initial_conditions(exp: Experiment) -> "Grid | SampleDesign":
     """The grid, or the (first round of the) sample, of ``exp``."""
     return make_design(exp) if exp.sample is not None else make_grid(exp)
-
-
-def category_fractions(points: PointResults, target_names: tuple[str, ...], design: SampleDesign,
-                       confidence: float) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
-    """Fraction with interval of every outcome, and of capture by every target."""
-    rep = design.replicate(0, points.size) if design.replicated else None
-    k = design.replicates
-    outcome = points.outcome.ravel()
-    by_outcome = {name: fraction_of(outcome == i, rep, k, confidence) for i, name in enumerate(OUTCOME_NAMES)}
-    captured_by = (outcome == 0) & (points.target.ravel()[None, :] == np.arange(len(target_names))[:, None])
-    by_target = {name: fraction_of(captured_by[i], rep, k, confidence) for i, name in enumerate(target_names)}
-    return by_outcome, by_target
-
-
-@dataclass(frozen=True)
-class SampleRun:
-    """How a sampled survey chose its size: ``n_requested`` (the config's n), the ``rounds``
-    run (sizes), the ``precision`` asked for (None: a fixed n) and whether it was met."""
-
-    n_requested: int
-    rounds: tuple[int, ...]
-    confidence: float
-    precision: float | None = None
-    precision_met: bool | None = None
-    n_max: int | None = None
-
-
-@dataclass(frozen=True)
-class SurveyResult:
-    """A finished survey: per-point results shaped like the grid, or flat over the sample
-    (``points``), and its summary. ``design`` is the :class:`Grid` or the :class:`SampleDesign`.
-
-    ``targets`` (m, n) are the states a trajectory can be captured by, named ``target_names``:
-    row 0 the controller's target (``target``), further rows ``classify.targets``;
-    ``points.target`` holds the capturing row per point (-1 where not captured).
-    """
-
-    name: str
-    config_yaml: str
-    config_sha256: str
-    design: "Grid | SampleDesign"
-    state_names: tuple[str, ...]
-    state_units: tuple[str, ...]
-    target: np.ndarray
-    gains: np.ndarray | None
-    normal: np.ndarray | None
-    points: PointResults
-    wall_seconds: float
-    threads: int
-    target_names: tuple[str, ...] = ("target",)
-    targets: np.ndarray | None = None
-    #: names of the automaton's modes 0, 1, ... (barrier patches, then the linear patch)
-    mode_names: tuple[str, ...] = ()
-    extra: dict = field(default_factory=dict)
-    #: for a sampled survey: how its size was chosen
-    sample_run: SampleRun | None = None
-    #: what fixes the per-point results (:func:`points_sha256`; a run reuses points only of its own)
-    points_sha256: str = ""
-
-    outcome = property(lambda self: self.points.outcome)
-    time_to_capture = property(lambda self: self.points.time_to_capture)
-    final_state = property(lambda self: self.points.final_state)
-    final_mode = property(lambda self: self.points.final_mode)
-    switches = property(lambda self: self.points.switches)
-    steps = property(lambda self: self.points.steps)
-    target_index = property(lambda self: self.points.target)
-
-    @property
-    def sampled(self) -> bool:
-        return isinstance(self.design, SampleDesign)
-
-    @property
-    def grid(self) -> Grid:
-        """The grid of a grid survey (AttributeError for a sampled one)."""
-        if self.sampled:
-            raise AttributeError("a sampled survey has no grid (see .design)")
-        return self.design
-
-    def fractions(self) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
-        """For a sampled survey: the fraction with interval of every outcome and every target."""
-        return category_fractions(self.points, self.target_names, self.design, self.sample_run.confidence)
-
-    @property
-    def counts(self) -> dict[str, int]:
-        c = np.bincount(self.outcome.ravel(), minlength=len(OUTCOME_NAMES))
-        return {name: int(c[i]) for i, name in enumerate(OUTCOME_NAMES)}
-
-    @property
-    def captured_by_target(self) -> dict[str, int]:
-        """Captured points per target name (they add up to ``counts['captured']``)."""
-        captured = self.points.target[self.outcome == 0].astype(np.int64)
-        c = np.bincount(captured, minlength=len(self.target_names))
-        return {name: int(c[i]) for i, name in enumerate(self.target_names)}
-
-    @property
-    def captured_fraction(self) -> float:
-        return self.counts["captured"] / self.outcome.size
-
-    def summary(self) -> dict:
-        """The JSON summary (``run --json`` prints it with ``output`` added).
-
-        A grid survey gives its shape and axes; a sampled one its design (``sample``) and the
-        ``fractions`` of every outcome (and ``fractions_by_target``), each with the keys
-        ``fraction``, ``low``, ``high`` and ``method``.
-        """
-        steps = int(self.steps.sum())
-        head = {"name": self.name, "n_points": int(self.outcome.size)}
-        if self.sampled:
-            run = self.sample_run
-            by_outcome, by_target = self.fractions()
-            head |= {
-                "sample": self.design.spec() | {"n_requested": run.n_requested, "confidence": run.confidence,
-                                                "precision": run.precision, "n_max": run.n_max,
-                                                "precision_met": run.precision_met, "rounds": list(run.rounds)},
-                "fractions": {k: f.as_dict() for k, f in by_outcome.items()},
-                "fractions_by_target": {k: f.as_dict() for k, f in by_target.items()},
-            }
-        else:
-            head |= {"grid_shape": list(self.grid.shape),
-                     "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in zip(self.grid.names, self.grid.values)}}
-        return head | {
-            "counts": self.counts,
-            "captured_fraction": self.captured_fraction,
-            "captured_by_target": self.captured_by_target,
-            "wall_seconds": self.wall_seconds,
-            "threads": self.threads,
-            "rk4_steps": steps,
-            "steps_per_second": steps / self.wall_seconds if self.wall_seconds > 0 else None,
-            "config_sha256": self.config_sha256,
-        }
 
 
 def set_threads(threads: int | None) -> int:

@@ -1,0 +1,122 @@
+"""``hybridstab plot`` and ``hybridstab export``: figures and tables from stored files, without
+recomputing anything."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .common import user_errors
+
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+def _figure_path(file: Path, out: Path | None, fmt: str | None, what: str) -> Path:
+    """``--out`` as given, else ``FILE`` with the format's suffix (``_time`` etc. for other maps)."""
+    from hybridstab.config import ConfigError
+
+    if out is not None:
+        suffix = out.suffix.lstrip(".").lower()
+        if fmt is None and suffix not in FIGURE_FORMATS:
+            raise ConfigError(f"--out {out}: cannot tell the figure format from the suffix {out.suffix!r}; "
+                              f"expected one of {', '.join('.' + f for f in FIGURE_FORMATS)} (or give --format).")
+        if fmt is not None and suffix != fmt:
+            raise ConfigError(f"--out {out} and --format {fmt} disagree; give a file name ending in .{fmt}.")
+        return out
+    stem = file.name.removesuffix(".h5") + ("" if what == "outcome" else f"_{what}")
+    return file.with_name(f"{stem}.{fmt or 'png'}")
+
+
+@click.command("plot")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Figure file (.png, .svg or .pdf) [default: FILE with the format's suffix].")
+@click.option("--what", type=click.Choice(["outcome", "time", "switches"]), default="outcome", show_default=True,
+              help="For a survey result: the outcome map, the time to capture (log scale) or the switches.")
+@click.option("--format", "fmt", type=click.Choice(FIGURE_FORMATS), default=None,
+              help="Figure format [default: from --out's suffix, else png].")
+@click.option("--force", is_flag=True, help="Overwrite an existing figure.")
+@user_errors
+def plot_command(file, out, what, fmt, force):
+    """Redraw the figure of a stored result FILE.h5 (a survey, a sample or a trajectory).
+
+    Nothing is recomputed: the figure comes from the stored per-point results (or the recorded
+    trajectory). Exit 2 on a file that is not a hybridstab result or an unknown figure format.
+    """
+    import h5py
+
+    from hybridstab.config import ConfigError
+    from hybridstab.io.atomic import ResultExistsError
+    from hybridstab.plots.output import save_figure
+
+    path = _figure_path(file, out, fmt, what)
+    if path.exists() and not force:
+        raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
+    try:
+        with h5py.File(file, "r") as f:
+            kind = str(f.attrs.get("kind", ""))
+    except FileNotFoundError:
+        raise ConfigError(f"{file}: no such file.") from None
+    except OSError as exc:
+        raise ConfigError(f"{file}: not a readable HDF5 file ({exc}).") from None
+    from hybridstab.trajectory import FORMAT_KIND
+
+    if kind == FORMAT_KIND:
+        if what != "outcome":
+            raise ConfigError(f"--what {what}: a trajectory file has one figure (leave --what out).")
+        from hybridstab.plots.trajectory import trajectory_figure
+        from hybridstab.trajectory import read_trajectory
+
+        fig = trajectory_figure(read_trajectory(file))
+    else:
+        from hybridstab.io.results import open_survey
+
+        result = open_survey(file)
+        if what == "outcome":
+            from hybridstab.plots.basin import result_figure
+
+            fig = result_figure(result)
+        else:
+            from hybridstab.plots.values import value_figure
+
+            fig = value_figure(result, what)
+    save_figure(fig, path)
+    click.echo(f"wrote {path}")
+
+
+@click.command("export")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the point table as CSV here.")
+@click.option("--parquet", "parquet_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the point table as Parquet here (needs pyarrow).")
+@click.option("--force", is_flag=True, help="Overwrite existing files.")
+@user_errors
+def export_command(file, csv_path, parquet_path, force):
+    """Write the point table of a stored result FILE.h5: one row per point with its initial state,
+    outcome, time to capture, final state, final mode, switches, steps and capturing target."""
+    from hybridstab.config import ConfigError
+    from hybridstab.io.atomic import ResultExistsError, atomic_path
+    from hybridstab.io.results import open_survey
+
+    if csv_path is None and parquet_path is None:
+        raise ConfigError("export: give --csv FILE and/or --parquet FILE.")
+    for target in (csv_path, parquet_path):
+        if target is not None and target.exists() and not force:
+            raise ResultExistsError(f"{target} already exists; pass --force to overwrite it.")
+    try:
+        df = open_survey(file).to_dataframe()
+    except ImportError as exc:
+        raise ConfigError(f"export: {exc}.") from None
+    if parquet_path is not None:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise ConfigError("--parquet needs pyarrow (pip install pyarrow); --csv needs nothing more.") from None
+    for target, write in ((csv_path, lambda p: df.to_csv(p, index=False)),
+                          (parquet_path, lambda p: df.to_parquet(p, index=False))):
+        if target is not None:
+            with atomic_path(target, force=True, suffix=target.suffix) as tmp:
+                write(tmp)
+            click.echo(f"wrote {target} ({len(df)} rows, {len(df.columns)} columns)")

@@ -1,0 +1,107 @@
+"""A survey result as the tables of the scientific Python stack: an xarray Dataset laid out like
+the result file's group, and a pandas DataFrame with one row per point.
+
+Both are built from the :class:`~hybridstab.result.SurveyResult` in memory (no file needed);
+xarray and pandas are imported only here (``pip install 'hybridstab[xarray]'``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernel.engine import OUTCOME_NAMES
+from ..points import POINT_FIELDS
+from .netcdf import udunits
+
+
+def _require(module: str):
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ImportError(f"this needs {module}: pip install 'hybridstab[xarray]' (xarray and pandas)") from None
+
+
+def _flag_attrs(values, meanings, dtype) -> dict:
+    return {"flag_values": np.asarray(list(values), dtype=dtype),
+            "flag_meanings": " ".join(str(m).replace(" ", "_") for m in meanings)}
+
+
+def to_dataset(result):
+    """The result as an xarray Dataset: the variables of the file's ``/basin`` (grid dimensions
+    and ``state``) or ``/samples`` (``sample``, ``state``, and ``x0``, ``replicate``, the
+    fractions over ``category``), with the same CF attributes, and the summary as attributes."""
+    xr = _require("xarray")
+    state = list(result.state_names)
+    if result.sampled:
+        design, n = result.design, result.points.size
+        dims = ("sample",)
+        coords = {"sample": ("sample", np.arange(n, dtype=np.int64), {"long_name": "index of the sampled point"}),
+                  "state": ("state", state)}
+    else:
+        grid = result.grid
+        dims = tuple(grid.names)
+        coords = {name: (name, np.asarray(values, dtype=np.float64),
+                         {"units": udunits(grid.units[i]), "long_name": f"initial {name}"})
+                  for i, (name, values) in enumerate(zip(grid.names, grid.values))}
+        coords["state"] = ("state", state)
+    data = {}
+    for fld, array in result.points.items():
+        attrs = {"long_name": fld.long_name}
+        data[fld.name] = (dims + (("state",) if fld.per_state else ()), np.asarray(array, dtype=fld.dtype), attrs)
+    data["outcome"][2].update(_flag_attrs(range(len(OUTCOME_NAMES)), OUTCOME_NAMES, np.int8))
+    data["final_mode"][2].update(_flag_attrs([-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names],
+                                             np.int32))
+    data["target"][2].update(_flag_attrs(range(-1, len(result.target_names)), ["none", *result.target_names], np.int8))
+    coords["target_name"] = ("target_name", list(result.target_names))
+    if result.targets is not None:
+        data["target_state"] = (("target_name", "state"), np.asarray(result.targets, dtype=np.float64),
+                                {"long_name": "state of each target (row 0: the controller's target)"})
+    summary = result.summary()
+    if result.sampled:
+        data["x0"] = (("sample", "state"), design.points(0, n), {"long_name": "initial state"})
+        if design.replicated:
+            data["replicate"] = (("sample",), design.replicate(0, n), {"long_name": "replicate of the point"})
+        cats = [*summary["fractions"], *(f"captured_by_{t}" for t in summary["fractions_by_target"])]
+        values = [*summary["fractions"].values(), *summary["fractions_by_target"].values()]
+        coords["category"] = ("category", cats)
+        for key, name in (("fraction", "fraction"), ("low", "fraction_low"), ("high", "fraction_high")):
+            data[name] = (("category",), np.array([v[key] for v in values]), {"units": "1"})
+    attrs = {"name": result.name, "config": result.config_yaml, "config_sha256": result.config_sha256,
+             "Conventions": "CF-1.8"}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def to_dataframe(result):
+    """One row per point (C order over a grid, index order over a sample): the initial state
+    (one column per state coordinate, and each line axis of a grid), ``replicate`` (quasi-random
+    samples), ``outcome``, ``time_to_capture``, ``final_<state>``, ``final_mode``, ``switches``,
+    ``steps`` and ``target`` (categoricals for the codes; ``target`` is missing where nothing
+    captured the point)."""
+    pd = _require("pandas")
+    n = result.points.size
+    design = result.design
+    x0 = design.points(0, n)
+    columns: dict[str, object] = {}
+    if not result.sampled:
+        idx = np.unravel_index(np.arange(n), design.shape)
+        for k, (name, j) in enumerate(zip(design.names, design.axis_index)):
+            if j < 0:
+                columns[name] = design.values[k][idx[k]]
+    for j, s in enumerate(result.state_names):
+        columns[s] = x0[:, j]
+    if result.sampled and design.replicated:
+        columns["replicate"] = design.replicate(0, n)
+    flat = {f.name: np.asarray(getattr(result.points, f.name)).reshape((n, -1) if f.per_state else (n,))
+            for f in POINT_FIELDS}
+    columns["outcome"] = pd.Categorical.from_codes(flat["outcome"].astype(np.int64), categories=list(OUTCOME_NAMES))
+    columns["time_to_capture"] = flat["time_to_capture"]
+    for j, s in enumerate(result.state_names):
+        columns[f"final_{s}"] = flat["final_state"][:, j]
+    modes = ["open_loop", *result.mode_names]
+    columns["final_mode"] = pd.Categorical.from_codes(flat["final_mode"].astype(np.int64) + 1, categories=modes)
+    columns["switches"] = flat["switches"]
+    columns["steps"] = flat["steps"]
+    columns["target"] = pd.Categorical.from_codes(flat["target"].astype(np.int64), categories=list(result.target_names))
+    return pd.DataFrame(columns)

@@ -1,0 +1,102 @@
+"""Maps of a per-point number of a survey: the time to capture (log colour scale) or the number of
+mode switches, over the grid or the sampled points.
+
+A 1-D grid gives a curve; a 2-D grid a map; a 3-D or 4-D grid the map over its first two axes at
+the middle value of the others (said in the title). A sample gives its points on the first two
+sampled coordinates, coloured by the value. Points without a value (time to capture of a point
+never captured) are drawn in light grey.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import LogNorm, Normalize
+from matplotlib.figure import Figure
+
+from .basin import cell_edges
+
+#: what a value map can show: (per-point field, colour-bar label, log scale)
+QUANTITIES = {
+    "time": ("time_to_capture", "time to capture", True),
+    "switches": ("switches", "mode switches", False),
+}
+_MISSING = "0.85"
+
+
+def _label(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit else name
+
+
+def _norm(values: np.ndarray, log: bool):
+    finite = values[np.isfinite(values)]
+    if log:
+        finite = finite[finite > 0]
+    if finite.size == 0:
+        return Normalize(0.0, 1.0)
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi <= lo:
+        hi = lo * 1.01 + 1e-12
+    return LogNorm(lo, hi) if log else Normalize(lo, hi)
+
+
+def value_figure(result, what: str = "time") -> Figure:
+    """The map of ``what`` (a key of :data:`QUANTITIES`) for a SurveyResult."""
+    if what not in QUANTITIES:
+        raise ValueError(f"expected one of {', '.join(QUANTITIES)}, got {what!r}")
+    field, label, log = QUANTITIES[what]
+    values = np.asarray(getattr(result.points, field), dtype=np.float64)
+    if log:
+        values = np.where(values > 0, values, np.nan)
+    norm = _norm(values, log)
+    cmap = colormaps["viridis"].with_extremes(bad=_MISSING)
+    fig = Figure(figsize=(7.2, 5.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    design = result.design
+    note = ""
+    if result.sampled:
+        n = values.size
+        x0 = design.points(0, n)
+        j0 = design.axis_index[0]
+        xs = x0[:, j0]
+        ys = x0[:, design.axis_index[1]] if design.dim > 1 else np.arange(n)
+        have = np.isfinite(values)
+        size = max(1.5, min(12.0, 4000.0 / n))
+        ax.scatter(xs[~have], ys[~have], s=size, c=_MISSING, linewidths=0, rasterized=True)
+        mappable = ax.scatter(xs[have], ys[have], s=size, c=values[have], cmap=cmap, norm=norm, linewidths=0,
+                              rasterized=True)
+        units = dict(zip(design.names, design.units))
+        ax.set_xlabel(_label(design.names[0], units[design.names[0]]))
+        ax.set_ylabel(_label(design.names[1], units[design.names[1]]) if design.dim > 1 else "sample index")
+        note = f"{n} sampled points" + (f", projection of {design.dim} coordinates" if design.dim > 2 else "")
+    else:
+        grid = design
+        units = dict(zip(grid.names, grid.units))
+        if len(grid.names) == 1:
+            ax.plot(grid.values[0], values, "o-", ms=3, lw=1.0, color="#0072B2")
+            ax.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
+            ax.set_ylabel(label)
+            if log:
+                ax.set_yscale("log")
+            mappable = None
+        else:
+            index = tuple(slice(None) if k < 2 else len(v) // 2 for k, v in enumerate(grid.values))
+            plane = values[index]
+            if len(grid.names) > 2:
+                note = "at " + ", ".join(f"{name} = {grid.values[k][len(grid.values[k]) // 2]:.4g}"
+                                         for k, name in enumerate(grid.names) if k >= 2)
+            xe, ye = cell_edges(grid.values[0]), cell_edges(grid.values[1])
+            mappable = ax.pcolormesh(xe, ye, np.ma.masked_invalid(plane).T, cmap=cmap, norm=norm, shading="flat",
+                                     rasterized=True)
+            ax.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
+            ax.set_ylabel(_label(grid.names[1], units[grid.names[1]]))
+    if mappable is not None:
+        fig.colorbar(mappable, ax=ax, label=label + (" (log scale)" if log else ""))
+    missing = int(np.sum(~np.isfinite(values)))
+    if missing and log:
+        note += ("; " if note else "") + f"grey: not captured ({missing} points)"
+    ax.set_title(note, fontsize="small")
+    fig.suptitle(f"{result.name}: {label}", fontsize="medium")
+    return fig

@@ -1,0 +1,199 @@
+"""A finished survey's results: the per-point record, the summary, the fractions, and the
+conveniences of the Python API (:meth:`SurveyResult.to_xarray`, ``to_dataframe``, ``plot``,
+``save``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .kernel.engine import OUTCOME_NAMES
+from .points import PointResults
+from .sampling import Fraction, SampleDesign, fraction_of
+
+if TYPE_CHECKING:
+    from .surveying import Grid
+
+def category_fractions(points: PointResults, target_names: tuple[str, ...], design: SampleDesign,
+                       confidence: float) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
+    """Fraction with interval of every outcome, and of capture by every target."""
+    rep = design.replicate(0, points.size) if design.replicated else None
+    k = design.replicates
+    outcome = points.outcome.ravel()
+    by_outcome = {name: fraction_of(outcome == i, rep, k, confidence) for i, name in enumerate(OUTCOME_NAMES)}
+    captured_by = (outcome == 0) & (points.target.ravel()[None, :] == np.arange(len(target_names))[:, None])
+    by_target = {name: fraction_of(captured_by[i], rep, k, confidence) for i, name in enumerate(target_names)}
+    return by_outcome, by_target
+
+
+@dataclass(frozen=True)
+class SampleRun:
+    """How a sampled survey chose its size: ``n_requested`` (the config's n), the ``rounds``
+    run (sizes), the ``precision`` asked for (None: a fixed n) and whether it was met."""
+
+    n_requested: int
+    rounds: tuple[int, ...]
+    confidence: float
+    precision: float | None = None
+    precision_met: bool | None = None
+    n_max: int | None = None
+
+
+@dataclass(frozen=True)
+class SurveyResult:
+    """A finished survey: per-point results shaped like the grid, or flat over the sample
+    (``points``), and its summary. ``design`` is the :class:`Grid` or the :class:`SampleDesign`.
+
+    ``targets`` (m, n) are the states a trajectory can be captured by, named ``target_names``:
+    row 0 the controller's target (``target``), further rows ``classify.targets``;
+    ``points.target`` holds the capturing row per point (-1 where not captured).
+    """
+
+    name: str
+    config_yaml: str
+    config_sha256: str
+    design: "Grid | SampleDesign"
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+    target: np.ndarray
+    gains: np.ndarray | None
+    normal: np.ndarray | None
+    points: PointResults
+    wall_seconds: float
+    threads: int
+    target_names: tuple[str, ...] = ("target",)
+    targets: np.ndarray | None = None
+    #: names of the automaton's modes 0, 1, ... (barrier patches, then the linear patch)
+    mode_names: tuple[str, ...] = ()
+    extra: dict = field(default_factory=dict)
+    #: for a sampled survey: how its size was chosen
+    sample_run: SampleRun | None = None
+    #: what fixes the per-point results (:func:`points_sha256`; a run reuses points only of its own)
+    points_sha256: str = ""
+
+    outcome = property(lambda self: self.points.outcome)
+    time_to_capture = property(lambda self: self.points.time_to_capture)
+    final_state = property(lambda self: self.points.final_state)
+    final_mode = property(lambda self: self.points.final_mode)
+    switches = property(lambda self: self.points.switches)
+    steps = property(lambda self: self.points.steps)
+    target_index = property(lambda self: self.points.target)
+
+    @property
+    def sampled(self) -> bool:
+        return isinstance(self.design, SampleDesign)
+
+    @property
+    def grid(self) -> "Grid":
+        """The grid of a grid survey (AttributeError for a sampled one)."""
+        if self.sampled:
+            raise AttributeError("a sampled survey has no grid (see .design)")
+        return self.design
+
+    @property
+    def fractions(self) -> dict[str, Fraction]:
+        """The fraction of every outcome: with its confidence interval for a sampled survey; for a
+        grid the fraction of its points, a deterministic area estimate without a sampling error
+        (method ``grid``, low = high = fraction)."""
+        return self._fractions()[0]
+
+    @property
+    def fractions_by_target(self) -> dict[str, Fraction]:
+        """The fraction captured by each target (as :attr:`fractions`)."""
+        return self._fractions()[1]
+
+    def _fractions(self) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
+        if self.sampled:
+            return category_fractions(self.points, self.target_names, self.design, self.sample_run.confidence)
+        n = self.outcome.size
+
+        def exact(count):
+            return Fraction(count / n, count / n, count / n, "grid")
+
+        return ({k: exact(v) for k, v in self.counts.items()},
+                {k: exact(v) for k, v in self.captured_by_target.items()})
+
+    @property
+    def counts(self) -> dict[str, int]:
+        c = np.bincount(self.outcome.ravel(), minlength=len(OUTCOME_NAMES))
+        return {name: int(c[i]) for i, name in enumerate(OUTCOME_NAMES)}
+
+    @property
+    def captured_by_target(self) -> dict[str, int]:
+        """Captured points per target name (they add up to ``counts['captured']``)."""
+        captured = self.points.target[self.outcome == 0].astype(np.int64)
+        c = np.bincount(captured, minlength=len(self.target_names))
+        return {name: int(c[i]) for i, name in enumerate(self.target_names)}
+
+    @property
+    def captured_fraction(self) -> float:
+        return self.counts["captured"] / self.outcome.size
+
+    def summary(self) -> dict:
+        """The JSON summary (``run --json`` prints it with ``output`` added).
+
+        A grid survey gives its shape and axes; a sampled one its design (``sample``) and the
+        ``fractions`` of every outcome (and ``fractions_by_target``), each with the keys
+        ``fraction``, ``low``, ``high`` and ``method``.
+        """
+        steps = int(self.steps.sum())
+        head = {"name": self.name, "n_points": int(self.outcome.size)}
+        if self.sampled:
+            run = self.sample_run
+            by_outcome, by_target = self._fractions()
+            head |= {
+                "sample": self.design.spec() | {"n_requested": run.n_requested, "confidence": run.confidence,
+                                                "precision": run.precision, "n_max": run.n_max,
+                                                "precision_met": run.precision_met, "rounds": list(run.rounds)},
+                "fractions": {k: f.as_dict() for k, f in by_outcome.items()},
+                "fractions_by_target": {k: f.as_dict() for k, f in by_target.items()},
+            }
+        else:
+            head |= {"grid_shape": list(self.grid.shape),
+                     "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in zip(self.grid.names, self.grid.values)}}
+        return head | {
+            "counts": self.counts,
+            "captured_fraction": self.captured_fraction,
+            "captured_by_target": self.captured_by_target,
+            "wall_seconds": self.wall_seconds,
+            "threads": self.threads,
+            "rk4_steps": steps,
+            "steps_per_second": steps / self.wall_seconds if self.wall_seconds > 0 else None,
+            "config_sha256": self.config_sha256,
+        }
+
+    # -- the Python API's conveniences (hybridstab.open_result gives the same object from a file)
+
+    def to_xarray(self):
+        """The result as an :class:`xarray.Dataset` laid out like the file's ``/basin`` (or
+        ``/samples``) group: coordinates, CF flag attributes, per-point variables (needs xarray)."""
+        from .io.frames import to_dataset
+
+        return to_dataset(self)
+
+    def to_dataframe(self):
+        """One row per point (needs pandas): the initial state, ``outcome`` (categorical),
+        ``time_to_capture``, ``final_<state>``, ``final_mode`` and ``target`` (categoricals),
+        ``switches``, ``steps`` (and the grid axes, or the sample's ``replicate``)."""
+        from .io.frames import to_dataframe
+
+        return to_dataframe(self)
+
+    def plot(self, path=None):
+        """The basin map (grid) or the samples figure as a matplotlib Figure; written to ``path``
+        too when given (format from its suffix: .png, .svg or .pdf)."""
+        from .plots.basin import result_figure
+        from .plots.output import save_figure
+
+        fig = result_figure(self)
+        if path is not None:
+            save_figure(fig, path)
+        return fig
+
+    def save(self, path, *, force: bool = False):
+        """Write the result file (netCDF-4 layout, atomically); refuses to overwrite unless ``force``."""
+        from .io.results import write_result
+
+        return write_result(path, self, force=force)
