@@ -110,10 +110,10 @@ def export_command(file, csv_path, parquet_path, force):
     except ImportError as exc:
         raise ConfigError(f"export: {exc}.") from None
     if parquet_path is not None:
-        try:
-            import pyarrow  # noqa: F401
-        except ImportError:
-            raise ConfigError("--parquet needs pyarrow (pip install pyarrow); --csv needs nothing more.") from None
+        import importlib.util
+
+        if importlib.util.find_spec("pyarrow") is None:
+            raise ConfigError("--parquet needs pyarrow (pip install pyarrow); --csv needs nothing more.")
     for target, write in ((csv_path, lambda p: df.to_csv(p, index=False)),
                           (parquet_path, lambda p: df.to_parquet(p, index=False))):
         if target is not None:
