@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_FAILED, Progress, echo_json, user_errors
+from .common import EXIT_FAILED, Progress, echo_json, json_option, quiet_option, set_option, user_errors
 
 
 class _Bar(Progress):
@@ -43,16 +43,17 @@ def format_batch_table(rows) -> str:
 
 @click.command("batch")
 @click.argument("configs", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+@click.option("--out", "-o", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
               show_default=True, help="Folder for the results and batch_summary.csv / .json.")
 @click.option("--force", is_flag=True, help="Rerun every experiment, even one whose stored result is current.")
+@set_option
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
-@click.option("--quiet", is_flag=True, help="No progress bars.")
+@json_option
+@quiet_option
 @click.option("--no-plot", is_flag=True, help="Skip the PNG basin maps.")
 @click.option("--tile-size", type=int, default=None, hidden=True, help="Points per tile.")
 @user_errors
-def batch_command(configs, out_dir, force, threads, as_json, quiet, no_plot, tile_size):
+def batch_command(configs, out_dir, force, overrides, threads, as_json, quiet, no_plot, tile_size):
     """Run several experiments CONFIG... in one process and print one summary table.
 
     An experiment whose stored result DIR/<name>.h5 has the same config hash and hybridstab
@@ -68,7 +69,8 @@ def batch_command(configs, out_dir, force, threads, as_json, quiet, no_plot, til
     set_threads(threads)            # a bad --threads is bad input for the whole batch (exit 2)
     with graceful_stop() as stop:
         report = run_batch_configs(
-            configs, out_dir, force=force, threads=threads, plot=not no_plot, tile_size=tile_size,
+            configs, out_dir, force=force, threads=threads, overrides=overrides, plot=not no_plot,
+            tile_size=tile_size,
             progress_factory=lambda name, n: _Bar(n, name, quiet or as_json), should_stop=stop.requested)
     csv_path, json_path = report.write()
     if as_json:

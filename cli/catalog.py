@@ -6,13 +6,13 @@ from pathlib import Path
 
 import click
 
-from .common import echo_json, user_errors
+from .common import echo_json, json_option, user_errors
 
 
 @click.command("plants")
 @click.option("--dir", "folder", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Also list the plant files (*.yaml) of this folder [default: configs/plants if it exists].")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
+@json_option
 @user_errors
 def plants_command(folder, as_json):
     """List every registered plant (built in or installed) and the plant files of a folder, with
@@ -38,3 +38,32 @@ def plants_command(folder, as_json):
             click.echo(f"  {text if len(text) <= 100 else text[:97] + '...'}")
         click.echo(f"  states: {states}" + (f"; angles: {', '.join(e['angles'])}" if e["angles"] else ""))
         click.echo(f"  control: {e['control'] or 'none (uncontrolled)'}; params: {params}")
+
+
+@click.command("examples")
+@click.option("--copy", "destination", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Copy the shipped configs (experiments and the files they include) into this folder.")
+@click.option("--force", is_flag=True, help="With --copy: overwrite existing files.")
+@json_option
+@user_errors
+def examples_command(destination, force, as_json):
+    """List the shipped experiments (the paper's and the examples), or copy them with --copy DIR
+    so that `hybridstab run DIR/paper/double_pendulum_hybrid.yaml` works from any folder."""
+    from hybridstab.workflows.catalog import configs_folder, copy_configs, example_catalog
+
+    entries = example_catalog()
+    copied = copy_configs(destination, force=force) if destination is not None else []
+    if as_json:
+        echo_json({"configs": str(configs_folder()), "examples": entries,
+                   "copied": [str(p) for p in copied]})
+        return
+    width = max(len(e["config"]) for e in entries)
+    for e in entries:
+        text = e["description"]
+        text = text if len(text) <= 90 else text[:87] + "..."
+        click.echo(f"{e['config']:<{width}}  {e['kind']:<6}  {text}")
+    if destination is not None:
+        click.echo(f"copied {len(copied)} files into {destination}; run one with: hybridstab run "
+                   f"{destination / 'paper' / 'double_pendulum_hybrid.yaml'}")
+    else:
+        click.echo(f"(in {configs_folder()}; copy them with: hybridstab examples --copy DIR)")

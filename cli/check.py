@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_FAILED, echo_json, user_errors
+from .common import EXIT_FAILED, echo_json, json_option, user_errors
 
 
 @click.command("check")
@@ -21,7 +21,7 @@ from .common import EXIT_FAILED, echo_json, user_errors
               help="With --update: points per grid axis of entries added now (default 21), or the number "
                    "of points of a sampled config (default its own n).")
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
+@json_option
 @user_errors
 def check_command(configs, baselines_file, update, resolution, threads, as_json):
     """Recompute basin sizes and compare them with the stored baselines.

@@ -10,6 +10,13 @@ import click
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
+#: the options every command spells the same way (with their short forms -j, -q)
+json_option = click.option("--json", "-j", "as_json", is_flag=True,
+                           help="Print one JSON object on stdout and nothing else there.")
+quiet_option = click.option("--quiet", "-q", is_flag=True, help="No progress bar or progress lines on stderr.")
+set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+                          help="Override a config key by dotted path (value parsed as YAML); repeatable.")
+
 #: the library's errors about user input (and their subclasses), as (module, class name). Not
 #: imported here: hybridstab.config and hybridstab.io.atomic import numba, h5py and the plants,
 #: which ``hybridstab --help`` does not need. An exception of one of these classes can only have
@@ -81,3 +88,15 @@ def format_counts(summary: dict) -> str:
         if k == "captured" and len(by_target) > 1:
             rows += [f"    by {t:<{width - 5}}  {c:>8d}  ({100.0 * c / n:5.1f}%)" for t, c in by_target.items()]
     return "\n".join(rows)
+
+
+def checked_figure_path(path, option: str = "--out"):
+    """``path`` when its suffix names a figure format (.png, .svg, .pdf), else a ConfigError (exit 2):
+    a figure is never written in one format under another's name."""
+    from hybridstab.config import ConfigError
+    from hybridstab.plots.output import FORMATS
+
+    if path is not None and path.suffix.lstrip(".").lower() not in FORMATS:
+        raise ConfigError(f"{option} {path}: cannot tell the figure format from the suffix {path.suffix!r}; "
+                          f"expected one of {', '.join('.' + f for f in FORMATS)}.")
+    return path

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .common import echo_json, user_errors
+from .common import echo_json, json_option, set_option, user_errors
 
 
 def _vec(values, fmt="{:+.4f}") -> str:
@@ -19,7 +19,7 @@ def _eigs(pairs) -> str:
 
 @click.command("bound")
 @click.argument("lambdas", nargs=-1, required=True, type=float)
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@json_option
 @user_errors
 def bound_command(lambdas, as_json):
     """Table I: least c/e for eigenvalue ratios LAMBDA = lambda1/lambda2 > 1 (paper §II).
@@ -51,8 +51,8 @@ def bound_command(lambdas, as_json):
 
 @click.command("design")
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@set_option
+@json_option
 @user_errors
 def design_command(config, overrides, as_json):
     """Linearization, gains, switching normal, normal form and Table I check of CONFIG."""

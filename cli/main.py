@@ -12,7 +12,7 @@ import click  # noqa: E402
 from hybridstab import __version__  # noqa: E402
 
 from .batch import batch_command  # noqa: E402
-from .catalog import plants_command  # noqa: E402
+from .catalog import examples_command, plants_command  # noqa: E402
 from .check import check_command  # noqa: E402
 from .design import bound_command, design_command  # noqa: E402
 from .reproduce import reproduce_command  # noqa: E402
@@ -41,6 +41,7 @@ cli.add_command(sweep_command)
 cli.add_command(check_command)
 cli.add_command(reproduce_command)
 cli.add_command(plants_command)
+cli.add_command(examples_command)
 
 
 def main() -> None:

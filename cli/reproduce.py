@@ -7,11 +7,11 @@ from pathlib import Path
 
 import click
 
-from .common import user_errors
+from .common import echo_json, json_option, quiet_option, user_errors
 
 
 @click.command("reproduce")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+@click.option("--out", "-o", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
               show_default=True, help="Folder for every result, figure and reproduction.json.")
 @click.option("--quick", is_flag=True,
               help="Tiny grids (seconds; the test suite's smoke run). Its report says so and goes to "
@@ -20,9 +20,10 @@ from .common import user_errors
 @click.option("--report", "report", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Report path [default: REPRODUCTION.md in the current folder, the repository root; "
                    "with --quick: OUT/REPRODUCTION.md].")
-@click.option("--quiet", is_flag=True, help="No progress lines on stderr.")
+@quiet_option
+@json_option
 @user_errors
-def reproduce_command(out_dir, quick, threads, report, quiet):
+def reproduce_command(out_dir, quick, threads, report, quiet, as_json):
     """Regenerate every number and figure of the reproduction of the paper's claims C1-C11.
 
     Runs each claim through the same configs, --set overrides and library calls as the hybridstab
@@ -40,9 +41,14 @@ def reproduce_command(out_dir, quick, threads, report, quiet):
 
     doc = reproduce(out_dir, quick=quick, threads=threads, report=report, log=log)
     claims = doc["claims"]
+    meta = doc["meta"]
+    if as_json:
+        echo_json({"claims": {cid: {"verdict": claims[cid]["verdict"], "key": claims[cid]["key"]} for cid in CLAIM_IDS},
+                   "report": meta["report"], "json": meta["json"], "total_seconds": meta["total_seconds"],
+                   "quick": meta["quick"]})
+        return
     width = max(len(claims[c]["verdict"]) for c in CLAIM_IDS)
     for cid in CLAIM_IDS:
         click.echo(f"{cid:<4} {claims[cid]['verdict']:<{width}}  {claims[cid]['key']}")
-    meta = doc["meta"]
     click.echo(f"wrote {meta['report']} and {meta['json']} in {meta['total_seconds']:.1f} s"
                + (" (quick mode: tiny grids, not the reproduction's numbers)" if meta["quick"] else ""))

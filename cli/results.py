@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import user_errors
+from .common import checked_figure_path, echo_json, json_option, user_errors
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
 
@@ -17,29 +17,27 @@ def _figure_path(file: Path, out: Path | None, fmt: str | None, what: str) -> Pa
     from hybridstab.config import ConfigError
 
     if out is not None:
-        suffix = out.suffix.lstrip(".").lower()
-        if fmt is None and suffix not in FIGURE_FORMATS:
-            raise ConfigError(f"--out {out}: cannot tell the figure format from the suffix {out.suffix!r}; "
-                              f"expected one of {', '.join('.' + f for f in FIGURE_FORMATS)} (or give --format).")
-        if fmt is not None and suffix != fmt:
+        if fmt is not None and out.suffix.lstrip(".").lower() != fmt:
             raise ConfigError(f"--out {out} and --format {fmt} disagree; give a file name ending in .{fmt}.")
-        return out
+        return checked_figure_path(out)
     stem = file.name.removesuffix(".h5") + ("" if what == "outcome" else f"_{what}")
     return file.with_name(f"{stem}.{fmt or 'png'}")
 
 
 @click.command("plot")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+@click.option("--out", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Figure file (.png, .svg or .pdf) [default: FILE with the format's suffix].")
 @click.option("--what", type=click.Choice(["outcome", "time", "switches"]), default="outcome", show_default=True,
               help="For a survey result: the outcome map, the time to capture (log scale) or the switches.")
 @click.option("--format", "fmt", type=click.Choice(FIGURE_FORMATS), default=None,
               help="Figure format [default: from --out's suffix, else png].")
 @click.option("--force", is_flag=True, help="Overwrite an existing figure.")
+@json_option
 @user_errors
-def plot_command(file, out, what, fmt, force):
-    """Redraw the figure of a stored result FILE.h5 (a survey, a sample or a trajectory).
+def plot_command(file, out, what, fmt, force, as_json):
+    """Redraw the figure of a stored result FILE.h5 (a survey, a sample or a trajectory), or of a
+    sweep from its <name>_sweep.json.
 
     Nothing is recomputed: the figure comes from the stored per-point results (or the recorded
     trajectory). Exit 2 on a file that is not a hybridstab result or an unknown figure format.
@@ -50,6 +48,8 @@ def plot_command(file, out, what, fmt, force):
     from hybridstab.io.atomic import ResultExistsError
     from hybridstab.plots.output import save_figure
 
+    if file.suffix == ".json":
+        return _plot_sweep(file, out, fmt, what, force, as_json)
     path = _figure_path(file, out, fmt, what)
     if path.exists() and not force:
         raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
@@ -82,7 +82,45 @@ def plot_command(file, out, what, fmt, force):
 
             fig = value_figure(result, what)
     save_figure(fig, path)
-    click.echo(f"wrote {path}")
+    if as_json:
+        echo_json({"input": str(file), "figure": str(path), "what": what})
+    else:
+        click.echo(f"wrote {path}")
+
+
+def _plot_sweep(file: Path, out, fmt, what, force, as_json) -> None:
+    """Redraw a sweep's figure from its ``<name>_sweep.json``."""
+    import json
+
+    from hybridstab.config import ConfigError
+    from hybridstab.io.atomic import ResultExistsError
+    from hybridstab.plots.output import save_figure
+    from hybridstab.workflows.sweep import SweepResult
+
+    if what != "outcome":
+        raise ConfigError(f"--what {what}: a sweep has one figure (leave --what out).")
+    try:
+        doc = json.loads(file.read_text())
+        sweep = SweepResult.from_json(doc)
+    except FileNotFoundError:
+        raise ConfigError(f"{file}: no such file.") from None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"{file}: not a sweep table written by hybridstab sweep ({type(exc).__name__}: "
+                          f"{str(exc)[:80]}).") from None
+    path = out if out is not None else file.with_suffix(f".{fmt or 'png'}")
+    if out is not None:
+        checked_figure_path(out)
+    if path.exists() and not force:
+        raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
+    try:
+        fig = sweep.figure()
+    except ValueError as exc:
+        raise ConfigError(f"{file}: {exc}.") from None
+    save_figure(fig, path)
+    if as_json:
+        echo_json({"input": str(file), "figure": str(path), "what": "sweep"})
+    else:
+        click.echo(f"wrote {path}")
 
 
 @click.command("export")
@@ -92,8 +130,9 @@ def plot_command(file, out, what, fmt, force):
 @click.option("--parquet", "parquet_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the point table as Parquet here (needs pyarrow).")
 @click.option("--force", is_flag=True, help="Overwrite existing files.")
+@json_option
 @user_errors
-def export_command(file, csv_path, parquet_path, force):
+def export_command(file, csv_path, parquet_path, force, as_json):
     """Write the point table of a stored result FILE.h5: one row per point with its initial state,
     outcome, time to capture, final state, final mode, switches, steps and capturing target."""
     from hybridstab.config import ConfigError
@@ -114,9 +153,14 @@ def export_command(file, csv_path, parquet_path, force):
 
         if importlib.util.find_spec("pyarrow") is None:
             raise ConfigError("--parquet needs pyarrow (pip install pyarrow); --csv needs nothing more.")
-    for target, write in ((csv_path, lambda p: df.to_csv(p, index=False)),
-                          (parquet_path, lambda p: df.to_parquet(p, index=False))):
+    written = {}
+    for kind, target, write in (("csv", csv_path, lambda p: df.to_csv(p, index=False)),
+                                ("parquet", parquet_path, lambda p: df.to_parquet(p, index=False))):
         if target is not None:
             with atomic_path(target, force=True, suffix=target.suffix) as tmp:
                 write(tmp)
-            click.echo(f"wrote {target} ({len(df)} rows, {len(df.columns)} columns)")
+            written[kind] = str(target)
+            if not as_json:
+                click.echo(f"wrote {target} ({len(df)} rows, {len(df.columns)} columns)")
+    if as_json:
+        echo_json({"input": str(file), "rows": len(df), "columns": list(df.columns), **written})

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from .common import Progress, echo_json, format_counts, user_errors
+from .common import Progress, echo_json, format_counts, json_option, quiet_option, set_option, user_errors
 
 
 def _grid_text(summary: dict) -> str:
@@ -59,16 +59,15 @@ def _fractions_text(summary: dict) -> str:
 
 @click.command("run")
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+@click.option("--out", "-o", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
               show_default=True, help="Folder for <name>.h5 and <name>.png.")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Override a config key by dotted path (value parsed as YAML); repeatable.")
+@set_option
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
 @click.option("--force", is_flag=True, help="Overwrite an existing result (and discard a partial one unless --resume).")
 @click.option("--resume", is_flag=True,
               help="Continue the interrupted run in DIR/<name>.h5.partial (same config and --set flags).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@json_option
+@quiet_option
 @click.option("--no-plot", is_flag=True, help="Skip the PNG basin map.")
 @click.option("--tile-size", type=int, default=None, hidden=True,
               help="Points per tile (default 8192, or the partial file's when resuming).")
@@ -103,7 +102,10 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         try:
             fr = run_to_file(loaded, h5, resume=resume, force=force, threads=threads, tile_size=tile_size,
                              progress=bar, on_start=lambda done, total: start_bar(bar, done, total),
-                             should_stop=stop.requested)
+                             should_stop=stop.requested,
+                             on_slow_load=None if quiet else lambda: click.echo(
+                                 "compiling the kernel (first run only; later runs load it from numba's cache) ...",
+                                 err=True))
             if fr.interrupted:
                 signame, code = stop.name, stop.exit_code
         except KeyboardInterrupt:
@@ -159,7 +161,7 @@ def start_bar(bar: Progress, done: int, total: int) -> None:
 
 @click.command("show")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--json", "as_json", is_flag=True, help="Print the stored summary as one JSON object.")
+@json_option
 @user_errors
 def show_command(file, as_json):
     """Print the summary of a stored result FILE.h5 (or of a partial one, FILE.h5.partial)."""

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import Progress, echo_json, user_errors
+from .common import Progress, echo_json, json_option, quiet_option, set_option, user_errors
 from .signals import EXIT_SIGINT
 
 
@@ -44,19 +44,22 @@ def format_sweep_table(sweep) -> str:
 @click.option("--resolution", type=int, default=None,
               help="Points per grid axis for every combination (default: the config's grid); for a "
                    "sampled config, the number of points (sample.n).")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+@click.option("--out", "-o", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
               show_default=True, help="Folder for <name>_sweep.csv / .json / .png.")
+@set_option
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@json_option
+@quiet_option
 @click.option("--save-results", is_flag=True,
               help="Also write each combination's result as DIR/<name>_sweep/<index>.h5 (off: faster).")
 @user_errors
-def sweep_command(config, vary, resolution, out_dir, threads, as_json, quiet, save_results):
+def sweep_command(config, vary, resolution, out_dir, overrides, threads, as_json, quiet, save_results):
     """Run CONFIG once per combination of the --vary values and tabulate the captured fraction.
 
-    Writes DIR/<name>_sweep.csv and .json (replacing earlier ones) and, when exactly two keys
-    vary, a heat map DIR/<name>_sweep.png.
+    --set overrides apply to every combination (before the --vary values). Writes
+    DIR/<name>_sweep.csv and .json (replacing earlier ones) and DIR/<name>_sweep.png: a curve of
+    the captured fraction when one key varies, a heat map when two do (none, and an earlier one
+    removed, for more).
     """
     from hybridstab.workflows.sweep import run_sweep, write_sweep
 
@@ -67,7 +70,8 @@ def sweep_command(config, vary, resolution, out_dir, threads, as_json, quiet, sa
         return bars[-1]
 
     try:
-        sweep = run_sweep(config, vary, resolution=resolution, threads=threads, progress_factory=factory,
+        sweep = run_sweep(config, vary, resolution=resolution, overrides=overrides, threads=threads,
+                          progress_factory=factory,
                           save_dir=out_dir if save_results else None)
     except KeyboardInterrupt:
         click.echo("interrupted; no sweep table written", err=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import echo_json, user_errors
+from .common import checked_figure_path, echo_json, json_option, set_option, user_errors
 
 _MAX_RUNS_SHOWN = 20
 
@@ -30,16 +30,15 @@ def _refuse_existing(paths, force: bool) -> None:
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--x0", "x0_text", required=True, metavar="X1,X2,...",
               help="Initial state: one comma-separated number per state coordinate (e.g. 2.5,3.6,0,0).")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Override a config key by dotted path (value parsed as YAML); repeatable.")
-@click.option("--out", "png", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Figure path [default: the HDF5 path with suffix .png].")
+@set_option
+@click.option("--out", "-o", "png", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Figure path, .png, .svg or .pdf [default: the HDF5 path with suffix .png].")
 @click.option("--h5", "h5", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="HDF5 path [default: results/<name>_trajectory.h5].")
 @click.option("--t-max", "t_max", type=float, default=None, help="Horizon (overrides integrator.t_max).")
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--no-plot", is_flag=True, help="Skip the figure.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
+@json_option
 @user_errors
 def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plot, as_json):
     """Integrate one trajectory of CONFIG from --x0, store it (HDF5) and draw it (like the paper's Fig. 4)."""
@@ -51,7 +50,7 @@ def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plo
     exp = loaded.experiment
     x0 = parse_x0(x0_text, exp.plant_model.state_names)
     h5 = h5 if h5 is not None else Path("results") / f"{exp.name}_trajectory.h5"
-    png = None if no_plot else (png if png is not None else h5.with_suffix(".png"))
+    png = None if no_plot else (checked_figure_path(png) if png is not None else h5.with_suffix(".png"))
     _refuse_existing([h5, png], force)
     rec = record_trajectory(loaded, x0)
     write_trajectory(h5, rec, force=force)
@@ -82,12 +81,11 @@ def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plo
 
 @click.command("phase")
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Override a config key by dotted path (value parsed as YAML); repeatable.")
-@click.option("--out", "png", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Figure path [default: results/<name>_phase.png].")
+@set_option
+@click.option("--out", "-o", "png", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Figure path, .png, .svg or .pdf [default: results/<name>_phase.png].")
 @click.option("--force", is_flag=True, help="Overwrite an existing figure.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout and nothing else there.")
+@json_option
 @user_errors
 def phase_command(config, overrides, png, force, as_json):
     """Phase portrait of the §II normal form with one symmetric barrier pair (like the paper's Fig. 1).
@@ -99,16 +97,16 @@ def phase_command(config, overrides, png, force, as_json):
     """
     from hybridstab.config import load_experiment
     from hybridstab.design.normal_form_study import normal_form_pair, phase_portrait_data
-    from hybridstab.plots.phase import plot_phase
+    from hybridstab.plots.phase import phase_caption, plot_phase
 
     loaded = load_experiment(config, overrides)
     exp = loaded.experiment
     normal_form_pair(exp)  # validate before any work
-    png = png if png is not None else Path("results") / f"{exp.name}_phase.png"
+    png = checked_figure_path(png) if png is not None else Path("results") / f"{exp.name}_phase.png"
     _refuse_existing([png], force)
     pp = phase_portrait_data(exp)
     plot_phase(png, pp)
-    summary = pp.summary() | {"figure": str(png), "config_sha256": loaded.sha256}
+    summary = pp.summary() | {"figure": str(png), "config_sha256": loaded.sha256, "caption": phase_caption(pp)}
     if as_json:
         echo_json(summary)
         return

@@ -183,6 +183,8 @@ class TrajectoryRecord:
             "x0": [float(v) for v in self.x0],
             "state_names": list(self.state_names),
             "outcome": self.outcome_name,
+            # the name surveys use; t_capture is its alias for one release
+            "time_to_capture": None if math.isnan(self.t_capture) else float(self.t_capture),
             "t_capture": None if math.isnan(self.t_capture) else float(self.t_capture),
             "captured_by": self.captured_by,
             "t_end": float(self.t[-1]),

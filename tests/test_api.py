@@ -232,3 +232,40 @@ def test_python_control_k_is_entered_with_its_own_sign():
     tree["controller"]["linear"] = {"K": [1.0, True, 3.0, 4.0]}
     with pytest.raises(hs.ConfigError, match=r"key controller\.linear: K: expected a list of finite numbers"):
         hs.load_config(tree, base_dir=HYBRID.parent)
+
+
+def test_figure_commands_write_the_format_their_out_names(tmp_path):
+    runner = CliRunner()
+    base = ["trajectory", str(PAPER_CONFIGS / "double_pendulum_literal.yaml"), "--x0", "2.5,3.6,0,0",
+            "--t-max", "1", "--h5", str(tmp_path / "t.h5")]
+    res = runner.invoke(cli, [*base, "--out", str(tmp_path / "t.svg")])
+    assert res.exit_code == 0, res.output
+    assert b"<svg" in (tmp_path / "t.svg").read_bytes()[:2000]
+    bad = runner.invoke(cli, [*base, "--out", str(tmp_path / "t.jpg"), "--force"])
+    assert bad.exit_code == 2 and "suffix '.jpg'" in bad.output and not (tmp_path / "t.jpg").exists()
+    phase = runner.invoke(cli, ["phase", str(PAPER_CONFIGS / "normal_form.yaml"), "--out", str(tmp_path / "p.gif")])
+    assert phase.exit_code == 2 and "suffix '.gif'" in phase.output
+
+
+def test_run_says_when_it_compiles_and_the_short_options(tmp_path, monkeypatch):
+    """A kernel load slower than SLOW_LOAD_SECONDS (a compile) is announced on stderr, and not with
+    -q; -o, -j and -q are the short forms of --out, --json and --quiet."""
+    import time
+
+    import hybridstab.workflows.run as run_module
+
+    real_load = run_module.load_kernel
+
+    def slow_load(problem):                     # what a compile looks like from outside: a slow load
+        time.sleep(0.5)
+        real_load(problem)
+
+    monkeypatch.setattr(run_module, "load_kernel", slow_load)
+    monkeypatch.setattr(run_module, "SLOW_LOAD_SECONDS", 0.05)
+    args = ["run", str(DISK), "-o", str(tmp_path), "--no-plot", "--force"]
+    loud = CliRunner().invoke(cli, [*args, "-j"])
+    assert loud.exit_code == 0, loud.output
+    assert "compiling the kernel (first run only" in loud.stderr and json.loads(loud.stdout)["n_points"] == 1024
+    quiet = CliRunner().invoke(cli, [*args, "-q"])
+    assert quiet.exit_code == 0 and "compiling" not in quiet.stderr
+    assert (tmp_path / "unit_disk_sample.h5").exists()

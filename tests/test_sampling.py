@@ -438,3 +438,38 @@ def test_the_shipped_4d_example_is_the_paper_hybrid_design_and_matches_readme(tm
     assert r.outcome.size == 4096 and f["method"] == "student_t"
     assert f["low"] <= value <= f["high"], (f, value)
     assert float(stated.group(2)) / 100 <= value <= float(stated.group(3)) / 100
+
+
+def test_a_sweep_without_a_figure_removes_the_stale_one(tmp_path):
+    from click.testing import CliRunner
+
+    from hybridstab_cli.main import cli
+
+    cfg = _disk(tmp_path, n=256)
+    out = tmp_path / "o"
+    two = CliRunner().invoke(cli, ["sweep", str(cfg), "--vary", "sample.seed=1,2", "--vary", "integrator.dt=0.05,0.025",
+                                   "--out", str(out)])
+    assert two.exit_code == 0, two.output
+    assert (out / "disk_sweep.png").exists()
+    three = CliRunner().invoke(cli, ["sweep", str(cfg), "--vary", "sample.seed=1,2", "--vary", "integrator.dt=0.05",
+                                     "--vary", "classify.escape_radius=5,6", "--out", str(out)])
+    assert three.exit_code == 0, three.output
+    assert not (out / "disk_sweep.png").exists() and (out / "disk_sweep.csv").exists()
+
+
+def test_plot_redraws_a_sweep_from_its_json(tmp_path):
+    from click.testing import CliRunner
+
+    from hybridstab_cli.main import cli
+
+    cfg = _disk(tmp_path, n=256)
+    out = tmp_path / "o"
+    res = CliRunner().invoke(cli, ["sweep", str(cfg), "--vary", "sample.seed=1,2,3", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    (out / "disk_sweep.png").unlink()
+    redraw = CliRunner().invoke(cli, ["plot", str(out / "disk_sweep.json"), "--out", str(tmp_path / "s.svg")])
+    assert redraw.exit_code == 0, redraw.output
+    assert b"<svg" in (tmp_path / "s.svg").read_bytes()[:2000]
+    (tmp_path / "bad.json").write_text("{}")
+    bad = CliRunner().invoke(cli, ["plot", str(tmp_path / "bad.json")])
+    assert bad.exit_code == 2 and "not a sweep table" in bad.output

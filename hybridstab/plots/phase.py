@@ -12,7 +12,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon
 
 from ..design.normal_form_study import PhasePortrait, library_half_map
-from .output import save_png
+from .output import save_figure
 from .trajectory import colored_line
 
 __all__ = ["phase_figure", "plot_phase"]
@@ -106,7 +106,7 @@ def phase_figure(pp: PhasePortrait) -> Figure:
     e, c = p.e, p.c
     fig = Figure(figsize=(15.0, 10.6), layout="constrained", dpi=_DPI)
     FigureCanvasAgg(fig)
-    gs = fig.add_gridspec(3, 2, width_ratios=[1.0, 1.05], height_ratios=[1.0, 1.25, 0.34])
+    gs = fig.add_gridspec(3, 2, width_ratios=[1.0, 1.05], height_ratios=[1.0, 1.25, 0.08])
     ax = fig.add_subplot(gs[0:2, 0])
     axs = fig.add_subplot(gs[0, 1])
     axr = fig.add_subplot(gs[1, 1])
@@ -181,7 +181,24 @@ def phase_figure(pp: PhasePortrait) -> Figure:
     axr.grid(True, lw=0.4, color="0.9")
     axr.legend(loc="lower right", fontsize="x-small", framealpha=0.92)
 
-    # the numbers
+    # one line of verdict in the image; the numbers behind it are the caption (phase_caption), which
+    # `hybridstab phase` prints and puts in its JSON
+    axt.text(0.0, 1.0, phase_caption(pp)[0], transform=axt.transAxes, va="top", ha="left", fontsize="small",
+             wrap=True)
+    fig.suptitle(f"{p.name}: normal form (§II) x_i' = λ_i (x_i − c) with one barrier pair "
+                 f"h = {_fmt(p.k)}·(x2 − x1) = ±{_fmt(abs(p.k) * e)}\n"
+                 f"λ = λ1/λ2 = {_fmt(p.lam)} (λ1 = {_fmt(p.lambda1)}, λ2 = {_fmt(p.lambda2)}), e = {_fmt(e)}, "
+                 f"c = {_fmt(c)}:  c/e = {p.c_over_e:.3f}  vs  Table I bound {pp.bound:.3f} (sufficient)  and "
+                 f"threshold {pp.threshold:.3f} (least c/e with a cycle)", fontsize="medium")
+    return fig
+
+
+def phase_caption(pp: PhasePortrait) -> list[str]:
+    """The figure's caption, a sentence per line: the cycle (library and simulation), the jitter of
+    one continuous run, the check of the trapping region R; the first line is the verdict."""
+    p = pp.pair
+    s = pp.study
+    reg = pp.region
     lines = []
     if pp.cycle_exists:
         xs = p.on_upper(pp.cycle_u)
@@ -216,16 +233,9 @@ def phase_figure(pp: PhasePortrait) -> Figure:
     elif not reg.trapping:
         lines.append("The region R of Corollary 2.1 is not trapping at this c/e (the half map leaves s+); "
                      "shaded lightly, hatched.")
-    axt.text(0.0, 1.0, "\n".join(lines), transform=axt.transAxes, va="top", ha="left", fontsize="small",
-             wrap=True)
-    fig.suptitle(f"{p.name}: normal form (§II) x_i' = λ_i (x_i − c) with one barrier pair "
-                 f"h = {_fmt(p.k)}·(x2 − x1) = ±{_fmt(abs(p.k) * e)}\n"
-                 f"λ = λ1/λ2 = {_fmt(p.lam)} (λ1 = {_fmt(p.lambda1)}, λ2 = {_fmt(p.lambda2)}), e = {_fmt(e)}, "
-                 f"c = {_fmt(c)}:  c/e = {p.c_over_e:.3f}  vs  Table I bound {pp.bound:.3f} (sufficient)  and "
-                 f"threshold {pp.threshold:.3f} (least c/e with a cycle)", fontsize="medium")
-    return fig
+    return lines
 
 
 def plot_phase(path, pp: PhasePortrait):
     """Write :func:`phase_figure` of ``pp`` as a PNG at ``path``, atomically."""
-    return save_png(phase_figure(pp), path)
+    return save_figure(phase_figure(pp), path)

@@ -24,16 +24,17 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
-from .output import save_png
+from .output import save_figure, save_png
 from ..trajectory import TrajectoryRecord
 
 __all__ = ["LINEAR_COLOR", "OPEN_LOOP_COLOR", "mode_colors", "plot_trajectory", "save_png",
            "symbol", "trajectory_figure"]
 
 _DPI = 150
-# barrier patches, lowest level first: blue ... red, so that (with the usual decreasing controls)
-# a positive push is bluish and a negative one reddish; colour-blind-safe enough at these lightnesses
-_PATCH_COLORS = ("#1f5fa8", "#1fa5c4", "#2e9e3e", "#a3a01c", "#f08a10", "#c8202d")
+#: barrier patches are coloured by their control on ColorBrewer's diverging red-blue map (safe for
+#: the common colour-vision deficiencies): blue for a positive push, red for a negative one, the
+#: lightness by its size, never lighter than a quarter of the way to white (visible on white)
+_CONTROL_CMAP = "RdBu"
 LINEAR_COLOR = "#000000"
 OPEN_LOOP_COLOR = "#888888"
 _TARGET_STYLE = dict(marker="*", markersize=15, markerfacecolor="black", markeredgecolor="white",
@@ -50,18 +51,20 @@ def symbol(name: str) -> str:
     return _SYMBOLS.get(name, name)
 
 
-def mode_colors(n_patches: int) -> dict[int, str]:
-    """Colour of every mode: barrier patches 0..K-1, the linear patch K, open loop -1."""
-    k = int(n_patches)
-    if k <= len(_PATCH_COLORS):
-        idx = np.round(np.linspace(0, len(_PATCH_COLORS) - 1, k)).astype(int) if k > 1 else [0]
-        patch = [_PATCH_COLORS[i] for i in idx][:k]
-    else:
-        from matplotlib import colormaps
+def mode_colors(controls) -> dict[int, str]:
+    """Colour of every mode: barrier patch i by the sign and size of ``controls[i]`` (see
+    ``_CONTROL_CMAP``), the linear patch K = len(controls) black, open loop -1 grey."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_hex
 
-        cmap = colormaps["turbo"]
-        patch = [cmap(v) for v in np.linspace(0.08, 0.92, k)]
-    colors = {i: c for i, c in enumerate(patch)}
+    controls = np.asarray(controls, dtype=float).ravel()
+    k = controls.size
+    scale = float(np.max(np.abs(controls))) if k else 0.0
+    cmap = colormaps[_CONTROL_CMAP]
+    colors = {}
+    for i, u in enumerate(controls):
+        size = abs(u) / scale if scale > 0 else 0.0
+        colors[i] = to_hex(cmap(0.5 + np.sign(u) * 0.5 * (0.25 + 0.75 * size))) if u else OPEN_LOOP_COLOR
     colors[k] = LINEAR_COLOR
     colors[-1] = OPEN_LOOP_COLOR
     return colors
@@ -171,7 +174,7 @@ def _others_text(rec: TrajectoryRecord) -> str:
 
 def trajectory_figure(rec: TrajectoryRecord) -> Figure:
     """The Fig. 4-like figure of ``rec`` (see the module docstring)."""
-    colors = mode_colors(rec.n_patches)
+    colors = mode_colors(rec.controls)
     labels = rec.mode_labels()
     names = rec.state_names
     tx, ty = float(rec.target[0]), float(rec.target[1])
@@ -311,4 +314,4 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
 
 def plot_trajectory(path, rec: TrajectoryRecord) -> pathlib.Path:
     """Write :func:`trajectory_figure` of ``rec`` as a PNG at ``path``, atomically."""
-    return save_png(trajectory_figure(rec), path)
+    return save_figure(trajectory_figure(rec), path)

@@ -22,7 +22,7 @@ import io
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import h5py
 
@@ -128,6 +128,7 @@ def _points_identity(path: Path, *, partial: bool) -> tuple[str, str] | None:
 
 
 def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, threads: int | None = None,
+                      overrides: Sequence[str] = (),
                       plot: bool = True, tile_size: int | None = None,
                       progress_factory: Callable[[str, int], object] | None = None,
                       should_stop: Callable[[], bool] | None = None) -> BatchReport:
@@ -136,7 +137,7 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
     ``progress_factory(name, n_points)`` makes a progress callback for one experiment (an object
     with ``__call__(k)``, ``close()`` and optionally ``start(done, total)``).
 
-    A sampled experiment whose stored result or partial file holds the same sample with another
+    ``overrides`` (``--set``) apply to every config. A sampled experiment whose stored result or partial file holds the same sample with another
     size (only ``sample.n``, ``precision`` or ``n_max`` changed) is extended from its points.
     """
     from .run import run_to_file
@@ -153,7 +154,7 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
             row.status = "not run"
             continue
         try:
-            loaded = load_experiment(config)
+            loaded = load_experiment(config, overrides)
             name = row.name = loaded.experiment.name
             h5 = out_dir / f"{name}.h5"
             row.output = str(h5)

@@ -43,3 +43,54 @@ def plant_catalog(folder: str | Path | None = None) -> list[dict]:
     if folder is not None:
         entries += [plant_file_entry(p) for p in sorted(Path(folder).glob("*.yaml"))]
     return entries
+
+
+#: the shipped experiments ``hybridstab examples`` lists: the paper's, then the other examples
+EXAMPLE_FOLDERS = ("paper", "examples")
+
+
+def configs_folder() -> Path:
+    """The shipped configs: the repository's ``configs/``, installed as the data package
+    ``hybridstab_configs`` (a wheel ships it; an editable install points at the repository)."""
+    import hybridstab_configs
+
+    for entry in hybridstab_configs.__path__:
+        if Path(entry).is_dir():
+            return Path(entry)
+    raise ConfigError("the shipped configs (package hybridstab_configs) are not installed.")
+
+
+def example_catalog() -> list[dict]:
+    """Every shipped experiment: its path inside the configs folder, name and description."""
+    import yaml
+
+    root = configs_folder()
+    out = []
+    for folder in EXAMPLE_FOLDERS:
+        for path in sorted((root / folder).glob("*.yaml")):
+            tree = yaml.safe_load(path.read_text()) or {}
+            out.append({"config": f"{folder}/{path.name}", "name": tree.get("name", path.stem),
+                        "kind": "sample" if "sample" in tree else "grid",
+                        "description": " ".join(str(tree.get("description", "")).split())})
+    return out
+
+
+def copy_configs(destination: str | Path, *, force: bool = False) -> list[Path]:
+    """Copy the whole shipped configs tree (experiments and the plant, gains and barrier files
+    they include by relative path) into ``destination``; existing files are refused unless
+    ``force`` (before anything is copied). Returns the files written."""
+    import shutil
+
+    root = configs_folder()
+    destination = Path(destination)
+    files = sorted(p for p in root.rglob("*.yaml"))
+    targets = [destination / p.relative_to(root) for p in files]
+    if not force:
+        clash = [t for t in targets if t.exists()]
+        if clash:
+            raise ConfigError(f"{clash[0]} already exists ({len(clash)} of the {len(targets)} files do); pass "
+                              "--force to overwrite them.")
+    for src, dst in zip(files, targets):
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(src, dst)
+    return targets

@@ -15,6 +15,7 @@ SIGTERM handlers); when it says so the partial file is closed consistent and the
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +31,10 @@ from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, read_sample_points, write_result
 from ..surveying import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_design, make_grid, points_sha256,
                       round_done, sample_rounds, sample_run_info, set_threads, tile_spans)
+
+
+#: loading the kernel from numba's cache takes well under this; longer means it is being compiled
+SLOW_LOAD_SECONDS = 1.0
 
 
 class PartialExistsError(PartialResultError):
@@ -59,7 +64,8 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
                 threads: int | None = None, tile_size: int | None = None,
                 progress: Callable[[int], None] | None = None,
                 on_start: Callable[[int, int], None] | None = None,
-                should_stop: Callable[[], bool] | None = None, problem: Problem | None = None) -> FileRun:
+                should_stop: Callable[[], bool] | None = None, problem: Problem | None = None,
+                on_slow_load: Callable[[], None] | None = None) -> FileRun:
     """Compute the survey of ``loaded`` into ``output`` (an ``.h5`` path) through a partial file.
 
     * ``output`` exists and not ``force``: :class:`ResultExistsError` (before any work), except
@@ -76,6 +82,8 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
       ends after the first round whose intervals all meet the precision (or the last).
     * ``on_start(done, total)`` is called at the start of each round with the points already done
       and the round's size (for a progress bar), ``progress(k)`` after each tile with its size.
+    * ``on_slow_load()`` is called (from a timer thread) when loading the compiled kernel takes
+      longer than :data:`SLOW_LOAD_SECONDS`, i.e. when numba compiles it (the first run only).
     """
     output = Path(output)
     partial = partial_path(output)
@@ -99,7 +107,14 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
     problem = problem or build_problem(exp)
     timings["build_problem"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    load_kernel(problem)
+    timer = threading.Timer(SLOW_LOAD_SECONDS, on_slow_load) if on_slow_load is not None else None
+    if timer is not None:
+        timer.start()
+    try:
+        load_kernel(problem)
+    finally:
+        if timer is not None:
+            timer.cancel()
     timings["load_kernel"] = time.perf_counter() - clock
     clock = time.perf_counter()
     sizes = sample_rounds(exp) if exp.sampled else [make_grid(exp).n_points]

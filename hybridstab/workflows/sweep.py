@@ -116,6 +116,26 @@ class SweepResult:
                      for r in self.rows],
         }
 
+    @classmethod
+    def from_json(cls, doc: dict) -> "SweepResult":
+        """The sweep written by :func:`write_sweep` as ``<stem>.json`` (to redraw its figure)."""
+        keys = list(doc["vary"])
+        rows = [SweepRow(index=r["index"], values=r["values"], name=r["name"], n_points=r["n_points"],
+                         counts=r["counts"], captured_fraction=r["captured_fraction"],
+                         wall_seconds=r["wall_seconds"], config_sha256=r["config_sha256"], output=r.get("output"),
+                         captured=r.get("captured"), confidence=r.get("confidence"))
+                for r in doc["rows"]]
+        return cls(config=doc["config"], name=doc["name"], keys=keys, values=dict(doc["vary"]),
+                   resolution=doc.get("resolution"), rows=rows, wall_seconds=doc.get("wall_seconds", 0.0))
+
+    def figure(self):
+        """The sweep's figure: a curve for one varied key, a heat map for two (ValueError otherwise)."""
+        if len(self.keys) == 1:
+            return curve_figure(self)
+        if len(self.keys) == 2:
+            return heatmap_figure(self)
+        raise ValueError(f"a sweep of {len(self.keys)} keys has no figure (one key: a curve, two: a heat map)")
+
     def to_csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -135,7 +155,8 @@ class SweepResult:
         return np.array([r.captured_fraction for r in self.rows]).reshape(shape)
 
 
-def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | None = None):
+def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | None = None,
+                  overrides: Sequence[str] = ()):
     """Parse ``vary`` and load (validate) every combination before anything runs.
 
     Returns ``(keys, values, [(combination, LoadedConfig), ...])``; a combination that does not
@@ -152,9 +173,9 @@ def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | Non
     runs = []
     for combo in itertools.product(*(values[k] for k in keys)):
         combination = dict(zip(keys, combo))
-        overrides = [override_text(k, v) for k, v in combination.items()]
+        combo = [*overrides, *(override_text(k, v) for k, v in combination.items())]
         try:
-            loaded = load_experiment(config, resolution_overrides(config, overrides, resolution))
+            loaded = load_experiment(config, resolution_overrides(config, combo, resolution))
         except ConfigError as exc:
             what = ", ".join(f"{k}={value_label(v)}" for k, v in combination.items())
             raise ConfigError(f"sweep combination {what}: {exc}") from None
@@ -163,13 +184,14 @@ def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | Non
 
 
 def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None = None,
+              overrides: Sequence[str] = (),
               threads: int | None = None, progress_factory: Callable[[int], Callable[[int], None]] | None = None,
               save_dir: str | Path | None = None) -> SweepResult:
     """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``."""
     from ..io.results import write_result
     from ..surveying import initial_conditions, run_survey, set_threads
 
-    keys, values, runs = prepare_sweep(config, vary, resolution)
+    keys, values, runs = prepare_sweep(config, vary, resolution, overrides)
     set_threads(threads)
     name = runs[0][1].experiment.name
     sweep = SweepResult(config=str(config), name=name, keys=keys, values=values, resolution=resolution)
@@ -203,11 +225,20 @@ def write_sweep(sweep: SweepResult, out_dir: str | Path, stem: str | None = None
                                      "figure": out_dir / f"{stem}.png" if len(sweep.keys) in (1, 2) else None}
     if paths["figure"] is not None:
         plot_heatmap(paths["figure"], sweep) if len(sweep.keys) == 2 else plot_curve(paths["figure"], sweep)
+    else:            # no figure for this many keys: an earlier sweep's must not sit beside these numbers
+        (out_dir / f"{stem}.png").unlink(missing_ok=True)
     doc = sweep.to_json() | {"csv": str(paths["csv"]),
                              "figure": None if paths["figure"] is None else str(paths["figure"])}
     atomic_write_text(paths["csv"], sweep.to_csv())
     atomic_write_text(paths["json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
     return paths
+
+
+def axis_label(key: str) -> str:
+    """A varied key as an axis label: its last part, then the path it sits in
+    (``enter_radius2 (controller.linear)``)."""
+    head, _, last = key.rpartition(".")
+    return f"{last} ({head})" if head else last
 
 
 def _short(label: str, limit: int = 22) -> str:
@@ -230,19 +261,24 @@ def heatmap_figure(sweep: SweepResult):
     ax = fig.add_subplot()
     mesh = ax.pcolormesh(np.arange(nx + 1) - 0.5, np.arange(ny + 1) - 0.5, data.T, cmap="viridis",
                          vmin=0.0, vmax=1.0, shading="flat")
+    half = {(r.index // ny, r.index % ny): 0.5 * (r.captured["high"] - r.captured["low"])
+            for r in sweep.rows if r.captured is not None}
     for ix in range(nx):
         for iy in range(ny):
             v = data[ix, iy]
             label = "<0.1%" if 0 < v < 0.0005 else f"{100 * v:.1f}%"
+            if (ix, iy) in half:
+                label += f"\n±{100 * half[ix, iy]:.1f}"
             ax.text(ix, iy, label, ha="center", va="center", fontsize="small",
                     color="black" if v > 0.6 else "white")
     ax.set_xticks(range(nx), [_short(value_label(v)) for v in sweep.values[kx]],
                   rotation=30 if nx > 3 else 0, ha="right" if nx > 3 else "center")
     ax.set_yticks(range(ny), [_short(value_label(v)) for v in sweep.values[ky]])
-    ax.set_xlabel(kx)
-    ax.set_ylabel(ky)
+    ax.set_xlabel(axis_label(kx))
+    ax.set_ylabel(axis_label(ky))
     res = f", {sweep.resolution} points per axis" if sweep.resolution else ""
-    ax.set_title(f"{sweep.name}: captured fraction{res}", fontsize="medium")
+    intervals = " (± the half-width of its interval)" if half else ""
+    ax.set_title(f"{sweep.name}: captured fraction{res}{intervals}", fontsize="medium")
     fig.colorbar(mesh, ax=ax, label="captured fraction")
     return fig
 
@@ -273,7 +309,7 @@ def curve_figure(sweep: SweepResult):
         ax.plot(x, y, "o-", color="#009E73", lw=1.2, ms=4)
     if not numeric:
         ax.set_xticks(x, [_short(value_label(v)) for v in raw], rotation=30 if len(raw) > 3 else 0)
-    ax.set_xlabel(key)
+    ax.set_xlabel(axis_label(key))
     ax.set_ylabel("captured fraction")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(True, lw=0.4, color="0.9")
