@@ -17,6 +17,10 @@ def _eigs(pairs) -> str:
     return ", ".join(f"{re:+.4f}" + (f"{im:+.4f}i" if abs(im) > 1e-12 else "") for re, im in pairs)
 
 
+#: the eigenvalue ratios ``bound`` accepts: the range tests/test_design_table1.py checks the bound over
+LAMBDA_RANGE = (1.01, 1e4)
+
+
 @click.command("bound")
 @click.argument("lambdas", nargs=-1, required=True, type=float)
 @json_option
@@ -33,9 +37,14 @@ def bound_command(lambdas, as_json):
 
     rows = []
     for lam in lambdas:
-        if not lam > 1.0:
-            raise ConfigError(f"bound: LAMBDA must be > 1 (lambda1 > lambda2 > 0), got {lam}.")
-        ct = cycle_threshold(lam)
+        if not LAMBDA_RANGE[0] <= lam <= LAMBDA_RANGE[1]:
+            raise ConfigError(f"bound: LAMBDA must be a ratio lambda1/lambda2 from {LAMBDA_RANGE[0]:g} to "
+                              f"{LAMBDA_RANGE[1]:g} (the range where its root finding is tested), "
+                              f"got {lam!r}.")
+        try:
+            ct = cycle_threshold(lam)
+        except ValueError as exc:
+            raise ConfigError(f"bound: LAMBDA = {lam:g}: the threshold could not be computed ({exc}).") from None
         rows.append({"lambda": lam, "bound": ct.bound, "threshold": ct.threshold,
                      "threshold_origin": ct.threshold_origin, "threshold_edge_point": ct.threshold_edge_point,
                      "multiplier_at_bound": ct.multiplier, "period_at_bound": ct.period})

@@ -95,6 +95,10 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     name = loaded.experiment.name
     h5 = out_dir / f"{name}.h5"
     png = h5.with_suffix(".png")
+    if not (no_plot or force or resume) and png.exists():
+        from hybridstab.io.atomic import ResultExistsError
+
+        raise ResultExistsError(f"{png} already exists; pass --force to overwrite it (or --no-plot).")
     n_points = initial_conditions(loaded.experiment).n_points
     bar = Progress(n_points, name, quiet or as_json)
     fr, signame, code = None, None, EXIT_SIGINT
@@ -130,7 +134,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         sys.exit(code)
     result = fr.result
     timings.update(fr.timings)
-    if not no_plot:
+    if not no_plot and not (fr.already_complete and png.exists()):
         clock = time.perf_counter()
         from hybridstab.plots.basin import plot_result
 

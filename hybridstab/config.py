@@ -244,6 +244,11 @@ class ControllerConfig(_Model):
         return self
 
 
+#: the most RK4 steps one trajectory may take (t_max / dt): beyond, int64 step counters and any
+#: horizon a run could reach are exceeded
+MAX_STEPS = 1e12
+
+
 class IntegratorConfig(_Model):
     """``integrator``: fixed-step classical RK4 with step ``dt`` up to the horizon ``t_max``.
 
@@ -263,6 +268,9 @@ class IntegratorConfig(_Model):
     def _horizon(self) -> "IntegratorConfig":
         if self.t_max < self.dt:
             raise ValueError(f"expected t_max >= dt, got t_max={self.t_max}, dt={self.dt}")
+        if not self.t_max / self.dt <= MAX_STEPS:
+            raise ValueError(f"expected at most {MAX_STEPS:.0e} RK4 steps per trajectory (t_max / dt), got "
+                             f"t_max={self.t_max:g}, dt={self.dt:g} ({self.t_max / self.dt:.3g} steps)")
         return self
 
     @property
@@ -423,7 +431,7 @@ class NoiseConfig(_Model):
 class Experiment(_Model):
     """One experiment: plant, target, controller, integrator, grid, outcome rules."""
 
-    name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$")
+    name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$", max_length=120)   # a file stem: well below NAME_MAX
     description: str = ""
     plant: PlantConfig
     target: list[Real] | None = None

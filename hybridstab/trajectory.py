@@ -231,6 +231,10 @@ def _optional_radius(value) -> float:
     return float(value) if value is not None else math.nan
 
 
+#: the most memory one recorded trajectory may take
+MAX_RECORD_GIB = 2.0
+
+
 def record_trajectory(loaded: LoadedConfig, x0, problem: Problem | None = None) -> TrajectoryRecord:
     """Integrate one trajectory of ``loaded`` from ``x0`` over the config's horizon."""
     exp = loaded.experiment
@@ -239,6 +243,12 @@ def record_trajectory(loaded: LoadedConfig, x0, problem: Problem | None = None) 
     if x0.shape[0] != plant.n_states:
         raise ConfigError(f"x0: expected {plant.n_states} values ({', '.join(plant.state_names)}), "
                           f"got {x0.shape[0]}.")
+    need = (problem.n_steps if problem is not None else exp.integrator.n_steps) + 1
+    gib = need * (plant.n_states + 5) * 8 / 2 ** 30     # the recorded x, t, mode, u, h, distance
+    if gib > MAX_RECORD_GIB:
+        raise ConfigError(f"integrator.t_max / dt: recording {need:.3g} steps of one trajectory needs about "
+                          f"{gib:.3g} GiB; at most {MAX_RECORD_GIB:g} GiB is recorded (lower t_max, e.g. "
+                          "trajectory --t-max, or raise dt).")
     problem = build_problem(exp) if problem is None else problem
     tr = run_trajectory(problem, x0)
     lin, bar = exp.controller.linear, exp.controller.barriers

@@ -23,7 +23,7 @@ def test_bound_json_reproduces_table_one():
 
 def test_bound_rejects_lambda_not_above_one():
     res = CliRunner().invoke(cli, ["bound", "0.5"])
-    assert res.exit_code == 2 and "LAMBDA must be > 1" in res.stderr
+    assert res.exit_code == 2 and "LAMBDA must be a ratio lambda1/lambda2 from 1.01" in res.stderr
 
 
 def test_design_of_the_literal_config():

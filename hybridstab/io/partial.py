@@ -192,6 +192,35 @@ class PartialFile:
         """The flat per-point results (of points ``:stop``) as stored."""
         return PointResults.from_mapping({field.name: self.f["basin"][field.name][:stop] for field in POINT_FIELDS})
 
+    def invalid_done(self, *, n_targets: int, n_modes: int, n_steps: int) -> np.ndarray:
+        """Points flagged done whose stored values no finished trajectory can have: an outcome code
+        outside 0..3, a capturing target that disagrees with the outcome (captured iff a target in
+        0..n_targets-1), a time to capture that is not finite >= 0 exactly for captured points, a
+        final mode outside -1..n_modes-1, negative switches, steps outside 0..n_steps, or a
+        non-finite final state of a captured or bounded point."""
+        p = self.read_points()
+        done = self.done.copy()
+        outcome = p.outcome.astype(np.int64)
+        captured = outcome == 0
+        with np.errstate(invalid="ignore"):
+            ok = (outcome >= 0) & (outcome < len(OUTCOME_NAMES))
+            ok &= np.where(captured, (p.target >= 0) & (p.target < n_targets), p.target == -1)
+            ttc = p.time_to_capture
+            ok &= np.where(captured, np.isfinite(ttc) & (ttc >= 0), np.isnan(ttc))
+            ok &= (p.final_mode >= -1) & (p.final_mode < n_modes)
+            ok &= p.switches >= 0
+            ok &= (p.steps >= 0) & (p.steps <= n_steps)
+            ok &= ~((outcome <= 1) & ~np.isfinite(p.final_state).all(axis=1))
+        return done & ~ok
+
+    def clear_done(self, mask: np.ndarray) -> None:
+        """Unflag the points of ``mask`` (they are computed again); only flag bytes change."""
+        flags = self.f["progress/done"][()]
+        flags[np.asarray(mask, dtype=bool)] = 0
+        self.f["progress/done"][:] = flags
+        self.f.flush()
+        self.done = flags.astype(bool)
+
     @property
     def done_points(self) -> int:
         return int(self.done.sum())

@@ -186,9 +186,8 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
                 if _points_identity(partial, partial=True) == (reuse if loaded.experiment.sampled
                                                                else (loaded.sha256, __version__)):
                     resume = True
-                else:
-                    partial.unlink()
-                    row.notes.append("discarded a partial result of another config or version")
+                else:           # discarded by run_to_file, under the run lock (a live run keeps it)
+                    replace = True
             bar = progress_factory(name, initial_conditions(loaded.experiment).n_points) if progress_factory else None
             try:
                 fr = run_to_file(loaded, h5, resume=resume, force=replace, threads=threads,

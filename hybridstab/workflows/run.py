@@ -27,8 +27,9 @@ from .. import __version__
 from ..config import ConfigError, LoadedConfig
 from ..kernel import load_kernel
 from ..problem import Problem, build_problem
+from ..io.lock import remove_stale_temporaries, run_lock
 from ..io.partial import PartialFile, PartialResultError, partial_path
-from ..io.results import ResultExistsError, read_sample_points, write_result
+from ..io.results import ResultExistsError, open_survey, read_sample_points, read_stored_identity, write_result
 from ..surveying import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_design, make_grid, points_sha256,
                       round_done, sample_rounds, sample_run_info, set_threads, tile_spans)
 
@@ -58,6 +59,8 @@ class FileRun:
     #: compile), integration (the tiles, their writes to the partial file included), write (the
     #: partial file's set-up and the finished file)
     timings: dict[str, float] = field(default_factory=dict)
+    #: ``resume`` found the finished result of this config already there (nothing was computed)
+    already_complete: bool = False
 
 
 def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = False, force: bool = False,
@@ -84,17 +87,36 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
       and the round's size (for a progress bar), ``progress(k)`` after each tile with its size.
     * ``on_slow_load()`` is called (from a timer thread) when loading the compiled kernel takes
       longer than :data:`SLOW_LOAD_SECONDS`, i.e. when numba compiles it (the first run only).
+    * The whole call holds the run lock of ``output`` (:mod:`hybridstab.io.lock`): while another
+      live process holds it, :class:`~hybridstab.io.lock.RunLockedError` (before anything is
+      touched, whatever ``force`` says). Under the lock, temporaries that an interrupted write of
+      these files left behind are removed.
     """
     output = Path(output)
-    partial = partial_path(output)
     if tile_size is not None and tile_size < 1:
         raise ConfigError(f"--tile-size: expected a positive integer, got {tile_size}.")
+    with run_lock(output):
+        notes = [f"removed {t}, a temporary left by an interrupted run" for t in
+                 remove_stale_temporaries(output, partial_path(output))]
+        return _run_locked(loaded, output, resume=resume, force=force, threads=threads, tile_size=tile_size,
+                           progress=progress, on_start=on_start, should_stop=should_stop, problem=problem,
+                           on_slow_load=on_slow_load, notes=notes)
+
+
+def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, tile_size, progress, on_start,
+                should_stop, problem, on_slow_load, notes: list[str]) -> FileRun:
+    """:func:`run_to_file`'s work, under the run lock."""
+    partial = partial_path(output)
     exp = loaded.experiment
     identity = points_sha256(loaded)
     earlier = None                      # (points, done, seconds) of a finished run being extended
-    notes: list[str] = []
     overwrite = force
     if output.exists() and not force:
+        if resume and read_stored_identity(output) == (loaded.sha256, __version__):
+            result = open_survey(output)          # nothing to do: the finished result of this very config
+            return FileRun(output, partial, result.points.size, result.points.size, 0, True, False, result,
+                           (*notes, f"{output} is already complete for this config; nothing computed"), {},
+                           already_complete=True)
         earlier = _extensible(output, loaded, identity) if resume else None
         if earlier is None:
             hint = (" (or --resume to extend it, if it is a run of this sample with a smaller n)"
@@ -130,6 +152,12 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
                 pf.close()
                 raise
             resumed = True
+            bad = pf.invalid_done(n_targets=len(problem.target_names),
+                                  n_modes=len(problem.levels) + int(problem.has_linear), n_steps=problem.n_steps)
+            if bad.any():
+                pf.clear_done(bad)
+                notes.append(f"{int(bad.sum())} points flagged done in {partial} hold impossible values (a damaged "
+                             "file?); they are computed again")
             if pf.config_sha256 != loaded.sha256:
                 notes.append(f"reusing the {pf.done_points} points done in {partial} (a run of the same sample "
                              "with other sizes)")

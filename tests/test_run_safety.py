@@ -1,0 +1,150 @@
+"""What a run never does to files (issue 15 part A, data): remove a live run's partial file (even
+with --force), publish damaged partial data, overwrite a figure without --force, leave an
+interrupted write's temporaries behind forever, or fail on a --resume that has nothing to do."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from hybridstab.config import load_experiment
+from hybridstab.io.lock import lock_path, run_lock
+from hybridstab.io.partial import PartialFile, partial_path
+from hybridstab.surveying import run_survey
+from hybridstab.workflows.run import run_to_file
+from hybridstab_cli.main import cli
+
+
+def _interrupted(cfg, out, tiles: int = 2):
+    asked = {"n": 0}
+
+    def stop():
+        asked["n"] += 1
+        return asked["n"] > tiles
+
+    fr = run_to_file(load_experiment(cfg), out, tile_size=5, should_stop=stop)
+    assert fr.interrupted
+    return partial_path(out)
+
+
+def test_a_live_run_lock_keeps_force_away_from_its_files(tmp_path, tiny_pendulum_config):
+    out = tmp_path / "o" / "tiny.h5"
+    partial = _interrupted(tiny_pendulum_config, out)
+    before = partial.read_bytes()
+    with run_lock(out):                                  # another live run of the same output
+        assert lock_path(out).read_text().strip() == str(os.getpid())
+        res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out.parent), "--force"])
+        assert res.exit_code == 2, res.output
+        assert f"pid {os.getpid()}" in res.output and "another live hybridstab run" in res.output
+        assert partial.read_bytes() == before            # untouched
+    assert not lock_path(out).exists()                   # the lock file goes with its run
+    res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out.parent), "--resume", "-j"])
+    assert res.exit_code == 0, res.output
+    assert not lock_path(out).exists()
+
+
+def test_damaged_done_points_are_recomputed_not_published(tmp_path, tiny_pendulum_config):
+    out = tmp_path / "o" / "tiny.h5"
+    partial = _interrupted(tiny_pendulum_config, out)
+    exp = load_experiment(tiny_pendulum_config).experiment
+    from hybridstab.problem import build_problem
+
+    problem = build_problem(exp)
+    checks = dict(n_targets=len(problem.target_names), n_modes=len(problem.levels) + int(problem.has_linear),
+                  n_steps=problem.n_steps)
+    pf = PartialFile.open(partial)
+    try:
+        assert pf.done_points == 10 and not pf.invalid_done(**checks).any()     # a genuine partial is valid
+        first = int(np.flatnonzero(pf.done)[0])
+    finally:
+        pf.close()
+    with h5py.File(partial, "r+") as f:                  # an outcome byte changed to 7
+        f["basin/outcome"][first] = 7
+    fr = run_to_file(load_experiment(tiny_pendulum_config), out, resume=True)
+    assert any("impossible values" in n and n.startswith("1 points") for n in fr.notes), fr.notes
+    fresh = run_survey(load_experiment(tiny_pendulum_config))
+    for fld, array in fresh.points.items():
+        np.testing.assert_array_equal(getattr(fr.result.points, fld.name), array)
+    assert sum(fr.result.counts.values()) == fresh.outcome.size
+
+
+def test_run_never_overwrites_a_figure_without_force(tmp_path, tiny_pendulum_config):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "tiny.png").write_bytes(b"not mine to overwrite")
+    res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out)])
+    assert res.exit_code == 2 and "tiny.png already exists" in res.output
+    assert (out / "tiny.png").read_bytes() == b"not mine to overwrite" and not (out / "tiny.h5").exists()
+    ok = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out), "--no-plot"])
+    assert ok.exit_code == 0 and (out / "tiny.png").read_bytes() == b"not mine to overwrite"
+
+
+def test_stale_temporaries_of_an_interrupted_write_are_removed(tmp_path, tiny_pendulum_config):
+    out = tmp_path / "o"
+    out.mkdir()
+    stale = [out / ".tiny.h5.partial.ab12cd.tmp", out / ".tiny.h5.x9y8z7.tmp"]
+    other = out / ".other.h5.partial.ab12cd.tmp"            # another run's: not ours to remove
+    for p in (*stale, other):
+        p.write_bytes(b"\0" * 1000)
+    res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out), "--no-plot", "-j"])
+    assert res.exit_code == 0, res.output
+    assert not any(p.exists() for p in stale) and other.exists()
+    assert "a temporary left by an interrupted run" in res.stderr
+
+
+def test_resume_of_a_finished_result_is_a_no_op(tmp_path, tiny_pendulum_config):
+    out = tmp_path / "o"
+    first = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out), "-j"])
+    assert first.exit_code == 0, first.output
+    h5_bytes, png_bytes = (out / "tiny.h5").read_bytes(), (out / "tiny.png").read_bytes()
+    again = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out), "--resume", "-j"])
+    assert again.exit_code == 0, again.output
+    doc = json.loads(again.stdout)
+    assert doc["computed_points"] == 0 and doc["counts"] == json.loads(first.stdout)["counts"]
+    assert "already complete" in again.stderr
+    assert (out / "tiny.h5").read_bytes() == h5_bytes and (out / "tiny.png").read_bytes() == png_bytes
+    other = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out), "--resume",
+                                     "--set", "integrator.t_max=4.0"])
+    assert other.exit_code == 2 and "already exists" in other.output
+
+
+@pytest.mark.parametrize("damage", ["target", "time", "steps"])
+def test_each_kind_of_impossible_value_is_caught(tmp_path, tiny_pendulum_config, damage):
+    out = tmp_path / "o" / "tiny.h5"
+    partial = _interrupted(tiny_pendulum_config, out, tiles=1)
+    with h5py.File(partial, "r+") as f:
+        done = np.flatnonzero(f["progress/done"][()])
+        i = int(done[0])
+        if damage == "target":
+            f["basin/target"][i] = 5 if f["basin/outcome"][i] == 0 else 0
+        elif damage == "time":
+            f["basin/time_to_capture"][i] = 1.0 if f["basin/outcome"][i] != 0 else np.nan
+        else:
+            f["basin/steps"][i] = -3
+    pf = PartialFile.open(partial)
+    try:
+        bad = pf.invalid_done(n_targets=1, n_modes=7, n_steps=500)
+    finally:
+        pf.close()
+    assert np.flatnonzero(bad).tolist() == [i]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["run", "{cfg}", "--set", "integrator.t_max=1e308", "--set", "integrator.dt=1e-300"], "at most 1e+12 RK4 steps"),
+    (["run", "{cfg}", "--set", "name=" + "n" * 300], "key name"),
+    (["trajectory", "{cfg}", "--x0", "3,3,0,0", "--t-max", "1e9"], "GiB"),
+    (["bound", "inf"], "from 1.01 to 10000"),
+    (["bound", "1.0000001"], "got 1.0000001"),
+    (["bound", "1e10"], "from 1.01 to 10000"),
+])
+def test_absurd_sizes_are_refused_in_one_paragraph(tmp_path, tiny_pendulum_config, args, message):
+    args = [a.replace("{cfg}", str(tiny_pendulum_config)) for a in args]
+    res = CliRunner().invoke(cli, [*args, *(["-o", str(tmp_path / "o")] if args[0] == "run" else [])])
+    assert res.exit_code == 2, res.output
+    assert message in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "o").exists()
