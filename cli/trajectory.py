@@ -45,6 +45,10 @@ def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plo
     from hybridstab.config import load_experiment
     from hybridstab.trajectory import parse_x0, record_trajectory, write_trajectory
 
+    if t_max is not None and not (math.isfinite(t_max) and t_max > 0):
+        from hybridstab.config import ConfigError
+
+        raise ConfigError(f"--t-max: expected a finite horizon > 0 (the plant's time units), got {t_max!r}.")
     overrides = list(overrides) + ([f"integrator.t_max={t_max!r}"] if t_max is not None else [])
     loaded = load_experiment(config, overrides)
     exp = loaded.experiment

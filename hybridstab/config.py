@@ -308,6 +308,15 @@ class GridConfig(_Model):
     axes: dict[str, AxisConfig] = Field(min_length=1, max_length=4)
     fixed: dict[str, Real] = {}
 
+    @model_validator(mode="after")
+    def _size(self) -> "GridConfig":
+        n = math.prod(a.n for a in self.axes.values())
+        if n > MAX_SAMPLES:
+            raise ValueError(f"expected at most {MAX_SAMPLES:.0e} grid points (a run preallocates its partial "
+                             f"file), got {' x '.join(str(a.n) for a in self.axes.values())} = {n:.3g}; use "
+                             "sample: for large regions")
+        return self
+
 
 #: ways to draw the initial conditions of ``sample`` (scipy.stats.qmc for the quasi-random ones)
 SAMPLE_METHODS = ("uniform", "sobol", "halton", "latin")
@@ -560,9 +569,35 @@ def safe_load_unique(text: str):
     return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no tags beyond plain data
 
 
+#: the largest config, include or baselines file read (configs are a few kB; a huge or endless
+#: file is a mistake, e.g. /dev/zero)
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def read_text_file(path: Path, what: str) -> str:
+    """The text of a regular file of at most :data:`MAX_CONFIG_BYTES` (ConfigError otherwise)."""
+    try:
+        info = path.stat()
+    except FileNotFoundError:
+        raise ConfigError(f"{what}: file {path} does not exist.") from None
+    except OSError as exc:
+        raise ConfigError(f"{what}: cannot read {path}: {exc}.") from None
+    import stat as _stat
+
+    if not _stat.S_ISREG(info.st_mode):
+        raise ConfigError(f"{what}: {path} is not a regular file (a directory, device or pipe); expected a YAML file.")
+    if info.st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{what}: {path} has {info.st_size} bytes; a config is read only up to "
+                          f"{MAX_CONFIG_BYTES} bytes.")
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{what}: cannot read {path}: {exc}.") from None
+
+
 def _read_yaml(path: Path, what: str) -> Any:
     try:
-        text = path.read_text()
+        text = read_text_file(path, what)
     except FileNotFoundError:
         raise ConfigError(f"{what}: file {path} does not exist.") from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -655,17 +690,23 @@ def apply_overrides(tree: dict, overrides: Sequence[str], sources: _Sources | No
     for text in overrides:
         path, value = parse_override(text)
         node = tree
+        created = None                # the shortest new key path: an error about it is the flag's
         for i, key in enumerate(path[:-1]):
             nxt = node.get(key)
             if nxt is None:
+                created = created or path[: i + 1]
                 nxt = node[key] = {}
             if not isinstance(nxt, dict):
                 raise ConfigError(f"--set {text!r}: key {'.'.join(path[: i + 1])} holds "
                                   f"{type(nxt).__name__}, not a mapping, so it has no key {path[i + 1]!r}.")
             node = nxt
+        if path[-1] not in node:
+            created = created or path
         node[path[-1]] = value
         if sources is not None:
             sources.add(path, f"--set {'.'.join(path)}")
+            if created is not None and created != path:
+                sources.add(created, f"--set {'.'.join(path)}")
     return tree
 
 
@@ -680,10 +721,13 @@ def _format_validation(err: ValidationError, sources: _Sources) -> str:
         elif e["type"] == "missing":
             msg = "required key is missing"
         got = e.get("input")
-        quiet = e["type"] == "missing" or isinstance(got, dict) or "got " in msg
+        origin = sources.origin(loc)
+        # an included file's values are never echoed (a file included by mistake may hold secrets)
+        included = origin != sources.main and not origin.startswith("--set")
+        quiet = e["type"] == "missing" or isinstance(got, dict) or "got " in msg or included
         shown = repr(got)
         got_text = "" if quiet else f" (got {shown if len(shown) <= 80 else shown[:77] + '...'})"
-        lines.append(f"{sources.origin(loc)}: key {key}: {msg}{got_text}.")
+        lines.append(f"{origin}: key {key}: {msg}{got_text}.")
     uniq = list(dict.fromkeys(lines))
     return " ".join(uniq[:6]) + (f" ... and {len(uniq) - 6} more." if len(uniq) > 6 else "")
 

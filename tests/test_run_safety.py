@@ -148,3 +148,51 @@ def test_absurd_sizes_are_refused_in_one_paragraph(tmp_path, tiny_pendulum_confi
     assert res.exit_code == 2, res.output
     assert message in res.output and "Traceback" not in res.output
     assert not (tmp_path / "o").exists()
+
+
+def test_configs_are_read_only_from_small_regular_files(tmp_path, tiny_pendulum_config):
+    big = tmp_path / "big.yaml"
+    big.write_text("name: x\n" + "# padding\n" * 120_000)
+    folder_plant = tmp_path / "plant.yaml"
+    folder_plant.mkdir()
+    included = tmp_path / "inc.yaml"
+    included.write_text(tiny_pendulum_config.read_text().replace("plant: ", "plant: plant.yaml #", 1))
+    for path, message in ((tmp_path, "is a directory"), (included, "plant.yaml is not a regular file"),
+                          (big, "bytes; a config is read only up to")):
+        res = CliRunner().invoke(cli, ["run", str(path), "-o", str(tmp_path / "o")])
+        assert res.exit_code == 2 and message in res.output, res.output
+    if os.path.exists("/dev/zero"):
+        res = CliRunner().invoke(cli, ["run", "/dev/zero", "-o", str(tmp_path / "o")])
+        assert res.exit_code == 2 and "not a regular file" in res.output
+        res = CliRunner().invoke(cli, ["check", "--baselines", "/dev/zero"])
+        assert res.exit_code == 2 and "not a regular file" in res.output
+    res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(tmp_path / "o"),
+                                   "--set", "grid.axes.q1.n=20000", "--set", "grid.axes.q2.n=20000"])
+    assert res.exit_code == 2 and "at most 1e+08 grid points" in res.output
+    res = CliRunner().invoke(cli, ["sweep", str(tiny_pendulum_config), "--vary", "integrator.dt=" + ",".join(
+        f"0.0{k:04d}" for k in range(1, 120)), "--vary", "classify.escape_radius=" + ",".join(
+        str(10 + k) for k in range(100)), "-o", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "11900 combinations" in res.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_messages_blame_the_flag_that_caused_them(tmp_path, tiny_pendulum_config):
+    res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "--set", "foo.bar=1", "-o", str(tmp_path)])
+    assert res.exit_code == 2 and res.output.startswith("error: --set foo.bar: key foo: unknown key")
+    res = CliRunner().invoke(cli, ["trajectory", str(tiny_pendulum_config), "--x0", "3,3,0,0", "--t-max", "-1"])
+    assert res.exit_code == 2 and "--t-max: expected a finite horizon > 0" in res.output and "--set" not in res.output
+
+
+def test_an_included_file_that_does_not_validate_is_named_not_echoed(tmp_path, tiny_pendulum_config):
+    secret = tmp_path / "credentials.yaml"
+    secret.write_text("poles: hunter2-secret-token\nfeatures: sine\n")
+    text = tiny_pendulum_config.read_text()
+    cfg = tmp_path / "leak.yaml"
+    import yaml
+
+    tree = yaml.safe_load(text)
+    tree["controller"]["linear"] = str(secret)
+    cfg.write_text(yaml.safe_dump(tree))
+    res = CliRunner().invoke(cli, ["run", str(cfg), "-o", str(tmp_path / "o")])
+    assert res.exit_code == 2 and str(secret) in res.output
+    assert "hunter2" not in res.output

@@ -36,7 +36,7 @@ from typing import Any, Sequence
 import yaml
 
 from .. import __version__
-from ..config import ConfigError, load_experiment
+from ..config import ConfigError, load_experiment, read_text_file
 from ..kernel import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
@@ -146,10 +146,9 @@ def load_baselines(path: str | Path, *, missing_ok: bool = False) -> Baselines:
             return Baselines(path, dict(DEFAULT_TOLERANCE))
         raise ConfigError(f"{path}: baselines file does not exist (create it with `hybridstab check "
                           f"--update --baselines {path} CONFIG...`).")
+    text = read_text_file(path, "baselines file")
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the baselines file: {exc}.") from None
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: malformed YAML: {getattr(exc, 'problem', None) or exc}.") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:

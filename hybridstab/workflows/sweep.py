@@ -155,6 +155,10 @@ class SweepResult:
         return np.array([r.captured_fraction for r in self.rows]).reshape(shape)
 
 
+#: the most combinations one sweep runs (each is validated before anything runs)
+MAX_COMBINATIONS = 10_000
+
+
 def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | None = None,
                   overrides: Sequence[str] = ()):
     """Parse ``vary`` and load (validate) every combination before anything runs.
@@ -170,6 +174,10 @@ def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | Non
     if dup:
         raise ConfigError(f"--vary: key {dup[0]} is given more than once; list all its values in one --vary.")
     values = dict(parsed)
+    total = math.prod(len(v) for v in values.values())
+    if total > MAX_COMBINATIONS:
+        raise ConfigError(f"--vary: {' x '.join(str(len(values[k])) for k in keys)} = {total} combinations; a sweep "
+                          f"runs at most {MAX_COMBINATIONS} (split it into several sweeps).")
     runs = []
     for combo in itertools.product(*(values[k] for k in keys)):
         combination = dict(zip(keys, combo))
