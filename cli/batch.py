@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_FAILED, Progress, echo_json, json_option, quiet_option, set_option, user_errors
+from .common import EXIT_FAILED, Progress, echo_json, json_option, output_folder, quiet_option, set_option, user_errors
 
 
 class _Bar(Progress):
@@ -66,6 +66,7 @@ def batch_command(configs, out_dir, force, overrides, threads, as_json, quiet, n
 
     from .signals import graceful_stop
 
+    output_folder(out_dir)
     set_threads(threads)            # a bad --threads is bad input for the whole batch (exit 2)
     with graceful_stop() as stop:
         report = run_batch_configs(

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
+from pathlib import Path
 
 import click
 
@@ -37,10 +39,14 @@ def user_errors(fn):
         try:
             return fn(*args, **kwargs)
         except Exception as exc:
-            if not isinstance(exc, _user_error_types()):
-                raise
-            click.echo(f"error: {exc}", err=True)
-            sys.exit(EXIT_BAD_INPUT)
+            if isinstance(exc, _user_error_types()):
+                click.echo(f"error: {exc}", err=True)
+                sys.exit(EXIT_BAD_INPUT)
+            if isinstance(exc, OSError) and exc.filename is not None:      # the file system said no
+                click.echo(f"error: {exc.filename}: {exc.strerror or exc} (an I/O failure; nothing half-written "
+                           "is left under a final name)", err=True)
+                sys.exit(EXIT_FAILED)
+            raise
 
     return wrapper
 
@@ -99,4 +105,20 @@ def checked_figure_path(path, option: str = "--out"):
     if path is not None and path.suffix.lstrip(".").lower() not in FORMATS:
         raise ConfigError(f"{option} {path}: cannot tell the figure format from the suffix {path.suffix!r}; "
                           f"expected one of {', '.join('.' + f for f in FORMATS)}.")
+    return path
+
+
+def output_folder(path, option: str = "--out"):
+    """``path`` when it can become the folder a command writes into (checked, not created: bad
+    input must leave nothing behind): ConfigError (exit 2) when a file is in the way or the
+    nearest existing folder is not writable."""
+    from hybridstab.config import ConfigError
+
+    probe = Path(path)
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(f"{option} {path}: {probe} is a file, so it cannot be or hold the output folder.")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError(f"{option} {path}: {probe} is not writable.")
     return path

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import echo_json, json_option, quiet_option, user_errors
+from .common import echo_json, json_option, output_folder, quiet_option, user_errors
 
 
 @click.command("reproduce")
@@ -33,6 +33,7 @@ def reproduce_command(out_dir, quick, threads, report, quiet, as_json):
     """
     from hybridstab.workflows.reproduce import CLAIM_IDS, reproduce
 
+    output_folder(out_dir)
     t0 = time.perf_counter()
 
     def log(msg: str) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from .common import Progress, echo_json, format_counts, json_option, quiet_option, set_option, user_errors
+from .common import Progress, echo_json, format_counts, json_option, output_folder, quiet_option, set_option, user_errors
 
 
 def _grid_text(summary: dict) -> str:
@@ -90,6 +90,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
 
     timings["imports"] = time.perf_counter() - clock
     clock = time.perf_counter()
+    output_folder(out_dir)
     loaded = load_experiment(config, overrides)
     timings["load_config"] = time.perf_counter() - clock
     name = loaded.experiment.name
@@ -182,8 +183,8 @@ def show_command(file, as_json):
         stored = read_result(file)
     except FileNotFoundError:
         raise ConfigError(f"{file}: no such file.") from None
-    except (OSError, KeyError) as exc:
-        raise ConfigError(f"{file}: not a hybridstab result file ({exc}).") from None
+    except (OSError, KeyError, ValueError) as exc:
+        raise ConfigError(f"{file}: not a hybridstab result file ({type(exc).__name__}: {str(exc)[:120]}).") from None
     summary = stored.summary | {"output": str(file), "created": stored.created,
                                 "hybridstab_version": stored.version}
     if as_json:
@@ -210,6 +211,9 @@ def _show_partial(file: Path, as_json: bool) -> None:
                f"({_grid_text(info)})")
     click.echo(f"  started {info['created']} by hybridstab {info['hybridstab_version']}, "
                f"{info['compute_seconds']:.2f} s computed so far")
+    if info["damaged_points"]:
+        click.echo(f"  {info['damaged_points']} points flagged done hold no valid outcome (a damaged file); "
+                   "--resume computes them again")
     if done:
         click.echo("  counts over the points done so far:")
         click.echo(format_counts({"n_points": done, "counts": info["counts_so_far"]}))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import Progress, echo_json, json_option, quiet_option, set_option, user_errors
+from .common import Progress, echo_json, json_option, output_folder, quiet_option, set_option, user_errors
 from .signals import EXIT_SIGINT
 
 
@@ -63,6 +63,7 @@ def sweep_command(config, vary, resolution, out_dir, overrides, threads, as_json
     """
     from hybridstab.workflows.sweep import run_sweep, write_sweep
 
+    output_folder(out_dir)
     bars = []
 
     def factory(total):

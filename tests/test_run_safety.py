@@ -196,3 +196,33 @@ def test_an_included_file_that_does_not_validate_is_named_not_echoed(tmp_path, t
     res = CliRunner().invoke(cli, ["run", str(cfg), "-o", str(tmp_path / "o")])
     assert res.exit_code == 2 and str(secret) in res.output
     assert "hunter2" not in res.output
+
+
+def test_io_mistakes_are_one_paragraph_errors(tmp_path, tiny_pendulum_config):
+    import shutil
+
+    (tmp_path / "afile").write_text("x")
+    for out, message in ((tmp_path / "afile" / "sub", "afile is a file, so it cannot"), (tmp_path / "afile", "is a file")):
+        res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out)])
+        assert res.exit_code == 2 and message in res.output and "Traceback" not in res.output, res.output
+    out = tmp_path / "o" / "tiny.h5"
+    partial = _interrupted(tiny_pendulum_config, out)
+    with h5py.File(partial, "r+") as f:               # done flags over a point without an outcome
+        flags = f["progress/done"][()]
+        i = int(np.flatnonzero(flags == 0)[0])
+        f["progress/done"][i] = 1
+    res = CliRunner().invoke(cli, ["show", str(partial)])
+    assert res.exit_code == 0 and "1 points flagged done hold no valid outcome" in res.output
+    done = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out.parent), "--resume", "-j"])
+    assert done.exit_code == 0 and json.loads(done.stdout)["n_points"] == 20
+    bad = tmp_path / "bad.h5"
+    shutil.copy(out, bad)
+    with h5py.File(bad, "r+") as f:
+        f.attrs["summary"] = "{not json"
+    res = CliRunner().invoke(cli, ["show", str(bad)])
+    assert res.exit_code == 2 and "not a hybridstab result file" in res.output
+    baselines = tmp_path / "b.yaml"
+    baselines.write_text(f"format: hybridstab-baselines/1\nbaselines:\n- config: {tiny_pendulum_config}\n"
+                         "  resolution: 3\n  n_points: abc\n  counts: {captured: 9}\n")
+    res = CliRunner().invoke(cli, ["check", "--baselines", str(baselines)])
+    assert res.exit_code == 2 and "key n_points: expected a positive integer" in res.output

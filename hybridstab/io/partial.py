@@ -244,7 +244,9 @@ def read_partial_info(path: str | Path) -> dict:
         done = f["progress/done"][()].astype(bool)
         outcome = f["basin/outcome"][()]
         names = [str(a) for a in f.attrs["axis_names"]]
-        counts = np.bincount(outcome[done].astype(np.int64), minlength=len(OUTCOME_NAMES))
+        codes = outcome[done].astype(np.int64)
+        valid = (codes >= 0) & (codes < len(OUTCOME_NAMES))
+        counts = np.bincount(codes[valid], minlength=len(OUTCOME_NAMES))
         n = int(f.attrs["n_points"])
         return {
             "name": str(f.attrs["name"]),
@@ -257,6 +259,8 @@ def read_partial_info(path: str | Path) -> dict:
             "axes": {a: [float(f["axes"][a][0]), float(f["axes"][a][-1]), int(f["axes"][a].shape[0])]
                      for a in names},
             "counts_so_far": {nm: int(counts[i]) for i, nm in enumerate(OUTCOME_NAMES)},
+            #: points flagged done without a valid outcome code (a damaged file; resume recomputes them)
+            "damaged_points": int((~valid).sum()),
             "compute_seconds": float(f["progress/compute_seconds"][0]),
             "config_sha256": str(f.attrs["config_sha256"]),
             "hybridstab_version": str(f.attrs["hybridstab_version"]),

@@ -185,6 +185,11 @@ def load_baselines(path: str | Path, *, missing_ok: bool = False) -> Baselines:
             bad = sorted(set(counts) - set(OUTCOME_NAMES))
             if bad:
                 raise ConfigError(f"{where}: key counts.{bad[0]}: unknown outcome; expected {', '.join(OUTCOME_NAMES)}.")
+        n_points = item.get("n_points")
+        if n_points is not None and (not isinstance(n_points, int) or isinstance(n_points, bool) or n_points < 1):
+            shown = repr(n_points)
+            raise ConfigError(f"{where}: key n_points: expected a positive integer (or none before the first "
+                              f"--update), got {shown if len(shown) <= 40 else shown[:37] + '...'}.")
         config_path = Path(item["config"])
         resolved = (config_path if config_path.is_absolute() else path.parent / config_path).resolve()
         out.entries.append(Entry(
