@@ -20,6 +20,7 @@ from .results import export_command, plot_command  # noqa: E402
 from .run import run_command, show_command  # noqa: E402
 from .sweep import sweep_command  # noqa: E402
 from .trajectory import phase_command, trajectory_command  # noqa: E402
+from .verify import verify_command  # noqa: E402
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -42,6 +43,7 @@ cli.add_command(check_command)
 cli.add_command(reproduce_command)
 cli.add_command(plants_command)
 cli.add_command(examples_command)
+cli.add_command(verify_command)
 
 
 def main() -> None:

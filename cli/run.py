@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from .common import Progress, echo_json, format_counts, json_option, output_folder, quiet_option, set_option, user_errors
+from .common import EXIT_FAILED, Progress, echo_json, format_counts, json_option, output_folder, quiet_option, set_option, user_errors
 
 
 def _grid_text(summary: dict) -> str:
@@ -69,10 +69,13 @@ def _fractions_text(summary: dict) -> str:
 @json_option
 @quiet_option
 @click.option("--no-plot", is_flag=True, help="Skip the PNG basin map.")
+@click.option("--verify", "verify", is_flag=True,
+              help="Then recompute 1000 random points at dt / 2 (as `hybridstab verify`), store the report, "
+                   "exit 1 when over 1% of them change.")
 @click.option("--tile-size", type=int, default=None, hidden=True,
               help="Points per tile (default 8192, or the partial file's when resuming).")
 @user_errors
-def run_command(config, out_dir, overrides, threads, force, resume, as_json, quiet, no_plot, tile_size):
+def run_command(config, out_dir, overrides, threads, force, resume, as_json, quiet, no_plot, verify, tile_size):
     """Sweep the grid of CONFIG, classify every trajectory, write DIR/<name>.h5 and .png.
 
     The result is written tile by tile to DIR/<name>.h5.partial and renamed when complete. Ctrl-C
@@ -141,19 +144,37 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
 
         plot_result(png, result)
         timings["plot"] = time.perf_counter() - clock
+    report = None
+    if verify:
+        clock = time.perf_counter()
+        from hybridstab.workflows.verify import store_verification, verify_result
+
+        report = verify_result(result)
+        store_verification(h5, report)
+        timings["verify"] = time.perf_counter() - clock
     timings["total"] = time.perf_counter() - STARTED
     summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png),
                                   "resumed": fr.resumed, "computed_points": fr.computed_points,
                                   "timings": timings}
+    if report is not None:
+        summary["verify"] = report.as_dict()
     if as_json:
         echo_json(summary)
+        if report is not None and not report.passed:
+            sys.exit(EXIT_FAILED)
         return
     click.echo(f"{summary['name']}: {summary['n_points']} points ({_grid_text(summary)}) "
                f"in {summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)"
                + (f", resumed ({fr.computed_points} points computed now)" if fr.resumed else ""))
     click.echo(format_counts(summary))
     click.echo(_fractions_text(summary))
+    if report is not None:
+        from .verify import format_verification
+
+        click.echo(format_verification(report.as_dict()))
     click.echo(f"wrote {h5}" + ("" if no_plot else f" and {png}"))
+    if report is not None and not report.passed:
+        sys.exit(EXIT_FAILED)
 
 
 def start_bar(bar: Progress, done: int, total: int) -> None:
@@ -185,8 +206,10 @@ def show_command(file, as_json):
         raise ConfigError(f"{file}: no such file.") from None
     except (OSError, KeyError, ValueError) as exc:
         raise ConfigError(f"{file}: not a hybridstab result file ({type(exc).__name__}: {str(exc)[:120]}).") from None
+    from hybridstab.workflows.verify import read_verification
+
     summary = stored.summary | {"output": str(file), "created": stored.created,
-                                "hybridstab_version": stored.version}
+                                "hybridstab_version": stored.version, "verify": read_verification(file)}
     if as_json:
         echo_json(summary)
         return
@@ -195,6 +218,13 @@ def show_command(file, as_json):
                f"{summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)")
     click.echo(format_counts(summary))
     click.echo(_fractions_text(summary))
+    from hybridstab.workflows.verify import read_verification
+
+    verification = read_verification(file)
+    if verification is not None:
+        from .verify import format_verification
+
+        click.echo(format_verification(verification))
     click.echo(f"config sha256 {stored.config_sha256}")
 
 

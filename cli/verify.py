@@ -1,0 +1,63 @@
+"""``hybridstab verify``: does a stored map depend on the step dt?"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from .common import EXIT_FAILED, echo_json, json_option, user_errors
+
+
+def format_verification(doc: dict) -> str:
+    """The report as text (also what ``show`` prints of a stored one)."""
+    rows = [f"verified at dt = {doc['verified_dt']:g} ({doc['dt_factor']:g} x {doc['dt']:g}):"]
+    for name, g in doc["groups"].items():
+        if not g["n"]:
+            rows.append(f"  {name:<8} no points (the map has no {name} points)")
+            continue
+        rows.append(f"  {name:<8} {g['flips']:>6d} of {g['n']:>7d} outcomes changed  ({100 * g['share']:.2f}%, "
+                    f"95% interval [{100 * g['low']:.2f}%, {100 * g['high']:.2f}%])")
+    for w in doc["worst"][:5]:
+        rows.append(f"    point {w['index']}: {w['outcome']} -> {w['new_outcome']} at x0 = "
+                    + "(" + ", ".join(f"{v:.4g}" for v in w["x0"]) + ")")
+    state = "PASS" if doc["passed"] else "FAIL"
+    share = doc["groups"][doc["verdict_on"]]["share"] or 0.0
+    rows.append(f"{state}: {100 * share:.2f}% of the {doc['verdict_on']} changed (allowed {100 * doc['max_flip']:g}%)")
+    return "\n".join(rows)
+
+
+@click.command("verify")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--dt-factor", type=float, default=0.5, show_default=True, help="Recompute at dt x this factor.")
+@click.option("--sample", type=int, default=None,
+              help="Recompute this many random points (seeded) [default 1000, unless only --boundary is given].")
+@click.option("--boundary", is_flag=True, help="Recompute every boundary point of a grid (a neighbour differs).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random sample.")
+@click.option("--max-flip", type=float, default=0.01, show_default=True,
+              help="The largest share of changed outcomes that passes (exit 1 beyond it).")
+@click.option("--no-store", is_flag=True, help="Do not write the report into FILE's /verify group.")
+@json_option
+@user_errors
+def verify_command(file, dt_factor, sample, boundary, seed, max_flip, no_store, as_json):
+    """Recompute points of a stored result FILE.h5 at a smaller step and report how many outcomes
+    change, with a 95% interval; exit 1 when the share exceeds --max-flip. The report is stored
+    in FILE as /verify (the file is rewritten atomically) and shown by `show`."""
+    from hybridstab.io.results import open_survey
+    from hybridstab.workflows.verify import store_verification, verify_result
+
+    result = open_survey(file)
+    if sample is None and not boundary:
+        sample = 1000
+    report = verify_result(result, dt_factor=dt_factor, sample=sample, boundary=boundary, seed=seed,
+                           max_flip=max_flip)
+    if not no_store:
+        store_verification(file, report)
+    doc = report.as_dict() | {"input": str(file), "stored": not no_store}
+    if as_json:
+        echo_json(doc)
+    else:
+        click.echo(format_verification(doc))
+    if not report.passed:
+        sys.exit(EXIT_FAILED)

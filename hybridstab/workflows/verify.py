@@ -1,0 +1,164 @@
+"""Does the stored map depend on dt? (``hybridstab verify``)
+
+Fixed-step RK4 classifies a point by one discrete trajectory; a smaller step must not change the
+outcome where the map is to be trusted. :func:`verify_result` recomputes points of a stored
+result at ``dt x factor`` (the rest of the config unchanged) and counts the outcomes that change:
+
+* a **random sample** of N points (seeded, without replacement): its flip share is an unbiased
+  estimate of the share of the whole map that depends on dt, reported with its Wilson interval;
+* the **boundary** points of a grid (a point with an axis neighbour of another outcome), where
+  flips concentrate: their share says how far the boundaries move.
+
+The verdict compares the sample's share (the boundary's, without a sample) with ``max_flip``.
+:func:`store_verification` writes the report into the result file as a ``/verify`` group
+(the file is rewritten atomically).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..config import ConfigError, experiment_from_mapping, safe_load_unique
+from ..io.atomic import atomic_path
+from ..kernel import OUTCOME_NAMES, run_batch
+from ..problem import build_problem
+from ..result import SurveyResult
+from ..sampling import wilson
+
+#: the largest share of flipped outcomes that passes by default
+DEFAULT_MAX_FLIP = 0.01
+#: flipped points listed in a report
+WORST_SHOWN = 10
+
+
+def boundary_mask(outcome: np.ndarray) -> np.ndarray:
+    """Grid points with at least one axis neighbour of another outcome (any dimension)."""
+    outcome = np.asarray(outcome)
+    mask = np.zeros(outcome.shape, dtype=bool)
+    for axis in range(outcome.ndim):
+        diff = np.diff(outcome, axis=axis) != 0
+        lo = [slice(None)] * outcome.ndim
+        hi = [slice(None)] * outcome.ndim
+        lo[axis], hi[axis] = slice(0, -1), slice(1, None)
+        mask[tuple(lo)] |= diff
+        mask[tuple(hi)] |= diff
+    return mask
+
+
+@dataclass(frozen=True)
+class Verification:
+    """What :func:`verify_result` found (``as_dict`` is the JSON and the stored report)."""
+
+    dt: float
+    dt_factor: float
+    groups: dict            # "sample" / "boundary" -> {n, flips, share, low, high, method}
+    worst: list             # up to WORST_SHOWN flipped points
+    verdict_on: str
+    max_flip: float
+    passed: bool
+    seed: int
+
+    def as_dict(self) -> dict:
+        return {"dt": self.dt, "dt_factor": self.dt_factor, "verified_dt": self.dt * self.dt_factor,
+                "groups": self.groups, "worst": self.worst, "verdict_on": self.verdict_on,
+                "max_flip": self.max_flip, "passed": self.passed, "seed": self.seed}
+
+
+def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float):
+    tree = safe_load_unique(result.config_yaml)
+    dt = float(tree["integrator"]["dt"])
+    loaded = experiment_from_mapping(tree, overrides=[f"integrator.dt={dt * dt_factor!r}"],
+                                     origin=f"{result.name} (its stored config)")
+    exp = loaded.experiment
+    problem = build_problem(exp)
+    x0 = result.design.points(0, result.points.size)[indices]
+    if exp.noise.active:               # each point keeps its own noise stream (chosen by its index)
+        parts = [run_batch(problem, x0[k:k + 1], first_index=int(i)) for k, i in enumerate(indices)]
+        outcome = np.concatenate([p.outcome for p in parts])
+        ttc = np.concatenate([p.time_to_capture for p in parts])
+    else:
+        r = run_batch(problem, x0)
+        outcome, ttc = r.outcome, r.time_to_capture
+    return dt, x0, outcome, ttc
+
+
+def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int | None = 1000,
+                  boundary: bool = False, seed: int = 0, max_flip: float = DEFAULT_MAX_FLIP) -> Verification:
+    """Recompute a seeded random ``sample`` of points and/or the ``boundary`` points of a grid at
+    ``dt x dt_factor`` and count the changed outcomes (see the module doc)."""
+    if not 0 < dt_factor < 1:
+        raise ConfigError(f"--dt-factor: expected a factor in (0, 1) that makes the step smaller, got {dt_factor!r}.")
+    if not 0 <= max_flip < 1:
+        raise ConfigError(f"--max-flip: expected a share in [0, 1), got {max_flip!r}.")
+    if sample is None and not boundary:
+        raise ConfigError("verify: give --sample N, --boundary or both.")
+    if boundary and result.sampled:
+        raise ConfigError("--boundary: a sampled result has no grid neighbours; use --sample N.")
+    n = result.points.size
+    outcome_flat = np.asarray(result.outcome).reshape(-1)
+    ttc_flat = np.asarray(result.time_to_capture).reshape(-1)
+    chosen: dict[str, np.ndarray] = {}
+    if sample is not None:
+        if sample < 1:
+            raise ConfigError(f"--sample: expected a positive number of points, got {sample}.")
+        rng = np.random.default_rng(seed)
+        chosen["sample"] = np.sort(rng.choice(n, size=min(sample, n), replace=False))
+    if boundary:
+        chosen["boundary"] = np.flatnonzero(boundary_mask(np.asarray(result.outcome)).reshape(-1))
+    every = np.unique(np.concatenate(list(chosen.values()))) if chosen else np.zeros(0, np.int64)
+    if every.size == 0:
+        raise ConfigError("verify: no points to recompute (the map has no boundary points).")
+    dt, x0, new_outcome, new_ttc = _recompute(result, every, dt_factor)
+    where = {int(i): k for k, i in enumerate(every)}
+    groups = {}
+    for name, idx in chosen.items():
+        k = np.array([where[int(i)] for i in idx], dtype=np.int64)
+        flips = int((new_outcome[k] != outcome_flat[idx]).sum()) if idx.size else 0
+        f = wilson(flips, idx.size) if idx.size else None
+        groups[name] = {"n": int(idx.size), "flips": flips, "share": None if f is None else f.fraction,
+                        "low": None if f is None else f.low, "high": None if f is None else f.high,
+                        "method": "wilson"}
+    flipped = np.flatnonzero(new_outcome != outcome_flat[every])
+    # the worst: a changed outcome with the largest change of time to capture first
+    change = np.abs(np.nan_to_num(new_ttc[flipped], nan=np.inf) - np.nan_to_num(ttc_flat[every][flipped], nan=0.0))
+    order = flipped[np.argsort(-change, kind="stable")][:WORST_SHOWN]
+
+    def _t(v):
+        return None if not np.isfinite(v) else float(v)
+
+    worst = [{"index": int(every[k]), "x0": [float(v) for v in x0[k]],
+              "outcome": OUTCOME_NAMES[int(outcome_flat[every[k]])], "new_outcome": OUTCOME_NAMES[int(new_outcome[k])],
+              "time_to_capture": _t(ttc_flat[every[k]]), "new_time_to_capture": _t(new_ttc[k])} for k in order]
+    verdict_on = "sample" if "sample" in groups else "boundary"
+    share = groups[verdict_on]["share"] or 0.0
+    return Verification(dt=dt, dt_factor=dt_factor, groups=groups, worst=worst, verdict_on=verdict_on,
+                        max_flip=max_flip, passed=share <= max_flip, seed=seed)
+
+
+def store_verification(path: str | Path, report: Verification) -> Path:
+    """Write ``report`` into the result file ``path`` as the group ``/verify`` (replacing an older
+    one): the file is copied, changed and renamed into place, never edited in place."""
+    path = Path(path)
+    with atomic_path(path, force=True, suffix=".tmp") as tmp:
+        shutil.copyfile(path, tmp)
+        with h5py.File(tmp, "r+") as f:
+            if "verify" in f:
+                del f["verify"]
+            g = f.create_group("verify")
+            doc = report.as_dict()
+            g.attrs["report"] = json.dumps(doc)
+            for key in ("dt", "dt_factor", "verified_dt", "max_flip", "passed", "verdict_on", "seed"):
+                g.attrs[key] = doc[key]
+    return path
+
+
+def read_verification(path: str | Path) -> dict | None:
+    """The stored ``/verify`` report of a result file, or None."""
+    with h5py.File(path, "r") as f:
+        return json.loads(f["verify"].attrs["report"]) if "verify" in f else None
