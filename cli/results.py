@@ -28,8 +28,10 @@ def _figure_path(file: Path, out: Path | None, fmt: str | None, what: str) -> Pa
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Figure file (.png, .svg or .pdf) [default: FILE with the format's suffix].")
-@click.option("--what", type=click.Choice(["outcome", "time", "switches"]), default="outcome", show_default=True,
-              help="For a survey result: the outcome map, the time to capture (log scale) or the switches.")
+@click.option("--what", type=click.Choice(["outcome", "time", "switches"]), default=None,
+              help="For a survey result: the outcome map, the time to capture (log scale) or the switches "
+                   "[default: a 2-D grid where anything was captured gets both maps side by side, "
+                   "anything else its outcome figure].")
 @click.option("--format", "fmt", type=click.Choice(FIGURE_FORMATS), default=None,
               help="Figure format [default: from --out's suffix, else png].")
 @click.option("--force", is_flag=True, help="Overwrite an existing figure.")
@@ -49,8 +51,8 @@ def plot_command(file, out, what, fmt, force, as_json):
     from hybridstab.plots.output import save_figure
 
     if file.suffix == ".json":
-        return _plot_sweep(file, out, fmt, what, force, as_json)
-    path = _figure_path(file, out, fmt, what)
+        return _plot_sweep(file, out, fmt, what or "outcome", force, as_json)
+    path = _figure_path(file, out, fmt, what or "outcome")
     if path.exists() and not force:
         raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
     try:
@@ -62,8 +64,9 @@ def plot_command(file, out, what, fmt, force, as_json):
         raise ConfigError(f"{file}: not a readable HDF5 file ({exc}).") from None
     from hybridstab.trajectory import FORMAT_KIND
 
+    side_by_side = False
     if kind == FORMAT_KIND:
-        if what != "outcome":
+        if what not in (None, "outcome"):
             raise ConfigError(f"--what {what}: a trajectory file has one figure (leave --what out).")
         from hybridstab.plots.trajectory import trajectory_figure
         from hybridstab.trajectory import read_trajectory
@@ -73,7 +76,13 @@ def plot_command(file, out, what, fmt, force, as_json):
         from hybridstab.io.results import open_survey
 
         result = open_survey(file)
-        if what == "outcome":
+        side_by_side = (what is None and not result.sampled and len(result.grid.names) == 2
+                        and result.counts["captured"] > 0)
+        if side_by_side:
+            from hybridstab.plots.values import outcome_and_time_figure
+
+            fig = outcome_and_time_figure(result)
+        elif what in (None, "outcome"):
             from hybridstab.plots.basin import result_figure
 
             fig = result_figure(result)
@@ -83,7 +92,8 @@ def plot_command(file, out, what, fmt, force, as_json):
             fig = value_figure(result, what)
     save_figure(fig, path)
     if as_json:
-        echo_json({"input": str(file), "figure": str(path), "what": what})
+        echo_json({"input": str(file), "figure": str(path),
+                   "what": "outcome+time" if side_by_side else (what or "outcome")})
     else:
         click.echo(f"wrote {path}")
 

@@ -192,6 +192,10 @@ def test_plot_and_export_commands_redraw_and_tabulate_stored_files(tmp_path, gri
         assert (tmp_path / made).read_bytes().startswith(magic), made
     again = runner.invoke(cli, ["plot", str(grid_h5)])
     assert again.exit_code == 2 and "already exists" in again.output
+    default = runner.invoke(cli, ["plot", str(grid_h5), "--force", "-j"])           # a 2-D grid: both maps
+    assert json.loads(default.stdout)["what"] == ("outcome+time" if grid_result.counts["captured"] else "outcome")
+    sampled = runner.invoke(cli, ["plot", str(sample_h5), "--force", "-j"])
+    assert json.loads(sampled.stdout)["what"] == "outcome"
     bad = runner.invoke(cli, ["plot", str(grid_h5), "--out", str(tmp_path / "x.jpeg")])
     assert bad.exit_code == 2 and "suffix" in bad.output and not (tmp_path / "x.jpeg").exists()
     notres = runner.invoke(cli, ["plot", str(tmp_path / "s.svg")])

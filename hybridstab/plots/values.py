@@ -100,3 +100,43 @@ def value_figure(result, what: str = "time") -> Figure:
     ax.set_title(note, fontsize="small")
     fig.suptitle(f"{result.name}: {label}", fontsize="medium")
     return fig
+
+
+def outcome_and_time_figure(result) -> Figure:
+    """A 2-D grid's outcome map beside its time-to-capture map (log colour scale): the default of
+    ``hybridstab plot`` for a 2-D survey in which anything was captured."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    from .basin import OUTCOME_NAMES, _colors_for, _legend_handles, _map_panel, _percent, outcomes_by_target
+
+    grid = result.grid
+    if len(grid.names) != 2:
+        raise ValueError("the side-by-side figure is drawn for 2-D grids")
+    codes, names = np.asarray(result.outcome), OUTCOME_NAMES
+    if len(result.target_names) > 1:
+        codes, names = outcomes_by_target(result.outcome, result.target_index, result.target_names)
+    colors = _colors_for(names)
+    norm_o = BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names))
+    units = dict(zip(grid.names, grid.units))
+    fig = Figure(figsize=(13.0, 5.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_o, ax_t = fig.subplots(1, 2)
+    swept = {result.state_names[j] for j in grid.axis_index if j >= 0}
+    fixed = {n: float(v) for n, v in zip(result.state_names, grid.base_state) if n not in swept}
+    drawn = {_map_panel(ax_o, codes, grid.names[0], grid.names[1], grid.values[0], grid.values[1],
+                        ListedColormap(colors), norm_o, units, grid.target_on_axes(result.target), {}, fixed)}
+    ax_o.legend(handles=_legend_handles(codes, names, colors, drawn), fontsize="small", loc="upper left",
+                bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax_o.set_title(f"outcome: captured {_percent(result.captured_fraction)} of {codes.size} points", fontsize="medium")
+    values = np.where(result.time_to_capture > 0, result.time_to_capture, np.nan)
+    cmap = colormaps["viridis"].with_extremes(bad=_MISSING)
+    mesh = ax_t.pcolormesh(cell_edges(grid.values[0]), cell_edges(grid.values[1]), np.ma.masked_invalid(values).T,
+                           cmap=cmap, norm=_norm(values, True), shading="flat", rasterized=True)
+    fig.colorbar(mesh, ax=ax_t, label="time to capture (log scale)")
+    ax_t.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
+    ax_t.set_ylabel(_label(grid.names[1], units[grid.names[1]]))
+    missing = int(np.sum(~np.isfinite(values)))
+    ax_t.set_title("time to capture" + (f" (grey: not captured, {missing} points)" if missing else ""),
+                   fontsize="medium")
+    fig.suptitle(result.name, fontsize="large")
+    return fig
