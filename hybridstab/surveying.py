@@ -204,6 +204,7 @@ def compute_tiles(problem: Problem, design: "Grid | SampleDesign", spans,
                   should_stop: Callable[[], bool] | None = None) -> bool:
     """Run the kernel over each tile of ``spans`` and hand its results to ``on_tile(start, stop, r)``.
 
+    ``progress(k)`` reports points finished while a tile runs (:func:`~hybridstab.kernel.run_batch`).
     ``should_stop()`` is asked before each tile; when it answers true the loop ends early and
     this returns False (True when every tile ran). Each point is independent of the others (with
     noise its random stream is chosen by its flat index), so the results do not depend on the
@@ -212,10 +213,8 @@ def compute_tiles(problem: Problem, design: "Grid | SampleDesign", spans,
     for start, stop in spans:
         if should_stop is not None and should_stop():
             return False
-        r = run_batch(problem, design.points(start, stop), first_index=start)
+        r = run_batch(problem, design.points(start, stop), first_index=start, progress=progress)
         on_tile(start, stop, r)
-        if progress is not None:
-            progress(stop - start)
     return True
 
 

@@ -72,3 +72,16 @@ def test_sweep_of_one_key_text_table_and_bad_input(tmp_path):
     assert dup.exit_code == 2 and "more than once" in dup.stderr
     low = runner.invoke(cli, ["sweep", str(cfg), "--vary", "integrator.dt=0.01", "--resolution", "1"])
     assert low.exit_code == 2 and "--resolution" in low.stderr
+
+
+def test_sweep_axis_labels_name_the_key_and_the_unit_of_state_values():
+    from hybridstab.config import load_experiment
+    from hybridstab.workflows.sweep import axis_label, key_units
+
+    plant = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml").experiment.plant_model
+    units = key_units(["grid.fixed.p1", "grid.axes.q1.min", "grid.axes.q1.n", "plant.params.m1",
+                       "sample.region.q2.max"], plant)
+    assert units == {"grid.fixed.p1": "rad/s", "grid.axes.q1.min": "rad", "grid.axes.q1.n": "",
+                     "plant.params.m1": "", "sample.region.q2.max": "rad"}
+    assert axis_label("grid.fixed.p1", "rad/s") == "p1 [rad/s] (grid.fixed)"
+    assert axis_label("controller.linear.enter_radius2") == "enter_radius2 (controller.linear)"

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import threading
 from dataclasses import dataclass
+from typing import Callable
 
 import numba
 import numpy as np
@@ -31,21 +33,60 @@ def load_kernel(problem) -> None:
         engine.sweep.get()
 
 
-def run_batch(problem, x0: np.ndarray, first_index: int = 0) -> PointResults:
+#: seconds between two looks at the points a running batch has finished (its progress)
+PROGRESS_POLL_SECONDS = 0.25
+
+
+def run_batch(problem, x0: np.ndarray, first_index: int = 0,
+              progress: Callable[[int], None] | None = None) -> PointResults:
     """Integrate each row of ``x0`` with the compiled parallel kernel (threads as set in numba).
 
     Row i is grid point ``first_index + i``; with noise that index selects its random stream.
+    With ``progress``, ``progress(k)`` is called while the kernel runs, every
+    :data:`PROGRESS_POLL_SECONDS`, with the number k of points finished since the last call (the
+    kernels release the GIL and write a point's outcome when its trajectory ends, so a thread can
+    count the outcomes set so far); the calls add up to the batch's size.
     """
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     n_points = x0.shape[0]
     out = PointResults.empty(n_points, x0.shape[1], filled=False)
     outputs = tuple(array for _, array in out.items())
-    if problem.kernel == "lanes":
-        engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, *problem.kernel_args(), int(first_index), engine.LANES,
-                           lane_chunks(n_points), *outputs)
-    else:
-        engine.sweep(problem.plant.rhs.get(), x0, *problem.kernel_args(), int(first_index), *outputs)
+    watcher = _Watcher(out.outcome, progress) if progress is not None else None
+    try:
+        if problem.kernel == "lanes":
+            engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, *problem.kernel_args(), int(first_index),
+                               engine.LANES, lane_chunks(n_points), *outputs)
+        else:
+            engine.sweep(problem.plant.rhs.get(), x0, *problem.kernel_args(), int(first_index), *outputs)
+    finally:
+        if watcher is not None:
+            watcher.finish()
     return out
+
+
+class _Watcher:
+    """Counts, from a thread, the outcomes a running kernel has written (see :func:`run_batch`)."""
+
+    def __init__(self, outcome: np.ndarray, progress: Callable[[int], None]):
+        outcome.fill(-1)                          # no outcome yet: the kernel writes 0..3 at the end
+        self.outcome, self.progress, self.reported = outcome, progress, 0
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._poll, daemon=True)
+        self.thread.start()
+
+    def _report(self, done: int) -> None:
+        if done > self.reported:
+            self.progress(done - self.reported)
+            self.reported = done
+
+    def _poll(self) -> None:
+        while not self.stop.wait(PROGRESS_POLL_SECONDS):
+            self._report(int(np.count_nonzero(self.outcome >= 0)))
+
+    def finish(self) -> None:
+        self.stop.set()
+        self.thread.join()
+        self._report(self.outcome.size)
 
 
 @dataclass(frozen=True)

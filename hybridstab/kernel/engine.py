@@ -404,7 +404,7 @@ SWEEP_SIGNATURE = void(
 )
 
 
-@lazy_njit(SWEEP_SIGNATURE, parallel=True, error_model="numpy")
+@lazy_njit(SWEEP_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
 def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
           gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
           lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index,
@@ -621,7 +621,7 @@ SWEEP_LANES_SIGNATURE = void(
 )
 
 
-@lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, error_model="numpy")
+@lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
 def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                 gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
                 lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index, lanes, n_chunks,

@@ -84,7 +84,8 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
       ``precision``): each round grows the partial file, keeping the points done, and the run
       ends after the first round whose intervals all meet the precision (or the last).
     * ``on_start(done, total)`` is called at the start of each round with the points already done
-      and the round's size (for a progress bar), ``progress(k)`` after each tile with its size.
+      and the round's size (for a progress bar), ``progress(k)`` while each tile runs, with the points
+      it finished since the last call (they add up to the tile)
     * ``on_slow_load()`` is called (from a timer thread) when loading the compiled kernel takes
       longer than :data:`SLOW_LOAD_SECONDS`, i.e. when numba compiles it (the first run only).
     * The whole call holds the run lock of ``output`` (:mod:`hybridstab.io.lock`): while another

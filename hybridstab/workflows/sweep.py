@@ -103,11 +103,14 @@ class SweepResult:
     resolution: int | None
     rows: list[SweepRow] = field(default_factory=list)
     wall_seconds: float = 0.0
+    #: the unit of each varied key that is a state coordinate's value ("" for the others)
+    units: dict[str, str] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return {
             "config": self.config, "name": self.name, "resolution": self.resolution,
-            "vary": {k: self.values[k] for k in self.keys}, "n_combinations": len(self.rows),
+            "vary": {k: self.values[k] for k in self.keys}, "units": dict(self.units),
+            "n_combinations": len(self.rows),
             "wall_seconds": self.wall_seconds,
             "rows": [{"index": r.index, "values": r.values, "name": r.name, "n_points": r.n_points,
                       "counts": r.counts, "captured_fraction": r.captured_fraction,
@@ -126,7 +129,8 @@ class SweepResult:
                          captured=r.get("captured"), confidence=r.get("confidence"))
                 for r in doc["rows"]]
         return cls(config=doc["config"], name=doc["name"], keys=keys, values=dict(doc["vary"]),
-                   resolution=doc.get("resolution"), rows=rows, wall_seconds=doc.get("wall_seconds", 0.0))
+                   resolution=doc.get("resolution"), rows=rows, wall_seconds=doc.get("wall_seconds", 0.0),
+                   units=dict(doc.get("units") or {}))
 
     def figure(self):
         """The sweep's figure: a curve for one varied key, a heat map for two (ValueError otherwise)."""
@@ -202,7 +206,8 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
     keys, values, runs = prepare_sweep(config, vary, resolution, overrides)
     set_threads(threads)
     name = runs[0][1].experiment.name
-    sweep = SweepResult(config=str(config), name=name, keys=keys, values=values, resolution=resolution)
+    sweep = SweepResult(config=str(config), name=name, keys=keys, values=values, resolution=resolution,
+                        units=key_units(keys, runs[0][1].experiment.plant_model))
     total = sum(initial_conditions(loaded.experiment).n_points for _, loaded in runs)
     progress = progress_factory(total) if progress_factory else None
     t0 = time.perf_counter()
@@ -242,11 +247,25 @@ def write_sweep(sweep: SweepResult, out_dir: str | Path, stem: str | None = None
     return paths
 
 
-def axis_label(key: str) -> str:
-    """A varied key as an axis label: its last part, then the path it sits in
-    (``enter_radius2 (controller.linear)``)."""
+def axis_label(key: str, unit: str = "") -> str:
+    """A varied key as an axis label: its last part, its unit when it has one, then the path it
+    sits in (``enter_radius2 (controller.linear)``, ``min [rad] (grid.axes.q1)``)."""
     head, _, last = key.rpartition(".")
-    return f"{last} ({head})" if head else last
+    label = f"{last} [{unit}]" if unit else last
+    return f"{label} ({head})" if head else label
+
+
+def key_units(keys, plant) -> dict[str, str]:
+    """The unit of each varied key that is a value of one state coordinate (``grid.fixed.p1``,
+    ``grid.axes.q1.min``, ``sample.region.q1.max``, ``classify.bounds.q1``...), else none."""
+    units = dict(zip(plant.state_names, plant.state_units))
+    out = {}
+    for key in keys:
+        parts = key.split(".")
+        named = [p for p in parts[1:] if p in units]
+        plain = parts[0] in ("grid", "sample", "classify") and named and parts[-1] not in ("n", "along")
+        out[key] = units[named[-1]] if plain else ""
+    return out
 
 
 def _short(label: str, limit: int = 22) -> str:
@@ -282,8 +301,8 @@ def heatmap_figure(sweep: SweepResult):
     ax.set_xticks(range(nx), [_short(value_label(v)) for v in sweep.values[kx]],
                   rotation=30 if nx > 3 else 0, ha="right" if nx > 3 else "center")
     ax.set_yticks(range(ny), [_short(value_label(v)) for v in sweep.values[ky]])
-    ax.set_xlabel(axis_label(kx))
-    ax.set_ylabel(axis_label(ky))
+    ax.set_xlabel(axis_label(kx, sweep.units.get(kx, "")))
+    ax.set_ylabel(axis_label(ky, sweep.units.get(ky, "")))
     res = f", {sweep.resolution} points per axis" if sweep.resolution else ""
     intervals = " (± the half-width of its interval)" if half else ""
     ax.set_title(f"{sweep.name}: captured fraction{res}{intervals}", fontsize="medium")
@@ -317,7 +336,7 @@ def curve_figure(sweep: SweepResult):
         ax.plot(x, y, "o-", color="#009E73", lw=1.2, ms=4)
     if not numeric:
         ax.set_xticks(x, [_short(value_label(v)) for v in raw], rotation=30 if len(raw) > 3 else 0)
-    ax.set_xlabel(axis_label(key))
+    ax.set_xlabel(axis_label(key, sweep.units.get(key, "")))
     ax.set_ylabel("captured fraction")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(True, lw=0.4, color="0.9")
@@ -347,4 +366,4 @@ def plot_heatmap(path: str | Path, sweep: SweepResult) -> Path:
 
 __all__ = ["SweepResult", "SweepRow", "parse_vary", "prepare_sweep", "run_sweep", "write_sweep",
            "override_text", "value_label", "resolution_overrides", "heatmap_figure", "plot_heatmap", "curve_figure",
-           "plot_curve"]
+           "plot_curve", "axis_label", "key_units"]
