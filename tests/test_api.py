@@ -273,3 +273,19 @@ def test_run_says_when_it_compiles_and_the_short_options(tmp_path, monkeypatch):
     quiet = CliRunner().invoke(cli, [*args, "-q"])
     assert quiet.exit_code == 0 and "compiling" not in quiet.stderr
     assert (tmp_path / "unit_disk_sample.h5").exists()
+
+
+def test_export_parquet_round_trips_or_says_what_it_needs(tmp_path, grid_result):
+    import importlib.util
+
+    h5 = grid_result.save(tmp_path / "g.h5")
+    res = CliRunner().invoke(cli, ["export", str(h5), "--parquet", str(tmp_path / "g.parquet")])
+    if importlib.util.find_spec("pyarrow") is None:
+        assert res.exit_code == 2 and "--parquet needs pyarrow" in res.output
+        assert not (tmp_path / "g.parquet").exists()
+    else:
+        import pandas as pd
+
+        assert res.exit_code == 0, res.output
+        back = pd.read_parquet(tmp_path / "g.parquet")
+        assert len(back) == 30 and list(back["outcome"].astype(str)) == list(grid_result.to_dataframe()["outcome"].astype(str))
