@@ -30,6 +30,15 @@ from .sampling import SampleDesign, round_sizes
 #: Each tile ends with the lanes kernel draining its lanes; at 2048 points that drain cost ~30%
 #: on the hybrid 201 x 201 survey (8.3 s against 6.3 s in one tile), at 8192 about 1%.
 DEFAULT_TILE = 8192
+#: a tile's worst case, in RK4 steps (points x horizon): Ctrl-C and SIGTERM are answered between
+#: tiles, so a long horizon gets smaller tiles (at 30000 steps, the paper's, tiles stay 8192)
+TILE_STEP_BUDGET = 2e9
+
+
+def default_tile_size(n_steps: int) -> int:
+    """:data:`DEFAULT_TILE` points, fewer when that many trajectories of ``n_steps`` steps would
+    exceed :data:`TILE_STEP_BUDGET` (never fewer than one lane block, 64 points)."""
+    return int(max(64, min(DEFAULT_TILE, TILE_STEP_BUDGET // max(1, n_steps))))
 
 
 @dataclass(frozen=True)

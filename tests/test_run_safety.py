@@ -226,3 +226,12 @@ def test_io_mistakes_are_one_paragraph_errors(tmp_path, tiny_pendulum_config):
                          "  resolution: 3\n  n_points: abc\n  counts: {captured: 9}\n")
     res = CliRunner().invoke(cli, ["check", "--baselines", str(baselines)])
     assert res.exit_code == 2 and "key n_points: expected a positive integer" in res.output
+
+
+def test_long_horizons_get_smaller_tiles_so_a_stop_is_answered_soon():
+    from hybridstab.surveying import DEFAULT_TILE, TILE_STEP_BUDGET, default_tile_size
+
+    assert default_tile_size(30_000) == DEFAULT_TILE == 8192           # the paper's horizon: unchanged
+    assert default_tile_size(1_000_000) == int(TILE_STEP_BUDGET // 1_000_000) == 2000
+    assert default_tile_size(10 ** 11) == 64                            # never below one lane block
+    assert default_tile_size(1_000_000) * 1_000_000 <= TILE_STEP_BUDGET

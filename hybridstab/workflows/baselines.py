@@ -269,7 +269,10 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Mea
     from ..surveying import run_survey
 
     t0 = time.perf_counter()
-    loaded = load_experiment(entry.path, entry.overrides())
+    try:
+        loaded = load_experiment(entry.path, entry.overrides())
+    except ConfigError as exc:
+        raise ConfigError(f"baselines entry {entry.config}: {exc}") from None
     result = run_survey(loaded, threads=threads)
     counts = result.counts
     n = int(result.outcome.size)

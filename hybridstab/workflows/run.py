@@ -30,7 +30,7 @@ from ..problem import Problem, build_problem
 from ..io.lock import remove_stale_temporaries, run_lock
 from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, open_survey, read_sample_points, read_stored_identity, write_result
-from ..surveying import (DEFAULT_TILE, SurveyResult, assemble, compute_tiles, make_design, make_grid, points_sha256,
+from ..surveying import (SurveyResult, assemble, compute_tiles, default_tile_size, make_design, make_grid, points_sha256,
                       round_done, sample_rounds, sample_run_info, set_threads, tile_spans)
 
 
@@ -79,7 +79,8 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
       its points_sha256, and its hybridstab version must match, else :class:`PartialResultError`);
       with ``force`` (and no ``resume``) it is discarded; with neither, :class:`PartialExistsError`.
     * ``tile_size``: points per tile (default: the partial file's when resuming, else
-      ``DEFAULT_TILE``). Results do not depend on it.
+      :func:`~hybridstab.surveying.default_tile_size`: fewer points for long horizons, so that a
+      stop request is answered within a bounded number of steps). Results do not depend on it.
     * A sampled survey runs in rounds (:func:`~hybridstab.surveying.sample_rounds`; one without
       ``precision``): each round grows the partial file, keeping the points done, and the run
       ends after the first round whose intervals all meet the precision (or the last).
@@ -172,7 +173,7 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
     elif resume and earlier is None:
         notes.append(f"no partial result {partial} to resume; starting from scratch")
     if tile_size is None:
-        tile_size = int(pf.f.attrs["tile_size"]) if pf is not None else DEFAULT_TILE
+        tile_size = int(pf.f.attrs["tile_size"]) if pf is not None else default_tile_size(problem.n_steps)
     done_before = None
     t0 = time.perf_counter()
     timings["write"] = t0 - clock
