@@ -9,6 +9,8 @@ import click
 
 from .common import checked_figure_path, echo_json, json_option, user_errors
 
+#: hybridstab.plots.output.FORMATS, spelled here so that loading the CLI imports no matplotlib
+#: (tests/test_results_cli.py checks the two agree)
 FIGURE_FORMATS = ("png", "svg", "pdf")
 
 

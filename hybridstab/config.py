@@ -173,9 +173,8 @@ class LinearConfig(_Model):
             k = k[0]
         if not isinstance(k, list) or not k or not all(
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in k):
-            shown = repr(data["K"])
             raise ValueError("K: expected a list of finite numbers (or a 1 x n matrix [[...]]), the feedback "
-                             f"u = -K x, got {shown if len(shown) <= 80 else shown[:77] + '...'}")
+                             f"u = -K x, got {excerpt(data['K'])}")
         return {key: v for key, v in data.items() if key != "K"} | {"gains": [-float(x) for x in k]}
 
     @model_validator(mode="after")
@@ -671,7 +670,7 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
                     plant["python"] = str((folder / plant["python"]).resolve())
 
 
-def _excerpt(value: Any, limit: int = 80) -> str:
+def excerpt(value: Any, limit: int = 80) -> str:
     """``repr(value)`` in at most ``limit`` characters (one line: control characters escaped)."""
     shown = repr(value)
     return shown if len(shown) <= limit else shown[: limit - 3] + "..."
@@ -681,12 +680,12 @@ def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     """``'grid.axes.q1.n=41'`` -> (('grid', 'axes', 'q1', 'n'), 41); the value is parsed as YAML."""
     key, sep, raw = text.partition("=")
     if not sep or not re.fullmatch(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*", key.strip()):
-        raise ConfigError(f"--set {_excerpt(text)}: expected KEY=VALUE with KEY a dotted path such as "
+        raise ConfigError(f"--set {excerpt(text)}: expected KEY=VALUE with KEY a dotted path such as "
                           "grid.axes.q1.n=41.")
     try:
         value = safe_load_unique(raw)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"--set {_excerpt(text)}: the value is not valid YAML: {' '.join(str(exc).split())}.") from None
+        raise ConfigError(f"--set {excerpt(text)}: the value is not valid YAML: {' '.join(str(exc).split())}.") from None
     return tuple(key.strip().split(".")), value
 
 
@@ -722,7 +721,7 @@ def _format_validation(err: ValidationError, sources: _Sources) -> str:
         loc = [p for p in e["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "dict[")))]
         key = ".".join(str(p) for p in loc) or "(top level)"
         if not key.isprintable() or len(key) > 120:       # a key of the user's text: one short line
-            key = _excerpt(key, 120)
+            key = excerpt(key, 120)
         msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
             msg = "unknown key (not part of the config schema; check its spelling and nesting)"
@@ -733,7 +732,7 @@ def _format_validation(err: ValidationError, sources: _Sources) -> str:
         # an included file's values are never echoed (a file included by mistake may hold secrets)
         included = origin != sources.main and not origin.startswith("--set")
         quiet = e["type"] == "missing" or isinstance(got, dict) or "got " in msg or included
-        got_text = "" if quiet else f" (got {_excerpt(got)})"
+        got_text = "" if quiet else f" (got {excerpt(got)})"
         lines.append(f"{origin}: key {key}: {msg}{got_text}.")
     uniq = list(dict.fromkeys(lines))
     return " ".join(uniq[:6]) + (f" ... and {len(uniq) - 6} more." if len(uniq) > 6 else "")

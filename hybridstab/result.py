@@ -28,6 +28,14 @@ def category_fractions(points: PointResults, target_names: tuple[str, ...], desi
     return by_outcome, by_target
 
 
+def fraction_table(summary: dict) -> tuple[list[str], list[dict]]:
+    """The categories of a sampled summary's fractions (every outcome, then ``captured_by_<target>``
+    for each target) and their fraction dicts, in that order: the ``category`` dimension of files
+    and datasets."""
+    categories = [*summary["fractions"], *(f"captured_by_{t}" for t in summary["fractions_by_target"])]
+    return categories, [*summary["fractions"].values(), *summary["fractions_by_target"].values()]
+
+
 @dataclass(frozen=True)
 class SampleRun:
     """How a sampled survey chose its size: ``n_requested`` (the config's n), the ``rounds``

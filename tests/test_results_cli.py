@@ -171,3 +171,10 @@ def test_three_axis_survey_shape_and_layout(tmp_path):
         assert [d.label for d in f["basin/outcome"].dims] == ["q1", "q2", "p1"]
     from hybridstab.plots.basin import plot_result
     assert plot_result(tmp_path / "three.png", result).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_cli_lists_the_figure_formats_the_plots_write():
+    from hybridstab.plots.output import FORMATS
+    from hybridstab_cli.results import FIGURE_FORMATS
+
+    assert FIGURE_FORMATS == FORMATS

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..kernel.engine import OUTCOME_NAMES
 from ..points import POINT_FIELDS
-from .netcdf import udunits
+from ..result import fraction_table
+from .netcdf import CONVENTIONS, flag_attrs, udunits
 
 
 def _require(module: str):
@@ -21,11 +22,6 @@ def _require(module: str):
         return importlib.import_module(module)
     except ImportError:
         raise ImportError(f"this needs {module}: pip install 'hybridstab[xarray]' (xarray and pandas)") from None
-
-
-def _flag_attrs(values, meanings, dtype) -> dict:
-    return {"flag_values": np.asarray(list(values), dtype=dtype),
-            "flag_meanings": " ".join(str(m).replace(" ", "_") for m in meanings)}
 
 
 def to_dataset(result):
@@ -50,10 +46,10 @@ def to_dataset(result):
     for fld, array in result.points.items():
         attrs = {"long_name": fld.long_name}
         data[fld.name] = (dims + (("state",) if fld.per_state else ()), np.asarray(array, dtype=fld.dtype), attrs)
-    data["outcome"][2].update(_flag_attrs(range(len(OUTCOME_NAMES)), OUTCOME_NAMES, np.int8))
-    data["final_mode"][2].update(_flag_attrs([-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names],
+    data["outcome"][2].update(flag_attrs(range(len(OUTCOME_NAMES)), OUTCOME_NAMES, np.int8))
+    data["final_mode"][2].update(flag_attrs([-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names],
                                              np.int32))
-    data["target"][2].update(_flag_attrs(range(-1, len(result.target_names)), ["none", *result.target_names], np.int8))
+    data["target"][2].update(flag_attrs(range(-1, len(result.target_names)), ["none", *result.target_names], np.int8))
     coords["target_name"] = ("target_name", list(result.target_names))
     if result.targets is not None:
         data["target_state"] = (("target_name", "state"), np.asarray(result.targets, dtype=np.float64),
@@ -63,13 +59,12 @@ def to_dataset(result):
         data["x0"] = (("sample", "state"), design.points(0, n), {"long_name": "initial state"})
         if design.replicated:
             data["replicate"] = (("sample",), design.replicate(0, n), {"long_name": "replicate of the point"})
-        cats = [*summary["fractions"], *(f"captured_by_{t}" for t in summary["fractions_by_target"])]
-        values = [*summary["fractions"].values(), *summary["fractions_by_target"].values()]
+        cats, values = fraction_table(summary)
         coords["category"] = ("category", cats)
         for key, name in (("fraction", "fraction"), ("low", "fraction_low"), ("high", "fraction_high")):
             data[name] = (("category",), np.array([v[key] for v in values]), {"units": "1"})
     attrs = {"name": result.name, "config": result.config_yaml, "config_sha256": result.config_sha256,
-             "Conventions": "CF-1.8"}
+             "Conventions": CONVENTIONS}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 

@@ -87,9 +87,6 @@ def remove_stale_temporaries(*paths: str | Path) -> list[Path]:
         if not p.parent.is_dir():
             continue
         for tmp in p.parent.glob(f".{p.name}.*.tmp"):
-            try:
-                tmp.unlink()
-                removed.append(tmp)
-            except FileNotFoundError:
-                pass
+            tmp.unlink(missing_ok=True)
+            removed.append(tmp)
     return removed

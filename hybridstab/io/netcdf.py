@@ -14,11 +14,16 @@ def udunits(unit: str) -> str:
     return unit if unit else "1"
 
 
+def flag_attrs(values, meanings, dtype) -> dict:
+    """CF flag attributes: ``flag_values`` (the codes, in ``dtype``) and ``flag_meanings`` (one
+    word per code)."""
+    return {"flag_values": np.asarray(list(values), dtype=dtype),
+            "flag_meanings": " ".join(str(m).replace(" ", "_") for m in meanings)}
+
+
 def flags(ds, values, meanings) -> None:
-    """CF flag attributes on ``ds``: ``flag_values`` (the codes, in its dtype) and
-    ``flag_meanings`` (one word per code)."""
-    ds.attrs["flag_values"] = np.asarray(list(values), dtype=ds.dtype)
-    ds.attrs["flag_meanings"] = " ".join(str(m).replace(" ", "_") for m in meanings)
+    """:func:`flag_attrs` on the dataset ``ds`` (in its dtype)."""
+    ds.attrs.update(flag_attrs(values, meanings, ds.dtype))
 
 
 def coordinate(group, name: str, values, **attrs):

@@ -34,6 +34,7 @@ import numpy as np
 from .. import __version__
 from ..kernel import OUTCOME_NAMES
 from ..points import FIELD_NAMES, PointResults
+from ..result import fraction_table
 from ..surveying import SurveyResult
 from .atomic import ResultExistsError, atomic_path, atomic_write_text
 from .netcdf import CONVENTIONS, coordinate, flags, udunits
@@ -181,8 +182,7 @@ def _write_samples(f, result: SurveyResult, summary: dict) -> None:
         rep.attrs["units"] = "1"
         rep.dims[0].attach_scale(sample)
     _write_points(group, result, [(sample,)], state, ("sample",))
-    categories = [*summary["fractions"], *(f"captured_by_{t}" for t in summary["fractions_by_target"])]
-    values = [*summary["fractions"].values(), *summary["fractions_by_target"].values()]
+    categories, values = fraction_table(summary)
     cat = coordinate(group, "category", np.array(categories, dtype=h5py.string_dtype()),
                      long_name="outcome, or capture by a target")
     conf = summary["sample"]["confidence"]

@@ -41,14 +41,31 @@ def _norm(values: np.ndarray, log: bool):
     return LogNorm(lo, hi) if log else Normalize(lo, hi)
 
 
-def value_figure(result, what: str = "time") -> Figure:
-    """The map of ``what`` (a key of :data:`QUANTITIES`) for a SurveyResult."""
+def _values(result, what: str) -> tuple[np.ndarray, str, bool]:
+    """(values, label, log) of ``what``: on a log scale, values <= 0 count as missing (NaN)."""
     if what not in QUANTITIES:
         raise ValueError(f"expected one of {', '.join(QUANTITIES)}, got {what!r}")
     field, label, log = QUANTITIES[what]
     values = np.asarray(getattr(result.points, field), dtype=np.float64)
-    if log:
-        values = np.where(values > 0, values, np.nan)
+    return (np.where(values > 0, values, np.nan) if log else values), label, log
+
+
+def _plane_map(fig, ax, grid, plane: np.ndarray, label: str, log: bool, scale: np.ndarray | None = None) -> None:
+    """``plane[i, j]`` over the first two grid axes, missing values grey, with its colour bar; the
+    colour scale spans ``scale`` (default the plane; the whole grid when the plane is a slice)."""
+    units = dict(zip(grid.names, grid.units))
+    cmap = colormaps["viridis"].with_extremes(bad=_MISSING)
+    mesh = ax.pcolormesh(cell_edges(grid.values[0]), cell_edges(grid.values[1]), np.ma.masked_invalid(plane).T,
+                         cmap=cmap, norm=_norm(plane if scale is None else scale, log), shading="flat",
+                         rasterized=True)
+    fig.colorbar(mesh, ax=ax, label=label + (" (log scale)" if log else ""))
+    ax.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
+    ax.set_ylabel(_label(grid.names[1], units[grid.names[1]]))
+
+
+def value_figure(result, what: str = "time") -> Figure:
+    """The map of ``what`` (a key of :data:`QUANTITIES`) for a SurveyResult."""
+    values, label, log = _values(result, what)
     norm = _norm(values, log)
     cmap = colormaps["viridis"].with_extremes(bad=_MISSING)
     fig = Figure(figsize=(7.2, 5.6), layout="constrained")
@@ -87,11 +104,8 @@ def value_figure(result, what: str = "time") -> Figure:
             if len(grid.names) > 2:
                 note = "at " + ", ".join(f"{name} = {grid.values[k][len(grid.values[k]) // 2]:.4g}"
                                          for k, name in enumerate(grid.names) if k >= 2)
-            xe, ye = cell_edges(grid.values[0]), cell_edges(grid.values[1])
-            mappable = ax.pcolormesh(xe, ye, np.ma.masked_invalid(plane).T, cmap=cmap, norm=norm, shading="flat",
-                                     rasterized=True)
-            ax.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
-            ax.set_ylabel(_label(grid.names[1], units[grid.names[1]]))
+            _plane_map(fig, ax, grid, plane, label, log, scale=values)
+            mappable = None
     if mappable is not None:
         fig.colorbar(mappable, ax=ax, label=label + (" (log scale)" if log else ""))
     missing = int(np.sum(~np.isfinite(values)))
@@ -128,13 +142,8 @@ def outcome_and_time_figure(result) -> Figure:
     ax_o.legend(handles=_legend_handles(codes, names, colors, drawn), fontsize="small", loc="upper left",
                 bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax_o.set_title(f"outcome: captured {_percent(result.captured_fraction)} of {codes.size} points", fontsize="medium")
-    values = np.where(result.time_to_capture > 0, result.time_to_capture, np.nan)
-    cmap = colormaps["viridis"].with_extremes(bad=_MISSING)
-    mesh = ax_t.pcolormesh(cell_edges(grid.values[0]), cell_edges(grid.values[1]), np.ma.masked_invalid(values).T,
-                           cmap=cmap, norm=_norm(values, True), shading="flat", rasterized=True)
-    fig.colorbar(mesh, ax=ax_t, label="time to capture (log scale)")
-    ax_t.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
-    ax_t.set_ylabel(_label(grid.names[1], units[grid.names[1]]))
+    values, label, log = _values(result, "time")
+    _plane_map(fig, ax_t, grid, values, label, log)
     missing = int(np.sum(~np.isfinite(values)))
     ax_t.set_title("time to capture" + (f" (grey: not captured, {missing} points)" if missing else ""),
                    fontsize="medium")

@@ -36,7 +36,7 @@ from typing import Any, Sequence
 import yaml
 
 from .. import __version__
-from ..config import ConfigError, load_experiment, read_text_file
+from ..config import ConfigError, excerpt, load_experiment, read_text_file
 from ..kernel import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
@@ -123,10 +123,9 @@ TOLERANCE_KEYS = {"binomial": ("sigmas", "floor"), "absolute": ("count",), "exac
 
 def _check_tolerance(tol: Any, where: str) -> dict:
     if not isinstance(tol, dict) or tol.get("kind") not in TOLERANCE_KEYS:
-        shown = repr(tol)
         raise ConfigError(f"{where}: key tolerance: expected {{kind: binomial, sigmas: S, floor: F}}, "
                           f"{{kind: absolute, count: K}}, {{kind: exact}} or {{kind: interval}} (sampled configs), "
-                          f"got {shown if len(shown) <= 80 else shown[:77] + '...'}.")
+                          f"got {excerpt(tol)}.")
     need = TOLERANCE_KEYS[tol["kind"]]
     for k in need:
         v = tol.get(k)
@@ -187,9 +186,8 @@ def load_baselines(path: str | Path, *, missing_ok: bool = False) -> Baselines:
                 raise ConfigError(f"{where}: key counts.{bad[0]}: unknown outcome; expected {', '.join(OUTCOME_NAMES)}.")
         n_points = item.get("n_points")
         if n_points is not None and (not isinstance(n_points, int) or isinstance(n_points, bool) or n_points < 1):
-            shown = repr(n_points)
             raise ConfigError(f"{where}: key n_points: expected a positive integer (or none before the first "
-                              f"--update), got {shown if len(shown) <= 40 else shown[:37] + '...'}.")
+                              f"--update), got {excerpt(n_points, 40)}.")
         config_path = Path(item["config"])
         resolved = (config_path if config_path.is_absolute() else path.parent / config_path).resolve()
         out.entries.append(Entry(

@@ -181,15 +181,14 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
     met = None
     try:
         for size in sizes:
+            design = make_design(exp, size) if exp.sampled else make_grid(exp)
             if pf is None or pf.n_points < size or pf.config_sha256 != loaded.sha256:
                 source = earlier
                 if pf is not None:
                     source = (pf.read_points(), pf.done.copy(), pf.compute_seconds)
                     pf.close()
-                design = make_design(exp, size) if exp.sampled else make_grid(exp)
                 pf = _create_partial(partial, loaded, problem, design, identity, tile_size, source, size)
                 earlier = None
-            design = make_design(exp, size) if exp.sampled else make_grid(exp)
             if done_before is None:
                 done_before = int(pf.done[:sizes[-1]].sum())
             if on_start is not None:
