@@ -7,7 +7,10 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_FAILED, Progress, echo_json, json_option, output_folder, quiet_option, set_option, user_errors
+import threading
+
+from .common import (EXIT_FAILED, Progress, echo_json, execution_options, json_option, output_folder, quiet_option,
+                     set_option, user_errors)
 
 
 class _Bar(Progress):
@@ -15,6 +18,36 @@ class _Bar(Progress):
         from .run import start_bar
 
         start_bar(self, done, total)
+
+
+class _SharedBar:
+    """One bar for the experiments of a distributed batch, which run at the same time: each
+    experiment adds its points to the total and its finished points to the count."""
+
+    def __init__(self, quiet: bool):
+        self.bar = Progress(0, "batch", quiet)
+        self.lock = threading.Lock()
+
+    def factory(self, name: str, n_points: int) -> "_SharedBar._Part":
+        return _SharedBar._Part(self)
+
+    class _Part:
+        def __init__(self, shared: "_SharedBar"):
+            self.shared, self.total = shared, 0
+
+        def start(self, done: int, total: int) -> None:
+            with self.shared.lock:
+                bar = self.shared.bar.bar
+                bar.total = (bar.total or 0) + total - self.total
+                self.total = total
+                bar.update(done)
+
+        def __call__(self, k: int) -> None:
+            with self.shared.lock:
+                self.shared.bar(k)
+
+        def close(self) -> None:
+            pass
 
 
 def _fmt(value, spec: str) -> str:
@@ -51,28 +84,42 @@ def format_batch_table(rows) -> str:
 @json_option
 @quiet_option
 @click.option("--no-plot", is_flag=True, help="Skip the PNG basin maps.")
+@execution_options
 @click.option("--tile-size", type=int, default=None, hidden=True, help="Points per tile.")
 @user_errors
-def batch_command(configs, out_dir, force, overrides, threads, as_json, quiet, no_plot, tile_size):
+def batch_command(configs, out_dir, force, overrides, threads, as_json, quiet, no_plot, scheduler, cluster, tile_size):
     """Run several experiments CONFIG... in one process and print one summary table.
 
     An experiment whose stored result DIR/<name>.h5 has the same config hash and hybridstab
     version is skipped (unless --force); a stale one is recomputed and replaced. A config that
     fails to load is reported and the others still run. Writes DIR/batch_summary.csv and .json.
-    Exit 1 if any experiment failed.
+    Exit 1 if any experiment failed. With --scheduler or --cluster the experiments run at once on
+    the cluster (configs' own execution: blocks are not used by a batch).
     """
+    from hybridstab.execution.cluster import open_backend
+    from hybridstab.execution.options import execution_for
     from hybridstab.workflows.batch import run_batch_configs
     from hybridstab.surveying import set_threads
 
     from .signals import graceful_stop
 
     output_folder(out_dir)
-    set_threads(threads)            # a bad --threads is bad input for the whole batch (exit 2)
-    with graceful_stop() as stop:
-        report = run_batch_configs(
-            configs, out_dir, force=force, threads=threads, overrides=overrides, plot=not no_plot,
-            tile_size=tile_size,
-            progress_factory=lambda name, n: _Bar(n, name, quiet or as_json), should_stop=stop.requested)
+    execution = execution_for(None, scheduler, cluster)
+    if not execution.distributed:
+        set_threads(threads)        # a bad --threads is bad input for the whole batch (exit 2)
+    with graceful_stop() as stop, open_backend(execution, threads) as backend:
+        if backend.distributed:
+            shared = _SharedBar(quiet or as_json)
+            factory = shared.factory
+        else:
+            factory = lambda name, n: _Bar(n, name, quiet or as_json)    # noqa: E731
+        try:
+            report = run_batch_configs(
+                configs, out_dir, force=force, threads=threads, overrides=overrides, plot=not no_plot,
+                tile_size=tile_size, progress_factory=factory, should_stop=stop.requested, backend=backend)
+        finally:
+            if backend.distributed:
+                shared.bar.close()
     csv_path, json_path = report.write()
     if as_json:
         echo_json(report.to_json())

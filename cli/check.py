@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_FAILED, echo_json, json_option, user_errors
+from .common import EXIT_FAILED, echo_json, execution_options, json_option, user_errors
 
 
 @click.command("check")
@@ -22,15 +22,18 @@ from .common import EXIT_FAILED, echo_json, json_option, user_errors
                    "of points of a sampled config (default its own n).")
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
 @json_option
+@execution_options
 @user_errors
-def check_command(configs, baselines_file, update, resolution, threads, as_json):
+def check_command(configs, baselines_file, update, resolution, threads, as_json, scheduler, cluster):
     """Recompute basin sizes and compare them with the stored baselines.
 
     Checks every entry of the baselines file, or those of CONFIG... . Exit 0 when every count is
     within its tolerance, 1 when one drifts (naming the config, the outcome and by how much),
     2 on bad input. --update rewrites the counts instead (deliberately; review the diff).
     """
-    from hybridstab.workflows.baselines import load_baselines, measure, select
+    from hybridstab.execution.cluster import open_backend
+    from hybridstab.execution.options import execution_for
+    from hybridstab.workflows.baselines import load_baselines, measure_all, select
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
     from hybridstab.surveying import set_threads
@@ -39,18 +42,20 @@ def check_command(configs, baselines_file, update, resolution, threads, as_json)
         raise ConfigError("--resolution: only used with --update (for entries added to the baselines file).")
     if resolution is not None and resolution < 2:
         raise ConfigError(f"--resolution: expected an integer >= 2, got {resolution}.")
-    set_threads(threads)
+    execution = execution_for(None, scheduler, cluster)
+    if not execution.distributed:
+        set_threads(threads)
     baselines = load_baselines(baselines_file, missing_ok=update and bool(configs))
     entries = select(baselines, configs, add_missing=update,
                      resolution=resolution)
     if not entries:
         raise ConfigError(f"{baselines_file}: no baselines to check (the file lists none).")
-    measured = []
-    for e in entries:
-        m = measure(e, baselines.tolerance, threads=threads)
-        measured.append(m)
-        if not as_json:
-            _print_entry(m, update)
+    with open_backend(execution, threads) as backend:
+        measured = []
+        for m in measure_all(entries, baselines.tolerance, threads=threads, backend=backend):
+            measured.append(m)
+            if not as_json:
+                _print_entry(m, update)
     drifts = [(m, c) for m in measured for c in m.comparisons if not c.ok]
     size_changes = [m for m in measured if m.entry.n_points is not None and m.entry.n_points != m.n_points]
     doc = {"baselines": str(baselines_file), "updated": update,

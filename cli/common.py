@@ -19,6 +19,21 @@ quiet_option = click.option("--quiet", "-q", is_flag=True, help="No progress bar
 set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
                           help="Override a config key by dotted path (value parsed as YAML); repeatable.")
 
+
+def execution_options(fn):
+    """``--scheduler ADDRESS`` and ``--cluster local[:N]``: run the tiles on dask.distributed."""
+    fn = click.option("--cluster", metavar="local[:N]", default=None,
+                      help="Run the tiles on a local dask cluster of N worker processes (default N: one per "
+                           "core); needs hybridstab[dask].")(fn)
+    return click.option("--scheduler", metavar="ADDRESS", default=None,
+                        help="Run the tiles on the dask scheduler at ADDRESS (tcp://HOST:8786); needs "
+                             "hybridstab[dask].")(fn)
+
+
+def execution_flags(scheduler: str | None, cluster: str | None) -> list[str]:
+    """The flags that repeat ``--scheduler`` / ``--cluster`` (for a printed resume command)."""
+    return [*(["--scheduler", scheduler] if scheduler else []), *(["--cluster", cluster] if cluster else [])]
+
 #: the library's errors about user input (and their subclasses), as (module, class name). Not
 #: imported here: hybridstab.config and hybridstab.io.atomic import numba, h5py and the plants,
 #: which ``hybridstab --help`` does not need. An exception of one of these classes can only have

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_FAILED, Progress, echo_json, format_counts, json_option, output_folder, quiet_option, set_option, user_errors
+from .common import (EXIT_FAILED, Progress, echo_json, execution_flags, execution_options, format_counts, json_option,
+                     output_folder, quiet_option, set_option, user_errors)
 
 
 def _grid_text(summary: dict) -> str:
@@ -72,10 +73,12 @@ def _fractions_text(summary: dict) -> str:
 @click.option("--verify", "verify", is_flag=True,
               help="Then recompute 1000 random points at dt / 2 (as `hybridstab verify`), store the report, "
                    "exit 1 when over 1% of them change.")
+@execution_options
 @click.option("--tile-size", type=int, default=None, hidden=True,
               help="Points per tile (default 8192, or the partial file's when resuming).")
 @user_errors
-def run_command(config, out_dir, overrides, threads, force, resume, as_json, quiet, no_plot, verify, tile_size):
+def run_command(config, out_dir, overrides, threads, force, resume, as_json, quiet, no_plot, verify, scheduler,
+                cluster, tile_size):
     """Sweep the grid of CONFIG, classify every trajectory, write DIR/<name>.h5 and .png.
 
     The result is written tile by tile to DIR/<name>.h5.partial and renamed when complete. Ctrl-C
@@ -86,6 +89,8 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     clock = time.perf_counter()
     timings = {"cli_start": clock - STARTED}
     from hybridstab.config import load_experiment
+    from hybridstab.execution.cluster import open_backend
+    from hybridstab.execution.options import execution_for
     from hybridstab.workflows.run import run_to_file
     from hybridstab.surveying import initial_conditions
 
@@ -103,23 +108,28 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         from hybridstab.io.atomic import ResultExistsError
 
         raise ResultExistsError(f"{png} already exists; pass --force to overwrite it (or --no-plot).")
+    execution = execution_for(loaded.execution, scheduler, cluster)
     n_points = initial_conditions(loaded.experiment).n_points
-    bar = Progress(n_points, name, quiet or as_json)
-    fr, signame, code = None, None, EXIT_SIGINT
+    fr, signame, code, where = None, None, EXIT_SIGINT, None
     with graceful_stop() as stop:
+        bar = None
         try:
-            fr = run_to_file(loaded, h5, resume=resume, force=force, threads=threads, tile_size=tile_size,
-                             progress=bar, on_start=lambda done, total: start_bar(bar, done, total),
-                             should_stop=stop.requested,
-                             on_slow_load=None if quiet else lambda: click.echo(
-                                 "compiling the kernel (first run only; later runs load it from numba's cache) ...",
-                                 err=True))
+            with open_backend(execution, threads) as backend:
+                where = backend.describe() if backend.distributed else None
+                bar = Progress(n_points, name, quiet or as_json)
+                fr = run_to_file(loaded, h5, resume=resume, force=force, threads=threads, tile_size=tile_size,
+                                 progress=bar, on_start=lambda done, total: start_bar(bar, done, total),
+                                 should_stop=stop.requested, backend=backend,
+                                 on_slow_load=None if quiet else lambda: click.echo(
+                                     "compiling the kernel (first run only; later runs load it from numba's cache) ...",
+                                     err=True))
             if fr.interrupted:
                 signame, code = stop.name, stop.exit_code
         except KeyboardInterrupt:
             signame = "SIGINT (twice)"
         finally:
-            bar.close()
+            if bar is not None:
+                bar.close()
     if fr is not None:
         for note in fr.notes:
             click.echo(f"note: {note}", err=True)
@@ -129,7 +139,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         partial = partial_path(h5)
         info = read_partial_info(partial) if partial.exists() else {"done_points": 0, "n_points": n_points}
         done, n_points = info["done_points"], info["n_points"]
-        cmd = resume_command(config, out_dir, overrides)
+        cmd = resume_command(config, out_dir, overrides, extra=execution_flags(scheduler, cluster))
         click.echo(f"interrupted by {signame} after {done} of {n_points} points; the partial result is "
                    f"{partial}. Resume with:\n  {cmd}", err=True)
         if as_json:
@@ -156,6 +166,8 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png),
                                   "resumed": fr.resumed, "computed_points": fr.computed_points,
                                   "timings": timings}
+    if where is not None:
+        summary["execution"] = where
     if report is not None:
         summary["verify"] = report.as_dict()
     if as_json:
@@ -164,7 +176,9 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
             sys.exit(EXIT_FAILED)
         return
     click.echo(f"{summary['name']}: {summary['n_points']} points ({_grid_text(summary)}) "
-               f"in {summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)"
+               f"in {summary['wall_seconds']:.2f} s on "
+               + (f"{summary['threads']} thread(s)" if where is None else
+                  f"dask ({where['scheduler']}, {where['workers']} worker(s))")
                + (f", resumed ({fr.computed_points} points computed now)" if fr.resumed else ""))
     click.echo(format_counts(summary))
     click.echo(_fractions_text(summary))

@@ -57,12 +57,14 @@ def graceful_stop():
             signal.signal(s, h)
 
 
-def resume_command(config: Path, out_dir: Path, overrides, default_out: Path = Path("results")) -> str:
-    """The shell command that continues an interrupted ``hybridstab run``."""
+def resume_command(config: Path, out_dir: Path, overrides, default_out: Path = Path("results"),
+                   extra=()) -> str:
+    """The shell command that continues an interrupted ``hybridstab run`` (``extra``: more flags,
+    e.g. ``--scheduler ADDRESS``; a distributed run also resumes without them, locally)."""
     parts = ["hybridstab", "run", str(config)]
     if Path(out_dir) != default_out:
         parts += ["--out", str(out_dir)]
     for o in overrides:
         parts += ["--set", o]
-    parts.append("--resume")
+    parts += [*extra, "--resume"]
     return " ".join(shlex.quote(p) for p in parts)

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from .common import Progress, echo_json, json_option, output_folder, quiet_option, set_option, user_errors
+from .common import (Progress, echo_json, execution_options, json_option, output_folder, quiet_option, set_option,
+                     user_errors)
 from .signals import EXIT_SIGINT
 
 
@@ -52,16 +53,21 @@ def format_sweep_table(sweep) -> str:
 @quiet_option
 @click.option("--save-results", is_flag=True,
               help="Also write each combination's result as DIR/<name>_sweep/<index>.h5 (off: faster).")
+@execution_options
 @user_errors
-def sweep_command(config, vary, resolution, out_dir, overrides, threads, as_json, quiet, save_results):
+def sweep_command(config, vary, resolution, out_dir, overrides, threads, as_json, quiet, save_results, scheduler,
+                  cluster):
     """Run CONFIG once per combination of the --vary values and tabulate the captured fraction.
 
     --set overrides apply to every combination (before the --vary values). Writes
     DIR/<name>_sweep.csv and .json (replacing earlier ones) and DIR/<name>_sweep.png: a curve of
     the captured fraction when one key varies, a heat map when two do (none, and an earlier one
-    removed, for more).
+    removed, for more). With --scheduler or --cluster (or the config's execution: block) the
+    combinations run at once on the cluster.
     """
-    from hybridstab.workflows.sweep import run_sweep, write_sweep
+    from hybridstab.execution.cluster import open_backend
+    from hybridstab.execution.options import execution_for
+    from hybridstab.workflows.sweep import prepare_sweep, run_sweep, write_sweep
 
     output_folder(out_dir)
     bars = []
@@ -70,10 +76,13 @@ def sweep_command(config, vary, resolution, out_dir, overrides, threads, as_json
         bars.append(Progress(total, "sweep", quiet or as_json))
         return bars[-1]
 
+    prepared = prepare_sweep(config, vary, resolution, overrides)
+    execution = execution_for(prepared[2][0][1].execution, scheduler, cluster)
     try:
-        sweep = run_sweep(config, vary, resolution=resolution, overrides=overrides, threads=threads,
-                          progress_factory=factory,
-                          save_dir=out_dir if save_results else None)
+        with open_backend(execution, threads) as backend:
+            sweep = run_sweep(config, vary, resolution=resolution, overrides=overrides, threads=threads,
+                              progress_factory=factory, save_dir=out_dir if save_results else None,
+                              backend=backend, prepared=prepared)
     except KeyboardInterrupt:
         click.echo("interrupted; no sweep table written", err=True)
         sys.exit(EXIT_SIGINT)

@@ -59,13 +59,19 @@ def load_config(source: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | 
 
 
 def survey(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None,
-           threads: int | None = None) -> SurveyResult:
+           threads: int | None = None, scheduler: str | None = None, cluster: str | None = None) -> SurveyResult:
     """Run the survey of ``config`` (a path, a mapping or a :func:`load_config` result) in memory:
     every grid point, or the sample (in rounds with ``precision``), on ``threads`` threads (default
-    all). Same config and seed, same numbers as ``hybridstab run``."""
+    all). Same config and seed, same numbers as ``hybridstab run``. ``scheduler`` (a dask
+    scheduler's address) or ``cluster`` (``"local:N"``) run the tiles on dask.distributed, as the
+    command's flags do (the config's ``execution:`` block otherwise)."""
+    from .execution.cluster import open_backend
+    from .execution.options import execution_for
     from .surveying import run_survey
 
-    return run_survey(load_config(config, set=set), threads=threads)
+    loaded = load_config(config, set=set)
+    with open_backend(execution_for(loaded.execution, scheduler, cluster), threads) as backend:
+        return run_survey(loaded, threads=threads, backend=backend)
 
 
 def open_result(path: str | Path) -> SurveyResult:

@@ -32,6 +32,7 @@ from pydantic import (AllowInfNan, BaseModel, ConfigDict, Field, Strict, StrictF
                       ValidationError, field_validator, model_serializer, model_validator)
 
 from .plants import EQUATIONS, Plant, PlantLoadError, get_plant, is_registered, load_plant_file, plant_names
+from .execution.options import ExecutionOptions
 
 
 class ConfigError(ValueError):
@@ -503,12 +504,32 @@ def resolve_plant(cfg: PlantConfig) -> Plant:
 
 @dataclass(frozen=True)
 class LoadedConfig:
-    """A validated experiment with where it came from."""
+    """A validated experiment with where it came from (and where its config asks it to run)."""
 
     experiment: Experiment
     path: Path
     yaml_text: str          # resolved config, canonical YAML
     sha256: str
+    #: the config's ``execution:`` block (where tiles run; not part of the experiment or its hash)
+    execution: ExecutionOptions | None = None
+
+
+class _ExecutionBlock(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    execution: ExecutionOptions
+
+
+def _pop_execution(tree: Any, sources: _Sources) -> ExecutionOptions | None:
+    """Remove and validate the ``execution:`` block of ``tree`` (a mapping), if it has one."""
+    if not isinstance(tree, dict) or "execution" not in tree:
+        return None
+    block = tree.pop("execution")
+    if block is None:
+        return None
+    try:
+        return _ExecutionBlock.model_validate({"execution": block}).execution
+    except ValidationError as err:
+        raise ConfigError(_format_validation(err, sources)) from None
 
 
 _INCLUDABLE = (("plant",), ("controller", "linear"), ("controller", "barriers"))
@@ -861,9 +882,10 @@ def load_experiment(path: str | Path, overrides: Sequence[str] = ()) -> LoadedCo
     tree = _read_mapping(path, "config")
     _inline_includes(tree, path.parent, str(path), sources)
     tree = apply_overrides(tree, overrides, sources)
+    execution = _pop_execution(tree, sources)
     exp = validate_tree(tree, sources)
     text = canonical_yaml(exp)
-    return LoadedConfig(exp, path, text, hashlib.sha256(text.encode()).hexdigest())
+    return LoadedConfig(exp, path, text, hashlib.sha256(text.encode()).hexdigest(), execution)
 
 
 def experiment_from_mapping(tree: Mapping, *, base_dir: str | Path = ".", overrides: Sequence[str] = (),
@@ -877,9 +899,10 @@ def experiment_from_mapping(tree: Mapping, *, base_dir: str | Path = ".", overri
     tree = copy.deepcopy(dict(tree))
     _inline_includes(tree, Path(base_dir), origin, sources)
     tree = apply_overrides(tree, overrides, sources)
+    execution = _pop_execution(tree, sources)
     exp = validate_tree(tree, sources)
     text = canonical_yaml(exp)
-    return LoadedConfig(exp, Path(origin), text, hashlib.sha256(text.encode()).hexdigest())
+    return LoadedConfig(exp, Path(origin), text, hashlib.sha256(text.encode()).hexdigest(), execution)
 
 
 def experiment_from_yaml_text(text: str, origin: str = "<stored config>") -> Experiment:

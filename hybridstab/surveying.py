@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from .config import ConfigError, Experiment, LoadedConfig, state_defaults
-from .kernel import run_batch
+from .execution.backends import LocalBackend, TileJob
 from .points import PointResults
 from .problem import Problem, build_problem
 from .result import SampleRun, SurveyResult, category_fractions
@@ -207,26 +207,6 @@ def tile_spans(n_points: int, tile_size: int, todo: np.ndarray | None = None) ->
     return [(s, min(stop, s + tile_size)) for start, stop in runs for s in range(start, stop, tile_size)]
 
 
-def compute_tiles(problem: Problem, design: "Grid | SampleDesign", spans,
-                  on_tile: Callable[[int, int, PointResults], None], *,
-                  progress: Callable[[int], None] | None = None,
-                  should_stop: Callable[[], bool] | None = None) -> bool:
-    """Run the kernel over each tile of ``spans`` and hand its results to ``on_tile(start, stop, r)``.
-
-    ``progress(k)`` reports points finished while a tile runs (:func:`~hybridstab.kernel.run_batch`).
-    ``should_stop()`` is asked before each tile; when it answers true the loop ends early and
-    this returns False (True when every tile ran). Each point is independent of the others (with
-    noise its random stream is chosen by its flat index), so the results do not depend on the
-    tiles or the thread count.
-    """
-    for start, stop in spans:
-        if should_stop is not None and should_stop():
-            return False
-        r = run_batch(problem, design.points(start, stop), first_index=start, progress=progress)
-        on_tile(start, stop, r)
-    return True
-
-
 def precision_met(points: PointResults, target_names: tuple[str, ...], design: SampleDesign,
                   confidence: float, precision: float) -> bool:
     """Whether every fraction of ``points`` (outcomes and targets) has a half-width <= ``precision``."""
@@ -267,34 +247,41 @@ def round_done(exp: Experiment, points: PointResults, target_names: tuple[str, .
     return precision_met(points, target_names, make_design(exp, size), cfg.confidence, cfg.precision)
 
 
+class SurveyInterrupted(Exception):
+    """An in-memory survey stopped by its ``should_stop`` before every point was computed."""
+
+
 def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: int = DEFAULT_TILE,
-               progress: Callable[[int], None] | None = None, problem: Problem | None = None) -> SurveyResult:
+               progress: Callable[[int], None] | None = None, problem: Problem | None = None,
+               backend=None, should_stop: Callable[[], bool] | None = None) -> SurveyResult:
     """Integrate every point of ``loaded`` (its grid, or its sample in rounds) in memory.
 
-    ``progress(k)`` is called after each tile with the number of points it finished. (``hybridstab
-    run`` uses :func:`hybridstab.workflows.run.run_to_file` instead, which writes each tile to disk.)
+    ``progress(k)`` is called as tiles run with the number of points finished. ``backend`` is
+    where the tiles run (:mod:`hybridstab.execution`; default this process). When
+    ``should_stop()`` turns true the survey ends with :class:`SurveyInterrupted`. (``hybridstab run``
+    uses :func:`hybridstab.workflows.run.run_to_file` instead, which writes each tile to disk.)
     """
     exp = loaded.experiment
+    backend = backend or LocalBackend()
     problem = problem or build_problem(exp)
-    threads = set_threads(threads)
+    threads = backend.set_threads(threads)
     t0 = time.perf_counter()
-    if not exp.sampled:
-        grid = make_grid(exp)
-        arrays = PointResults.empty(grid.n_points, problem.plant.n_states)
-        compute_tiles(problem, grid, tile_spans(grid.n_points, tile_size), arrays.fill, progress=progress)
-        return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads)
-    sizes = sample_rounds(exp)
+    sizes = sample_rounds(exp) if exp.sampled else [make_grid(exp).n_points]
     arrays = PointResults.empty(0, problem.plant.n_states)
-    rounds = []
+    rounds, met = [], None
     for size in sizes:
         done = arrays.size
         arrays = arrays.resized(size)
-        design = make_design(exp, size)
-        compute_tiles(problem, design, tile_spans(size, tile_size, todo=np.arange(size) >= done), arrays.fill,
-                      progress=progress)
+        design = make_design(exp, size) if exp.sampled else make_grid(exp)
+        job = TileJob(problem, design, loaded.yaml_text, exp.name)
+        if not backend.run_tiles(job, tile_spans(size, backend.tile_size(size, tile_size),
+                                                 todo=np.arange(size) >= done),
+                                 arrays.fill, progress=progress, should_stop=should_stop):
+            raise SurveyInterrupted(f"{exp.name}: stopped on request")
         rounds.append(size)
-        met = round_done(exp, arrays, problem.target_names, size)
-        if met is not False:
-            break
+        if exp.sampled:
+            met = round_done(exp, arrays, problem.target_names, size)
+            if met is not False:
+                break
     return assemble(loaded, problem, design, arrays, wall_seconds=time.perf_counter() - t0, threads=threads,
-                    sample_run=sample_run_info(exp, rounds, met))
+                    sample_run=sample_run_info(exp, rounds, met) if exp.sampled else None)

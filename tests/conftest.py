@@ -38,6 +38,28 @@ def linear_tree(a=(0.0, 1.0, -1.0, 0.0), b=(0.0, 1.0), **extra) -> dict:
     return tree
 
 
+def assert_same_datasets(path_a, path_b, skip_attrs=("summary", "created", "wall_seconds", "threads")) -> None:
+    """Every dataset (values, dtype, shape) and every attribute but ``skip_attrs`` (how and when it ran: timings, threads and
+    the creation stamp) of two HDF5 files are equal, in every group."""
+    import h5py
+    import numpy as np
+
+    with h5py.File(path_a, "r") as a, h5py.File(path_b, "r") as b:
+        names_a, names_b = [], []
+        a.visit(names_a.append)
+        b.visit(names_b.append)
+        assert sorted(names_a) == sorted(names_b)
+        for name in ["/", *names_a]:
+            x, y = a[name], b[name]
+            if isinstance(x, h5py.Dataset):
+                assert x.dtype == y.dtype and x.shape == y.shape, name
+                np.testing.assert_array_equal(x[()], y[()], err_msg=name)
+            keys = sorted(k for k in x.attrs if k not in skip_attrs and not k.startswith(("DIMENSION_LIST", "REFERENCE_LIST")))
+            assert keys == sorted(k for k in y.attrs if k not in skip_attrs and not k.startswith(("DIMENSION_LIST", "REFERENCE_LIST"))), name
+            for k in keys:
+                np.testing.assert_array_equal(x.attrs[k], y.attrs[k], err_msg=f"{name} attribute {k}")
+
+
 def write_yaml(path: Path, data) -> Path:
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

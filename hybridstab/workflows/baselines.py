@@ -262,8 +262,9 @@ class Measured:
             self.entry.n_points is None or self.entry.n_points == self.n_points)
 
 
-def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Measured:
-    """Run the entry's reduced survey and compare its counts with the entry's (if any)."""
+def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backend=None) -> Measured:
+    """Run the entry's reduced survey and compare its counts with the entry's (if any);
+    ``backend``: where its tiles run (:mod:`hybridstab.execution`)."""
     from ..surveying import run_survey
 
     t0 = time.perf_counter()
@@ -271,7 +272,7 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Mea
         loaded = load_experiment(entry.path, entry.overrides())
     except ConfigError as exc:
         raise ConfigError(f"baselines entry {entry.config}: {exc}") from None
-    result = run_survey(loaded, threads=threads)
+    result = run_survey(loaded, threads=threads, backend=backend)
     counts = result.counts
     n = int(result.outcome.size)
     comps = []
@@ -288,6 +289,19 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None) -> Mea
             raise ConfigError(f"{entry.path}: {exc}") from None
     return Measured(entry, counts, n, loaded.sha256, time.perf_counter() - t0, comps, result.outcome.shape,
                     loaded.experiment.name)
+
+
+def measure_all(entries: Sequence[Entry], tolerance: dict, *, threads: int | None = None, backend=None):
+    """:func:`measure` of each entry, yielded in order. On a distributed ``backend`` the entries
+    run at once (each from a thread of this process), so the cluster has all their tiles."""
+    if backend is None or not backend.distributed:
+        for e in entries:
+            yield measure(e, tolerance, threads=threads)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=max(1, min(len(entries), 64))) as pool:
+        yield from pool.map(lambda e: measure(e, tolerance, threads=threads, backend=backend), entries)
 
 
 def select(baselines: Baselines, configs: Sequence[str | Path], *, add_missing: bool = False,

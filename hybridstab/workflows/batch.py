@@ -127,11 +127,26 @@ def _points_identity(path: Path, *, partial: bool) -> tuple[str, str] | None:
         return None
 
 
+@dataclass
+class _Planned:
+    """An experiment of the batch that is to run: its row, config and how to treat old files."""
+
+    row: BatchRow
+    loaded: object
+    h5: Path
+    resume: bool
+    replace: bool
+
+
+#: experiments of a distributed batch whose tiles are in flight at once (one client thread each)
+MAX_CONCURRENT_EXPERIMENTS = 64
+
+
 def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, threads: int | None = None,
                       overrides: Sequence[str] = (),
                       plot: bool = True, tile_size: int | None = None,
                       progress_factory: Callable[[str, int], object] | None = None,
-                      should_stop: Callable[[], bool] | None = None) -> BatchReport:
+                      should_stop: Callable[[], bool] | None = None, backend=None) -> BatchReport:
     """Run (or skip) each config of ``configs`` into ``out_dir``; see the module docstring.
 
     ``progress_factory(name, n_points)`` makes a progress callback for one experiment (an object
@@ -139,84 +154,129 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
 
     ``overrides`` (``--set``) apply to every config. A sampled experiment whose stored result or partial file holds the same sample with another
     size (only ``sample.n``, ``precision`` or ``n_max`` changed) is extended from its points.
-    """
-    from .run import run_to_file
-    from ..surveying import initial_conditions, points_sha256
 
+    ``backend`` (:mod:`hybridstab.execution`): on a distributed one every config is loaded first
+    and the experiments run at once (up to :data:`MAX_CONCURRENT_EXPERIMENTS`, each from a thread
+    of this process that writes its own files), so the cluster has the tiles of all of them to
+    work on; locally they run one after another.
+    """
     out_dir = Path(out_dir)
     report = BatchReport([], out_dir)
     names: dict[str, str] = {}
-    for i, config in enumerate(configs):
-        config = Path(config)
-        row = BatchRow(config=str(config), status="failed")
-        report.rows.append(row)
-        if report.interrupted:
-            row.status = "not run"
-            continue
-        try:
-            loaded = load_experiment(config, overrides)
-            name = row.name = loaded.experiment.name
-            h5 = out_dir / f"{name}.h5"
-            row.output = str(h5)
-            if name in names:
-                raise ConfigError(f"{config}: experiment name {name!r} is also the name of {names[name]} in "
-                                  f"this batch; both would write {h5}. Give one of them another name.")
-            names[name] = str(config)
-            replace = force
-            reuse = (points_sha256(loaded), __version__)
-            resume = False
-            if h5.exists() and not force:
-                identity = read_stored_identity(h5)
-                if identity == (loaded.sha256, __version__):
-                    _from_summary(row, read_result(h5).summary)
-                    row.status = "skipped"
-                    png = h5.with_suffix(".png")
-                    row.figure = str(png) if png.exists() else None
-                    continue
-                if identity is None:
-                    raise ResultExistsError(f"{h5} exists but is not a readable hybridstab result; pass "
-                                            "--force to overwrite it.")
-                if loaded.experiment.sampled and _points_identity(h5, partial=False) == reuse:
-                    resume = True
-                else:
-                    replace = True
-                    row.notes.append("replaced a stale result (config or version changed)")
-            partial = partial_path(h5)
-            if partial.exists() and not force:
-                if _points_identity(partial, partial=True) == (reuse if loaded.experiment.sampled
-                                                               else (loaded.sha256, __version__)):
-                    resume = True
-                else:           # discarded by run_to_file, under the run lock (a live run keeps it)
-                    replace = True
-            bar = progress_factory(name, initial_conditions(loaded.experiment).n_points) if progress_factory else None
-            try:
-                fr = run_to_file(loaded, h5, resume=resume, force=replace, threads=threads,
-                                 tile_size=tile_size, progress=bar,
-                                 on_start=getattr(bar, "start", None), should_stop=should_stop)
-            finally:
-                if bar is not None:
-                    bar.close()
-            row.notes.extend(fr.notes)
-            if fr.resumed:
-                row.notes.append(f"resumed: {fr.computed_points} of {fr.n_points} points computed now")
-            if fr.interrupted:
-                row.status = "interrupted"
-                row.n_points = fr.n_points
-                row.message = (f"stopped after {fr.done_points} of {fr.n_points} points; the partial "
-                               f"result {fr.partial} is continued by running the batch again")
-                report.interrupted = True
-                continue
-            result = fr.result
-            if plot:
-                from ..plots.basin import plot_result
+    run = dict(threads=threads, plot=plot, tile_size=tile_size, progress_factory=progress_factory,
+               should_stop=should_stop, backend=backend, report=report)
+    if backend is not None and backend.distributed:
+        plans = [p for p in (_plan(Path(c), out_dir, report, names, overrides, force) for c in configs) if p is not None]
+        from concurrent.futures import ThreadPoolExecutor
 
-                row.figure = str(plot_result(h5.with_suffix(".png"), result))
-            _from_summary(row, result.summary())
-            row.status = "ran"
-        except (ConfigError, ResultExistsError, PartialResultError) as exc:
-            row.status, row.message = "failed", str(exc)
-        except OSError as exc:
-            row.status, row.message = "failed", f"{config}: {exc}"
-        except Exception as exc:           # one broken experiment must not stop the others
-            row.status, row.message = "failed", f"{config}: internal error ({type(exc).__name__}: {exc})"
+        with ThreadPoolExecutor(max_workers=max(1, min(len(plans), MAX_CONCURRENT_EXPERIMENTS))) as pool:
+            list(pool.map(lambda plan: _execute(plan, **run), plans))
+        return report
+    for config in configs:
+        if report.interrupted:
+            report.rows.append(BatchRow(config=str(config), status="not run"))
+            continue
+        plan = _plan(Path(config), out_dir, report, names, overrides, force)
+        if plan is not None:
+            _execute(plan, **run)
     return report
+
+
+def _guarded(row: BatchRow, config: str, work: Callable[[], object]):
+    """Run ``work``; an error becomes the row's ``failed`` status and message (the batch goes on)."""
+    try:
+        return work()
+    except (ConfigError, ResultExistsError, PartialResultError) as exc:
+        row.status, row.message = "failed", str(exc)
+    except OSError as exc:
+        row.status, row.message = "failed", f"{config}: {exc}"
+    except Exception as exc:           # one broken experiment must not stop the others
+        row.status, row.message = "failed", f"{config}: internal error ({type(exc).__name__}: {exc})"
+    return None
+
+
+def _plan(config: Path, out_dir: Path, report: BatchReport, names: dict[str, str], overrides,
+          force: bool) -> _Planned | None:
+    """Load ``config`` and decide: skip it (a current result), fail it, or run it (returned)."""
+    row = BatchRow(config=str(config), status="failed")
+    report.rows.append(row)
+    return _guarded(row, str(config), lambda: _decide(config, out_dir, row, names, overrides, force))
+
+
+def _decide(config: Path, out_dir: Path, row: BatchRow, names: dict[str, str], overrides,
+            force: bool) -> _Planned | None:
+    from ..surveying import points_sha256
+
+    loaded = load_experiment(config, overrides)
+    name = row.name = loaded.experiment.name
+    h5 = out_dir / f"{name}.h5"
+    row.output = str(h5)
+    if name in names:
+        raise ConfigError(f"{config}: experiment name {name!r} is also the name of {names[name]} in "
+                          f"this batch; both would write {h5}. Give one of them another name.")
+    names[name] = str(config)
+    replace = force
+    reuse = (points_sha256(loaded), __version__)
+    resume = False
+    if h5.exists() and not force:
+        identity = read_stored_identity(h5)
+        if identity == (loaded.sha256, __version__):
+            _from_summary(row, read_result(h5).summary)
+            row.status = "skipped"
+            png = h5.with_suffix(".png")
+            row.figure = str(png) if png.exists() else None
+            return None
+        if identity is None:
+            raise ResultExistsError(f"{h5} exists but is not a readable hybridstab result; pass "
+                                    "--force to overwrite it.")
+        if loaded.experiment.sampled and _points_identity(h5, partial=False) == reuse:
+            resume = True
+        else:
+            replace = True
+            row.notes.append("replaced a stale result (config or version changed)")
+    partial = partial_path(h5)
+    if partial.exists() and not force:
+        if _points_identity(partial, partial=True) == (reuse if loaded.experiment.sampled
+                                                       else (loaded.sha256, __version__)):
+            resume = True
+        else:           # discarded by run_to_file, under the run lock (a live run keeps it)
+            replace = True
+    return _Planned(row, loaded, h5, resume, replace)
+
+
+def _execute(plan: _Planned, *, threads, plot, tile_size, progress_factory, should_stop, backend,
+             report: BatchReport) -> None:
+    """Run a planned experiment through :func:`~hybridstab.workflows.run.run_to_file` and fill its row."""
+    row = plan.row
+
+    def work():
+        from .run import run_to_file
+        from ..surveying import initial_conditions
+
+        bar = (progress_factory(row.name, initial_conditions(plan.loaded.experiment).n_points)
+               if progress_factory else None)
+        try:
+            fr = run_to_file(plan.loaded, plan.h5, resume=plan.resume, force=plan.replace, threads=threads,
+                             tile_size=tile_size, progress=bar, on_start=getattr(bar, "start", None),
+                             should_stop=should_stop, backend=backend)
+        finally:
+            if bar is not None:
+                bar.close()
+        row.notes.extend(fr.notes)
+        if fr.resumed:
+            row.notes.append(f"resumed: {fr.computed_points} of {fr.n_points} points computed now")
+        if fr.interrupted:
+            row.status = "interrupted"
+            row.n_points = fr.n_points
+            row.message = (f"stopped after {fr.done_points} of {fr.n_points} points; the partial "
+                           f"result {fr.partial} is continued by running the batch again")
+            report.interrupted = True
+            return
+        if plot:
+            from ..plots.basin import plot_result
+
+            row.figure = str(plot_result(plan.h5.with_suffix(".png"), fr.result))
+        _from_summary(row, fr.result.summary())
+        row.status = "ran"
+
+    _guarded(row, row.config, work)

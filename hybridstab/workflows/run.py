@@ -30,8 +30,9 @@ from ..problem import Problem, build_problem
 from ..io.lock import remove_stale_temporaries, run_lock
 from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, open_survey, read_sample_points, read_stored_identity, write_result
-from ..surveying import (SurveyResult, assemble, compute_tiles, default_tile_size, make_design, make_grid, points_sha256,
-                      round_done, sample_rounds, sample_run_info, set_threads, tile_spans)
+from ..execution.backends import LocalBackend, TileJob
+from ..surveying import (SurveyResult, assemble, default_tile_size, make_design, make_grid, points_sha256, round_done,
+                         sample_rounds, sample_run_info, tile_spans)
 
 
 #: loading the kernel from numba's cache takes well under this; longer means it is being compiled
@@ -68,7 +69,7 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
                 progress: Callable[[int], None] | None = None,
                 on_start: Callable[[int, int], None] | None = None,
                 should_stop: Callable[[], bool] | None = None, problem: Problem | None = None,
-                on_slow_load: Callable[[], None] | None = None) -> FileRun:
+                on_slow_load: Callable[[], None] | None = None, backend=None) -> FileRun:
     """Compute the survey of ``loaded`` into ``output`` (an ``.h5`` path) through a partial file.
 
     * ``output`` exists and not ``force``: :class:`ResultExistsError` (before any work), except
@@ -89,6 +90,9 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
       it finished since the last call (they add up to the tile)
     * ``on_slow_load()`` is called (from a timer thread) when loading the compiled kernel takes
       longer than :data:`SLOW_LOAD_SECONDS`, i.e. when numba compiles it (the first run only).
+    * ``backend``: where the tiles run (:mod:`hybridstab.execution`; default this process). This
+      process writes every tile into the partial file as it arrives, so a distributed run resumes
+      (with or without the cluster) like a local one, and its finished file is the same.
     * The whole call holds the run lock of ``output`` (:mod:`hybridstab.io.lock`): while another
       live process holds it, :class:`~hybridstab.io.lock.RunLockedError` (before anything is
       touched, whatever ``force`` says). Under the lock, temporaries that an interrupted write of
@@ -102,11 +106,11 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
                  remove_stale_temporaries(output, partial_path(output))]
         return _run_locked(loaded, output, resume=resume, force=force, threads=threads, tile_size=tile_size,
                            progress=progress, on_start=on_start, should_stop=should_stop, problem=problem,
-                           on_slow_load=on_slow_load, notes=notes)
+                           on_slow_load=on_slow_load, notes=notes, backend=backend or LocalBackend())
 
 
 def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, tile_size, progress, on_start,
-                should_stop, problem, on_slow_load, notes: list[str]) -> FileRun:
+                should_stop, problem, on_slow_load, notes: list[str], backend) -> FileRun:
     """:func:`run_to_file`'s work, under the run lock."""
     partial = partial_path(output)
     exp = loaded.experiment
@@ -130,19 +134,20 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
     clock = time.perf_counter()
     problem = problem or build_problem(exp)
     timings["build_problem"] = time.perf_counter() - clock
-    clock = time.perf_counter()
-    timer = threading.Timer(SLOW_LOAD_SECONDS, on_slow_load) if on_slow_load is not None else None
-    if timer is not None:
-        timer.start()
-    try:
-        load_kernel(problem)
-    finally:
+    if not backend.distributed:            # workers load their own kernel
+        clock = time.perf_counter()
+        timer = threading.Timer(SLOW_LOAD_SECONDS, on_slow_load) if on_slow_load is not None else None
         if timer is not None:
-            timer.cancel()
-    timings["load_kernel"] = time.perf_counter() - clock
+            timer.start()
+        try:
+            load_kernel(problem)
+        finally:
+            if timer is not None:
+                timer.cancel()
+        timings["load_kernel"] = time.perf_counter() - clock
     clock = time.perf_counter()
     sizes = sample_rounds(exp) if exp.sampled else [make_grid(exp).n_points]
-    threads = set_threads(threads)
+    threads = backend.set_threads(threads)
     pf: PartialFile | None = None
     resumed = earlier is not None
     if partial.exists():
@@ -173,7 +178,8 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
     elif resume and earlier is None:
         notes.append(f"no partial result {partial} to resume; starting from scratch")
     if tile_size is None:
-        tile_size = int(pf.f.attrs["tile_size"]) if pf is not None else default_tile_size(problem.n_steps)
+        tile_size = (int(pf.f.attrs["tile_size"]) if pf is not None else
+                     backend.tile_size(sizes[0], default_tile_size(problem.n_steps)))
     done_before = None
     t0 = time.perf_counter()
     timings["write"] = t0 - clock
@@ -195,8 +201,8 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
                 on_start(int(pf.done[:size].sum()), size)
             seconds_before = pf.compute_seconds
             t_round = time.perf_counter()
-            completed = compute_tiles(
-                problem, design, tile_spans(size, tile_size, todo=~pf.done[:size]),
+            completed = backend.run_tiles(
+                TileJob(problem, design, loaded.yaml_text, exp.name), tile_spans(size, tile_size, todo=~pf.done[:size]),
                 lambda start, stop, r: pf.write_tile(start, stop, r, seconds_before + time.perf_counter() - t_round),
                 progress=progress, should_stop=should_stop)
             if not completed or not pf.done[:size].all():

@@ -195,37 +195,83 @@ def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | Non
     return keys, values, runs
 
 
+#: combinations of a distributed sweep whose tiles are in flight at once (one client thread each)
+MAX_CONCURRENT_COMBINATIONS = 64
+
+
 def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None = None,
               overrides: Sequence[str] = (),
               threads: int | None = None, progress_factory: Callable[[int], Callable[[int], None]] | None = None,
-              save_dir: str | Path | None = None) -> SweepResult:
-    """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``."""
-    from ..io.results import write_result
-    from ..surveying import initial_conditions, run_survey, set_threads
+              save_dir: str | Path | None = None, backend=None, prepared=None) -> SweepResult:
+    """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``.
 
-    keys, values, runs = prepare_sweep(config, vary, resolution, overrides)
-    set_threads(threads)
+    ``backend`` (:mod:`hybridstab.execution`): on a distributed one the combinations run at once
+    (up to :data:`MAX_CONCURRENT_COMBINATIONS`), so the cluster has all their tiles to work on;
+    the rows come out in combination order either way. ``prepared``: what :func:`prepare_sweep`
+    returned for these arguments (it is called otherwise).
+    """
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ..io.results import write_result
+    from ..surveying import initial_conditions, run_survey
+
+    keys, values, runs = prepared or prepare_sweep(config, vary, resolution, overrides)
+    distributed = backend is not None and backend.distributed
+    if not distributed:
+        from ..surveying import set_threads
+
+        set_threads(threads)
     name = runs[0][1].experiment.name
     sweep = SweepResult(config=str(config), name=name, keys=keys, values=values, resolution=resolution,
                         units=key_units(keys, runs[0][1].experiment.plant_model))
     total = sum(initial_conditions(loaded.experiment).n_points for _, loaded in runs)
     progress = progress_factory(total) if progress_factory else None
-    t0 = time.perf_counter()
-    for index, (combination, loaded) in enumerate(runs):
-        result = run_survey(loaded, threads=threads, progress=progress)
+    if progress is not None and distributed:
+        progress = _serialized(progress)
+
+    stop = threading.Event()
+
+    def one(index: int, combination: dict, loaded) -> SweepRow:
+        result = run_survey(loaded, threads=threads, progress=progress, backend=backend, should_stop=stop.is_set)
         output = None
         if save_dir is not None:
             output = str(write_result(Path(save_dir) / f"{name}_sweep" / f"{index:03d}.h5", result, force=True,
                                       extra_summary={"sweep_values": combination}))
         captured = result.fractions["captured"].as_dict() if result.sampled else None
-        sweep.rows.append(SweepRow(index=index, values=combination, name=result.name,
-                                   n_points=int(result.outcome.size), counts=result.counts,
-                                   captured_fraction=captured["fraction"] if captured else result.captured_fraction,
-                                   wall_seconds=result.wall_seconds, config_sha256=result.config_sha256,
-                                   output=output, captured=captured,
-                                   confidence=result.sample_run.confidence if result.sampled else None))
+        return SweepRow(index=index, values=combination, name=result.name, n_points=int(result.outcome.size),
+                        counts=result.counts,
+                        captured_fraction=captured["fraction"] if captured else result.captured_fraction,
+                        wall_seconds=result.wall_seconds, config_sha256=result.config_sha256, output=output,
+                        captured=captured, confidence=result.sample_run.confidence if result.sampled else None)
+
+    t0 = time.perf_counter()
+    jobs = [(index, combination, loaded) for index, (combination, loaded) in enumerate(runs)]
+    if distributed:
+        with ThreadPoolExecutor(max_workers=min(len(jobs), MAX_CONCURRENT_COMBINATIONS)) as pool:
+            try:
+                sweep.rows.extend(pool.map(lambda job: one(*job), jobs))
+            except BaseException:           # Ctrl-C: the other combinations stop within a poll
+                stop.set()
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+    else:
+        sweep.rows.extend(one(*job) for job in jobs)
     sweep.wall_seconds = time.perf_counter() - t0
     return sweep
+
+
+def _serialized(progress: Callable[[int], None]) -> Callable[[int], None]:
+    """``progress`` callable from several threads (one call at a time)."""
+    import threading
+
+    lock = threading.Lock()
+
+    def call(k: int) -> None:
+        with lock:
+            progress(k)
+
+    return call
 
 
 def write_sweep(sweep: SweepResult, out_dir: str | Path, stem: str | None = None) -> dict[str, Path | None]:

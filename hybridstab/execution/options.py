@@ -1,0 +1,83 @@
+"""The ``execution:`` block of a config, and the ``--scheduler`` / ``--cluster`` flags.
+
+It says where the tiles run, never what they compute: it is kept out of the experiment (and so of
+``config_sha256``), and a run on a cluster writes exactly the results of a local run.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, field_validator, model_validator
+
+#: ``local`` or ``local:N``: a LocalCluster of N worker processes (default: one per core)
+LOCAL_CLUSTER = re.compile(r"^local(?::([1-9][0-9]{0,3}))?$")
+
+
+class ExecutionOptions(BaseModel):
+    """``scheduler``: the address of a running dask scheduler (``tcp://HOST:8786``); ``cluster``:
+    ``local[:N]``, a LocalCluster of N single-threaded worker processes started for the run;
+    neither: this process. ``connect_timeout``: seconds to wait for the scheduler to answer."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    scheduler: str | None = Field(default=None, min_length=1, max_length=200)
+    cluster: str | None = None
+    connect_timeout: StrictInt | StrictFloat = Field(default=10.0, gt=0, le=3600)   # no booleans
+
+    @field_validator("scheduler")
+    @classmethod
+    def _address(cls, value: str | None) -> str | None:
+        if value is not None and (any(c.isspace() for c in value) or value.startswith("-")):
+            raise ValueError("expected a scheduler address such as tcp://HOST:8786")
+        return value
+
+    @field_validator("cluster")
+    @classmethod
+    def _cluster(cls, value: str | None) -> str | None:
+        if value is not None and not LOCAL_CLUSTER.match(value):
+            raise ValueError("expected local or local:N (N worker processes, 1 to 9999)")
+        return value
+
+    @model_validator(mode="after")
+    def _one_place(self) -> "ExecutionOptions":
+        if self.scheduler is not None and self.cluster is not None:
+            raise ValueError("give scheduler or cluster, not both")
+        return self
+
+    @property
+    def distributed(self) -> bool:
+        return self.scheduler is not None or self.cluster is not None
+
+    @property
+    def local_workers(self) -> int:
+        """Worker processes of ``cluster: local[:N]``."""
+        match = LOCAL_CLUSTER.match(self.cluster or "")
+        if match is None:
+            raise ValueError("not a local cluster")
+        return int(match.group(1)) if match.group(1) else (os.cpu_count() or 1)
+
+    def overridden(self, scheduler: str | None = None, cluster: str | None = None) -> "ExecutionOptions":
+        """These options with the command line's ``--scheduler`` / ``--cluster`` (the flag wins)."""
+        if scheduler is None and cluster is None:
+            return self
+        return ExecutionOptions(scheduler=scheduler, cluster=cluster, connect_timeout=self.connect_timeout)
+
+
+def execution_for(block: ExecutionOptions | None, scheduler: str | None = None,
+                  cluster: str | None = None) -> ExecutionOptions:
+    """Where to run: a config's ``execution:`` block with the ``--scheduler`` / ``--cluster``
+    flags over it (a flag wins); a bad flag is a ConfigError naming it."""
+    from pydantic import ValidationError
+
+    from ..config import ConfigError
+
+    base = block or ExecutionOptions()
+    try:
+        return base.overridden(scheduler, cluster)
+    except ValidationError as err:
+        e = err.errors()[0]
+        field = e["loc"][0] if e["loc"] else ("scheduler" if scheduler is not None else "cluster")
+        flag = f"--{field}" if field in ("scheduler", "cluster") else "--scheduler / --cluster"
+        raise ConfigError(f"{flag}: {e['msg'].removeprefix('Value error, ')}.") from None
