@@ -82,7 +82,8 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     """Sweep the grid of CONFIG, classify every trajectory, write DIR/<name>.h5 and .png.
 
     The result is written tile by tile to DIR/<name>.h5.partial and renamed when complete. Ctrl-C
-    or SIGTERM stops after the current tile (exit 130 / 143); --resume continues from there.
+    or SIGTERM stops within a quarter of a second, keeping every finished point (exit 130 / 143);
+    --resume continues from there.
     """
     from . import STARTED
 

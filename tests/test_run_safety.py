@@ -235,3 +235,78 @@ def test_long_horizons_get_smaller_tiles_so_a_stop_is_answered_soon():
     assert default_tile_size(1_000_000) == int(TILE_STEP_BUDGET // 1_000_000) == 2000
     assert default_tile_size(10 ** 11) == 64                            # never below one lane block
     assert default_tile_size(1_000_000) * 1_000_000 <= TILE_STEP_BUDGET
+
+
+def _disk_grid(tmp_path, name: str, *, dt: float, t_max: float, n: int, fixed_y: bool = False) -> "Path":
+    """The unit-disk flow (configs/examples/unit_disk_sample.yaml) on a grid: captured inside the
+    circle, escaped outside, bounded on it (a circle of equilibria)."""
+    import yaml
+
+    from .conftest import REPO, write_yaml
+
+    tree = yaml.safe_load((REPO / "configs" / "examples" / "unit_disk_sample.yaml").read_text())
+    del tree["sample"]
+    tree["name"] = name
+    tree["integrator"] = {"dt": dt, "t_max": t_max}
+    axes = {"x": {"min": -1.0 if fixed_y else -1.25, "max": 1.0 if fixed_y else 1.25, "n": n}}
+    if not fixed_y:
+        axes["y"] = {"min": -1.25, "max": 1.25, "n": n}
+    tree["grid"] = {"axes": axes, **({"fixed": {"y": 0.0}} if fixed_y else {})}
+    return write_yaml(tmp_path / f"{name}.yaml", tree)
+
+
+@pytest.mark.parametrize("kernel, n, dt", [("lanes", 25, 5e-5), ("reference", 13, 1e-4)])
+def test_a_stop_request_reaches_into_a_running_tile(tmp_path, kernel, n, dt):
+    """One tile (a few seconds of work); stop once some points are finished: those are kept, the
+    rest are computed on resume, and the result is the uninterrupted one."""
+    cfg = _disk_grid(tmp_path, "stopdisk", dt=dt, t_max=40.0, n=n)
+    loaded = load_experiment(cfg, [f"integrator.kernel={kernel}"])
+    finished = []
+    fr = run_to_file(loaded, tmp_path / "a" / "stopdisk.h5", tile_size=n * n, threads=1, progress=finished.append,
+                     should_stop=lambda: bool(finished))
+    assert fr.interrupted and 0 < fr.done_points < n * n, fr.done_points
+    assert fr.done_points == sum(finished)
+    pf = PartialFile.open(fr.partial)
+    try:
+        p = pf.read_points()
+        assert (p.outcome[pf.done] >= 0).all() and (p.outcome[~pf.done] == -1).all()
+    finally:
+        pf.close()
+    fr2 = run_to_file(loaded, tmp_path / "a" / "stopdisk.h5", resume=True, threads=1)
+    assert fr2.resumed and fr2.computed_points == n * n - fr.done_points
+    ref = run_survey(loaded, threads=2)
+    for field, got in fr2.result.points.items():
+        np.testing.assert_array_equal(got, getattr(ref.points, field.name), err_msg=field.name)
+
+
+def test_sigint_stops_a_tile_of_endless_trajectories(tmp_path):
+    """A tile of 10^9-step trajectories (two points sit on the circle of equilibria): SIGINT ends
+    the run in seconds (exit 130) instead of hours, keeping the points already finished."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from hybridstab.io.lock import lock_path
+    from hybridstab.io.partial import read_partial_info
+
+    cfg = _disk_grid(tmp_path, "endless", dt=1e-3, t_max=1e6, n=5, fixed_y=True)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "hybridstab", "run", str(cfg), "--out", str(out), "--no-plot",
+                             "--threads", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        while not lock_path(out / "endless.h5").exists():
+            assert proc.poll() is None and time.monotonic() - t0 < 60, proc.communicate()
+            time.sleep(0.05)
+        time.sleep(3.0)                 # into the tile (kernel loaded, the short trajectories over)
+        proc.send_signal(signal.SIGINT)
+        t_signal = time.monotonic()
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130, err
+        assert time.monotonic() - t_signal < 10
+    finally:
+        proc.kill()                     # never leave an endless run behind
+        proc.wait()
+    info = read_partial_info(partial_path(out / "endless.h5"))
+    assert info["n_points"] == 5 and info["done_points"] <= 3        # x = -0.5, 0, 0.5 are captured early

@@ -2,7 +2,8 @@
 
 Both take a :class:`TileJob` and a list of spans ``(start, stop)`` and hand each finished tile to
 ``on_tile(start, stop, results)``; a stop request (``should_stop()``) ends the run early and the
-call returns False. The local backend runs the tiles in order; the dask backend submits them all
+call returns False. Locally a stop reaches into the running tile (the kernel polls a flag), whose
+finished points are handed over too: the others have outcome -1 (not finished). The local backend runs the tiles in order; the dask backend submits them all
 at once and hands them over in the order they finish (each span is written where it belongs, so
 the order does not matter).
 """
@@ -68,8 +69,11 @@ class LocalBackend:
         for start, stop in spans:
             if should_stop is not None and should_stop():
                 return False
-            on_tile(start, stop, run_batch(job.problem, job.design.points(start, stop), first_index=start,
-                                           progress=progress))
+            r = run_batch(job.problem, job.design.points(start, stop), first_index=start, progress=progress,
+                          should_stop=should_stop)
+            on_tile(start, stop, r)          # a tile cut short by a stop: its finished points count
+            if (r.outcome < 0).any():
+                return False
         return True
 
 

@@ -177,15 +177,18 @@ class PartialFile:
     # -- writing
 
     def write_tile(self, start: int, stop: int, r, compute_seconds: float) -> None:
-        """Store the kernel results ``r`` of points ``start:stop``, then mark them done (see above)."""
+        """Store the kernel results ``r`` of points ``start:stop``, then mark them done (see above):
+        all of them, except in a tile cut short by a stop request, whose unfinished points
+        (outcome -1) stay to do."""
         basin = self.f["basin"]
         for fld, array in r.items():
             basin[fld.name][start:stop] = array
+        finished = np.asarray(r.outcome) >= 0
         self.f.flush()                       # the data are on disk (in the OS) before ...
-        self.f["progress/done"][start:stop] = 1
+        self.f["progress/done"][start:stop] = finished.astype(self.f["progress/done"].dtype)
         self.f["progress/compute_seconds"][0] = compute_seconds
         self.f.flush()                       # ... the flags that vouch for them
-        self.done[start:stop] = True
+        self.done[start:stop] = finished
         self.compute_seconds = compute_seconds
 
     def read_points(self, stop: int | None = None) -> PointResults:

@@ -33,60 +33,85 @@ def load_kernel(problem) -> None:
         engine.sweep.get()
 
 
-#: seconds between two looks at the points a running batch has finished (its progress)
+#: seconds between two looks at a running batch: the points it has finished (its progress) and
+#: whether a stop was requested
 PROGRESS_POLL_SECONDS = 0.25
 
 
 def run_batch(problem, x0: np.ndarray, first_index: int = 0,
-              progress: Callable[[int], None] | None = None) -> PointResults:
+              progress: Callable[[int], None] | None = None,
+              should_stop: Callable[[], bool] | None = None) -> PointResults:
     """Integrate each row of ``x0`` with the compiled parallel kernel (threads as set in numba).
 
     Row i is grid point ``first_index + i``; with noise that index selects its random stream.
-    With ``progress``, ``progress(k)`` is called while the kernel runs, every
-    :data:`PROGRESS_POLL_SECONDS`, with the number k of points finished since the last call (the
-    kernels release the GIL and write a point's outcome when its trajectory ends, so a thread can
-    count the outcomes set so far); the calls add up to the batch's size.
+
+    With ``progress`` or ``should_stop`` the kernel runs in a thread of its own (it releases the
+    GIL) while this thread looks at it every :data:`PROGRESS_POLL_SECONDS`: ``progress(k)`` gets
+    the number k of points finished since the last call (a point's outcome is written when its
+    trajectory ends, so counting the outcomes set so far is enough), and when ``should_stop()``
+    turns true the kernel is told to stop (it looks every few milliseconds of work) and the
+    points it had not finished keep outcome :data:`~hybridstab.kernel.engine.NOT_FINISHED`
+    (-1). Signal handlers run in this thread meanwhile, so Ctrl-C is answered within a poll.
+    The progress calls add up to the points finished.
     """
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     n_points = x0.shape[0]
     out = PointResults.empty(n_points, x0.shape[1], filled=False)
+    out.outcome.fill(engine.NOT_FINISHED)
     outputs = tuple(array for _, array in out.items())
-    watcher = _Watcher(out.outcome, progress) if progress is not None else None
-    try:
-        if problem.kernel == "lanes":
+    stop = np.zeros(1, dtype=np.uint8)
+    if problem.kernel == "lanes":
+        def kernel():
             engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, *problem.kernel_args(), int(first_index),
-                               engine.LANES, lane_chunks(n_points), *outputs)
-        else:
-            engine.sweep(problem.plant.rhs.get(), x0, *problem.kernel_args(), int(first_index), *outputs)
-    finally:
-        if watcher is not None:
-            watcher.finish()
+                               engine.LANES, lane_chunks(n_points), stop, *outputs)
+    else:
+        def kernel():
+            engine.sweep(problem.plant.rhs.get(), x0, *problem.kernel_args(), int(first_index), stop, *outputs)
+    if progress is None and should_stop is None:
+        kernel()
+    else:
+        _watched(kernel, out.outcome, stop, progress, should_stop)
     return out
 
 
-class _Watcher:
-    """Counts, from a thread, the outcomes a running kernel has written (see :func:`run_batch`)."""
+def _watched(kernel: Callable[[], None], outcome: np.ndarray, stop: np.ndarray,
+             progress: Callable[[int], None] | None, should_stop: Callable[[], bool] | None) -> None:
+    """Run ``kernel`` in a thread with this thread's numba thread count; report the outcomes it
+    writes and pass on a stop request (see :func:`run_batch`)."""
+    threads = numba.get_num_threads()          # thread-local in numba: the kernel's thread sets it too
+    failure: list[BaseException] = []
 
-    def __init__(self, outcome: np.ndarray, progress: Callable[[int], None]):
-        outcome.fill(-1)                          # no outcome yet: the kernel writes 0..3 at the end
-        self.outcome, self.progress, self.reported = outcome, progress, 0
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._poll, daemon=True)
-        self.thread.start()
+    def body():
+        try:
+            numba.set_num_threads(threads)
+            kernel()
+        except BaseException as exc:          # re-raised in the caller's thread
+            failure.append(exc)
 
-    def _report(self, done: int) -> None:
-        if done > self.reported:
-            self.progress(done - self.reported)
-            self.reported = done
+    worker = threading.Thread(target=body, name="hybridstab-kernel", daemon=True)
+    reported = 0
 
-    def _poll(self) -> None:
-        while not self.stop.wait(PROGRESS_POLL_SECONDS):
-            self._report(int(np.count_nonzero(self.outcome >= 0)))
+    def report():
+        nonlocal reported
+        done = int(np.count_nonzero(outcome >= 0))
+        if progress is not None and done > reported:
+            progress(done - reported)
+        reported = done
 
-    def finish(self) -> None:
-        self.stop.set()
-        self.thread.join()
-        self._report(self.outcome.size)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(PROGRESS_POLL_SECONDS)
+            if should_stop is not None and should_stop():
+                stop[0] = 1
+            report()
+    except BaseException:                     # e.g. a second Ctrl-C: stop the kernel, then leave
+        stop[0] = 1
+        worker.join()
+        raise
+    if failure:
+        raise failure[0]
+    report()
 
 
 @dataclass(frozen=True)

@@ -38,15 +38,36 @@ import math
 
 import numpy as np
 from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
+from numba.core.extending import intrinsic
 
 from ..jit import lazy_njit
 from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
+#: the outcome a point keeps when a stop request ends its batch before its trajectory does
+NOT_FINISHED = -1
+#: a kernel looks at its stop flag every this many steps of a trajectory (``integrate``) or of a
+#: chunk's lanes (``sweep_lanes``): a few milliseconds of work, a branch that costs nothing
+STOP_POLL_MASK = 1023
 OUTCOME_NAMES = ("captured", "bounded", "escaped", "diverged")
 RULE_NEAREST, RULE_LOWER, RULE_UPPER = 0, 1, 2
 FEATURES_IDENTITY, FEATURES_SINE = 0, 1
 TWO_PI = 2.0 * math.pi
+
+
+@intrinsic
+def stop_requested(typingctx, flag):
+    """``flag[0] != 0``, read from memory every time (an atomic load): another thread sets the
+    flag while a kernel runs, and a plain load, which the compiler sees no write to inside the
+    loop, would be hoisted out of it and read once."""
+    sig = types.boolean(flag)
+
+    def codegen(context, builder, signature, args):
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        value = builder.load_atomic(data, "monotonic", 1)
+        return builder.icmp_unsigned("!=", value, value.type(0))
+
+    return sig, codegen
 
 
 @njit(cache=True, error_model="numpy")
@@ -328,8 +349,12 @@ def add_noise(x, sigma, sqdt, rng_state):
 @njit(cache=True, error_model="numpy")
 def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
               gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
-              escape_r2, lower, upper, sigma, has_noise, rng_state, hold_steps, targets, rec_x, rec_mode, rec_u):
+              escape_r2, lower, upper, sigma, has_noise, rng_state, hold_steps, targets, rec_x, rec_mode, rec_u,
+              stop):
     """Integrate one trajectory from x (updated in place to the final state).
+
+    ``stop`` (one byte) is looked at every :data:`STOP_POLL_MASK` + 1 steps: when it is set the
+    trajectory ends at once with outcome :data:`NOT_FINISHED` (the caller discards it).
 
     Noise (``has_noise``): after each RK4 step, x_j += sigma_j sqrt(dt) N(0, 1) (Euler-Maruyama for
     additive noise), the normals drawn from the trajectory's own stream ``rng_state``.
@@ -375,6 +400,8 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
             t_capture = tc
             break
         u[0] = u0
+        if (step & STOP_POLL_MASK) == STOP_POLL_MASK and stop_requested(stop):
+            return NOT_FINISHED, np.nan, mode, switches, step, -1
         if record:
             for j in range(n):
                 rec_x[step, j] = x[j]
@@ -399,7 +426,7 @@ _PROBLEM_TYPES = (_f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64, _f1, int64, i
                   float64, int64, float64, float64, _f1, _f1, _f1, int64, int64, int64, float64[:, ::1])
 
 SWEEP_SIGNATURE = void(
-    RHS_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64,
+    RHS_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, _u1,
     int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1],
 )
 
@@ -407,11 +434,13 @@ SWEEP_SIGNATURE = void(
 @lazy_njit(SWEEP_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
 def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
           gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-          lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index,
+          lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index, stop,
           outcome, t_capture, final_state, final_mode, switches, steps, target_index):
     """Integrate every row of ``x0`` (shape (N, n)) in parallel and write per-point results.
 
     Row i is grid point ``first_index + i``: with noise it draws from the stream of that index.
+    When another thread sets ``stop[0]``, the trajectories end within a poll and the points not
+    finished get outcome :data:`NOT_FINISHED` (or keep what the caller put there).
 
     Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
     captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
@@ -423,12 +452,16 @@ def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, 
     no_rec_i = np.empty(0, dtype=np.int32)
     no_rec_u = np.empty(0)
     for i in prange(n_points):
+        if stop_requested(stop):
+            continue
         x = x0[i].copy()
         o, tc, m, s, k, w = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
                                       controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
                                       dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
                                       stream_seed(seed, first_index + i), hold_steps, targets,
-                                      no_rec_x, no_rec_i, no_rec_u)
+                                      no_rec_x, no_rec_i, no_rec_u, stop)
+        if o == NOT_FINISHED:
+            continue
         outcome[i] = o
         t_capture[i] = tc
         for j in range(n):
@@ -462,7 +495,8 @@ def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, lev
     o, tc, m, s, k, w = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
                                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
                                   dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
-                                  stream_seed(seed, index), hold_steps, targets, rec_x, rec_mode, rec_u)
+                                  stream_seed(seed, index), hold_steps, targets, rec_x, rec_mode, rec_u,
+                                  np.zeros(1, dtype=np.uint8))
     info_i[0] = o
     info_i[1] = m
     info_i[2] = s
@@ -616,7 +650,7 @@ def refill_lanes(x0, queue, stride, idle, X, x, d, U, active, point, step, mode,
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
 SWEEP_LANES_SIGNATURE = void(
-    RHS_LANES_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, int64, int64,
+    RHS_LANES_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, int64, int64, _u1,
     int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1],
 )
 
@@ -624,9 +658,9 @@ SWEEP_LANES_SIGNATURE = void(
 @lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
 def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
                 gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-                lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index, lanes, n_chunks,
+                lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index, lanes, n_chunks, stop,
                 outcome, t_capture, final_state, final_mode, switches, steps, target_index):
-    """``sweep``'s contract (same arguments and outputs, plus ``lanes`` and ``n_chunks``): the
+    """``sweep``'s contract (same arguments, outputs and ``stop`` flag, plus ``lanes`` and ``n_chunks``): the
     points are dealt into ``n_chunks`` interleaved chunks (chunk c: points c, c + n_chunks, ...,
     a sample of the whole grid, so chunks of one survey take similar times) run in parallel, each
     through ``lanes`` lanes, a lane refilled with the chunk's next point when its trajectory ends.
@@ -671,7 +705,11 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
             for j in range(n):
                 X[j, i] = x0[c, j]
         idle = lanes
+        polls = 0
         while True:
+            polls += 1
+            if (polls & STOP_POLL_MASK) == 0 and stop_requested(stop):
+                break                             # points in the lanes and the queue stay unfinished
             if idle > 0 and queue < n_points:
                 queue, idle = refill_lanes(
                     x0, queue, n_chunks, idle, X, x, d, U, active, point, step, mode, since, sw, rng, target,

@@ -8,9 +8,10 @@ file. With ``resume=True`` an existing partial file of the *same* resolved confi
 are computed, and the finished file holds exactly the datasets an uninterrupted run would have
 written (every point is independent of the others and of the tiling).
 
-Stopping: ``should_stop()`` is asked before each tile (the CLI answers it from its SIGINT /
-SIGTERM handlers); when it says so the partial file is closed consistent and the returned
-:class:`FileRun` has ``interrupted=True``.
+Stopping: ``should_stop()`` is asked before each tile and, while a tile runs in this process, four
+times a second (the CLI answers it from its SIGINT / SIGTERM handlers; the kernel then stops within
+1024 steps and the tile's finished points are written, :func:`hybridstab.kernel.run_batch`); the
+partial file is closed consistent and the returned :class:`FileRun` has ``interrupted=True``.
 """
 
 from __future__ import annotations
