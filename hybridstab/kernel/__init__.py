@@ -100,8 +100,10 @@ def _watched(kernel: Callable[[], None], outcome: np.ndarray, stop: np.ndarray,
 
     worker.start()
     try:
-        while worker.is_alive():
+        while True:
             worker.join(PROGRESS_POLL_SECONDS)
+            if not worker.is_alive():
+                break
             if should_stop is not None and should_stop():
                 stop[0] = 1
             report()
