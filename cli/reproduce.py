@@ -28,8 +28,9 @@ def reproduce_command(out_dir, quick, threads, report, quiet, as_json):
 
     Runs each claim through the same configs, --set overrides and library calls as the hybridstab
     commands the report lists beside its numbers; writes the results and figures into OUT, all
-    measured numbers into OUT/reproduction.json, and the report (REPRODUCTION.md) from them. The
-    full run takes several minutes on two cores.
+    measured numbers into OUT/reproduction.json, and the report (REPRODUCTION.md) from them, with
+    small copies of its figures in docs/figures/ beside the report (not with --quick). The full
+    run takes one to several minutes on two cores, depending on the load; the report gives its time.
     """
     from hybridstab.workflows.reproduce import CLAIM_IDS, reproduce
 

@@ -162,3 +162,404 @@ def test_design_neighbourhood_covers_its_grid_and_the_nominal_design_captures(qu
     assert pairs == sorted((a, b) for a in scales for b in scales)
     nominal = next(r for r in nbh["rows"] if r["level_scale"] == r["control_scale"] == 1.0)
     assert nominal["captured_fraction"] == 1.0
+
+
+# --------------------------------------------------------------------------------------------
+# verdicts: the JSON's verdict is its criterion applied to its inputs
+# --------------------------------------------------------------------------------------------
+
+def test_each_verdict_is_its_function_of_the_recorded_inputs(quick):
+    from hybridstab.workflows.reproduce.verdicts import CRITERIA, decide
+
+    for cid in CLAIM_IDS:
+        c = quick["doc"]["claims"][cid]
+        assert c["criterion"] == CRITERIA[cid]
+        assert decide(cid, c["verdict_inputs"]) == c["verdict"], cid
+
+
+def test_report_has_the_criteria_table(quick):
+    from hybridstab.workflows.reproduce.report import inputs_text
+
+    text = quick["report"].read_text()
+    section = text.split("## Criteria", 1)[1].split("\n## ", 1)[0]
+    for cid in CLAIM_IDS:
+        c = quick["doc"]["claims"][cid]
+        row = re.search(rf"^\| \[{cid}\]\(#{cid.lower()}\) \| (.*) \| (.*) \| (.*) \|$", section, re.M)
+        assert row, f"no criteria row for {cid}"
+        assert row.group(1) == c["criterion"].replace("|", "\\|")
+        assert row.group(2) == inputs_text(c["verdict_inputs"]).replace("|", "\\|")
+        assert c["verdict"] in row.group(3)
+
+
+# --------------------------------------------------------------------------------------------
+# interpretive sentences follow the numbers: change a number, the sentence changes
+# --------------------------------------------------------------------------------------------
+
+def _claim(quick, cid):
+    import copy
+
+    return copy.deepcopy(quick["doc"]["claims"][cid])
+
+
+def _text(lines) -> str:
+    return "\n".join(lines)
+
+
+def test_c8_survey_sentence_follows_the_counts(quick, tmp_path):
+    from hybridstab.workflows.reproduce.report import Links, sec_c8
+
+    c = _claim(quick, "C8")
+    assert c["survey"]["counts"]["escaped"] == 0 and c["survey"]["counts"]["captured"] == 0
+    assert "none captured" in _text(sec_c8(c, Links(tmp_path))) and "none escaped" in _text(sec_c8(c, Links(tmp_path)))
+    c["survey"]["counts"] |= {"escaped": 3, "captured": 2}
+    text = _text(sec_c8(c, Links(tmp_path)))
+    assert "none escaped" not in text and "3 escaped or diverged" in text
+    assert "none captured" not in text and "2 captured" in text
+
+
+def test_c2_contraction_and_stability_follow_the_numbers(quick, tmp_path):
+    from hybridstab.workflows.reproduce.report import Links, sec_c2
+
+    c = _claim(quick, "C2")
+    text = _text(sec_c2(c, Links(tmp_path)))
+    assert "a contraction" in text and "both of modulus < 1" in text
+    c["phase"]["simulation"]["slope_range"] = [0.9, 1.2]
+    c["phase"]["simulation"]["multiplier"] = 1.05
+    c["stable"] = False
+    text = _text(sec_c2(c, Links(tmp_path)))
+    assert "a contraction," not in text and "not a contraction" in text
+    assert "not both of modulus < 1" in text and "Stability NOT shown" in text
+
+
+def test_c6_below_threshold_is_checked(quick, tmp_path):
+    from hybridstab.workflows.reproduce.report import Links, sec_c6
+
+    c = _claim(quick, "C6")
+    assert not c["variants_reproducing"]
+    assert "even below the actual threshold" in _text(sec_c6(c, Links(tmp_path)))
+    pairs = c["variants"][0]["pairs"]
+    for p in pairs:                      # between the actual threshold and the Table I bound
+        p["c_over_e"] = (p["threshold"] + c["table1_bound"]) / 2
+    text = _text(sec_c6(c, Links(tmp_path)))
+    assert "below the bound" in text and "even below the actual threshold" not in text
+    for p in pairs:
+        p["c_over_e"] = c["table1_bound"] * 1.5
+    text = _text(sec_c6(c, Links(tmp_path)))
+    assert "below the bound 5" not in text and "every barrier pair is below" not in text
+
+
+def test_c1_threshold_sentence_follows_the_rows(quick, tmp_path):
+    from hybridstab.workflows.reproduce.report import Links, sec_c1
+
+    c = _claim(quick, "C1")
+    assert "In every row it is below the Table I bound" in _text(sec_c1(c, Links(tmp_path)))
+    c["rows"][0]["threshold"] = c["rows"][0]["computed"] + 1.0
+    text = _text(sec_c1(c, Links(tmp_path)))
+    assert "In every row" not in text and f"not for λ = {c['rows'][0]['lambda']:g}" in text
+
+
+def test_c9_and_c10_sentences_follow_the_numbers(quick, tmp_path):
+    from hybridstab.workflows.reproduce.report import Links, sec_c9, sec_c10
+
+    c9 = _claim(quick, "C9")
+    c9["larger_exits_work"] = []
+    assert "Yes: no tested exit radius² above 0.005" in _text(sec_c9(c9, Links(tmp_path)))
+    for r in c9["no_hysteresis_rows"]:
+        r["captured_fraction"] = 1.0
+    assert "hand-over fails" not in _text(sec_c9(c9, Links(tmp_path)))
+    c10 = _claim(quick, "C10")
+    assert c10["never_escaped"]
+    assert "No trajectory escaped at any σ" in _text(sec_c10(c10, Links(tmp_path)))
+    c10["never_escaped"] = False
+    c10["rows"][-1]["escaped_fraction"] = 0.5
+    c10["rows"][-1]["counts"]["escaped"] = 4
+    text = _text(sec_c10(c10, Links(tmp_path)))
+    assert "No trajectory escaped" not in text and f"σ = {c10['rows'][-1]['sigma']:g}: 4" in text
+
+
+def test_refinement_sentence_follows_the_spreads():
+    from hybridstab.workflows.reproduce.report import _refinement_text
+
+    def rows(widths, dts=(0.01, 0.005, 0.002, 0.001)):
+        return [{"dt": dt, "period": 0.35, "cycle_max_distance": [0.07, 0.07 + w]} for dt, w in zip(dts, widths)]
+
+    assert "switching jitter" in _refinement_text(rows([0.0113, 0.0066, 0.0024, 0.0011]))
+    assert "does not shrink" in _refinement_text(rows([0.0144, 0.026, 0.028, 0.0312]))
+    less = _refinement_text(rows([0.0144, 0.012, 0.011, 0.010]))
+    assert "less than in proportion" in less and "jitter" not in less
+    assert "not at every refinement" in _refinement_text(rows([0.0144, 0.016, 0.011, 0.001]))
+
+
+def test_c4_control_direction_sentence_follows_the_number(quick, tmp_path):
+    from hybridstab.workflows.reproduce.report import Links, sec_c4
+
+    c = _claim(quick, "C4")
+    assert "not v itself" in _text(sec_c4(c, Links(tmp_path)))
+    c["on_control_direction"] = 1e-12
+    text = _text(sec_c4(c, Links(tmp_path)))
+    assert "not v itself" not in text and "h contains v as well" in text
+
+
+# --------------------------------------------------------------------------------------------
+# figures: small, stable copies
+# --------------------------------------------------------------------------------------------
+
+def _png_size(path: Path) -> tuple[int, int]:
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", path
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+
+
+def test_small_copy_is_small_stable_and_not_rewritten(quick, tmp_path):
+    import os
+
+    from hybridstab.workflows.reproduce.figures import COPY_MAX_WIDTH, write_small_copy
+
+    src = quick["out"] / "double_pendulum_hybrid_trajectory.png"
+    assert _png_size(src)[0] > COPY_MAX_WIDTH
+    dst = write_small_copy(src, tmp_path / "docs" / "figures" / "t.png")
+    w, h = _png_size(dst)
+    sw, sh = _png_size(src)
+    assert w == COPY_MAX_WIDTH and abs(h - sh * w / sw) <= 1
+    assert dst.stat().st_size <= 150_000
+    data, mtime = dst.read_bytes(), dst.stat().st_mtime_ns
+    os.utime(dst, ns=(mtime - 10**9, mtime - 10**9))
+    write_small_copy(src, dst)
+    assert dst.read_bytes() == data and dst.stat().st_mtime_ns == mtime - 10**9, "an unchanged copy was rewritten"
+    assert b"tIME" not in data and b"Software" not in data
+
+
+def test_figures_carry_no_time_stamp_or_version(quick):
+    data = (quick["out"] / "basin_linear_vs_hybrid.png").read_bytes()
+    assert b"Matplotlib version" not in data and b"tIME" not in data
+
+
+def test_quick_report_writes_no_copies_and_links_its_own_figures(quick):
+    assert "figure_copies" not in quick["doc"]
+    assert not (quick["out"] / "docs").exists()
+
+
+def test_full_report_links_the_copies(quick, tmp_path):
+    """Rendered with copies, every figure the report shows links its copy, none the original."""
+    import copy
+
+    from hybridstab.workflows.reproduce.report import relative, render_report, report_figures
+
+    doc = copy.deepcopy(quick["doc"])
+    figures = report_figures(doc)
+    assert len(figures) >= 6
+    doc["figure_copies"] = {f: str(tmp_path / "docs" / "figures" / Path(f).name) for f in figures}
+    text = render_report(doc, tmp_path / "REPRODUCTION.md")
+    for f in figures:
+        assert f"](docs/figures/{Path(f).name})" in text
+        assert f"]({relative(f, tmp_path)})" not in text, f"{f} is linked, not its copy"
+
+
+# --------------------------------------------------------------------------------------------
+# the committed REPRODUCTION.md: its figures, its pointers, its numbers
+# --------------------------------------------------------------------------------------------
+
+COMMITTED = REPO / "REPRODUCTION.md"
+STALE = ("REPRODUCTION.md is stale: {what}. Run `hybridstab reproduce` from the repository root and commit "
+         "REPRODUCTION.md together with docs/figures/.")
+
+
+def _links(text: str) -> list[str]:
+    return [m.group(1) for m in re.finditer(r"\]\(([^)\s]+)\)", text) if not m.group(1).startswith("#")]
+
+
+def test_committed_report_is_a_full_run_whose_links_resolve_inside_the_repository():
+    text = COMMITTED.read_text()
+    assert "Quick mode" not in text
+    links = _links(text)
+    assert links
+    for target in links:
+        assert "://" not in target and not target.startswith("/"), target
+        path = (REPO / target).resolve()
+        assert path.is_relative_to(REPO), f"{target} points outside the repository"
+        assert path.is_file(), f"{target} does not exist"
+        assert not path.is_relative_to(REPO / "results"), f"{target} is under results/, which is not committed"
+
+
+def test_committed_figures_are_small_and_all_linked():
+    text = COMMITTED.read_text()
+    images = [m.group(1) for m in re.finditer(r"!\[[^\]]*\]\(([^)]+)\)", text)]
+    assert len(images) >= 4 and all(i.startswith("docs/figures/") for i in images), images
+    figures = sorted((REPO / "docs" / "figures").glob("*.png"))
+    assert figures, "no docs/figures/*.png"
+    linked = set(_links(text))
+    for f in figures:
+        assert f.stat().st_size <= 150_000, f"{f.name}: {f.stat().st_size} bytes"
+        assert _png_size(f)[0] <= 900, f.name
+        assert f"docs/figures/{f.name}" in linked, f"docs/figures/{f.name} is not linked from REPRODUCTION.md"
+
+
+def _tracked_text_files() -> list[Path]:
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "-C", str(REPO), "ls-files"], capture_output=True, text=True, timeout=30)
+        names = out.stdout.split() if out.returncode == 0 else []
+    except OSError:
+        names = []
+    if not names:
+        skip = {".git", ".venv", "results", "build", "__pycache__"}
+        names = [str(p.relative_to(REPO)) for p in REPO.rglob("*") if p.is_file()
+                 and not skip & set(p.relative_to(REPO).parts)]
+    files = []
+    for n in names:
+        p = REPO / n
+        if p.suffix in {".py", ".md", ".yaml", ".yml", ".toml", ".txt", ".cfg"} and p.is_file():
+            files.append(p)
+    return files
+
+
+def test_nothing_points_outside_the_repository():
+    # the patterns are assembled so this file does not match itself
+    forbidden = ["NOTES" + ".md", "DESIGN" + ".md", "STYLE" + ".md", "../" + "shared", "/" + "work/", "/" + "root/"]
+    found = []
+    for p in _tracked_text_files():
+        text = p.read_text(errors="replace")
+        found += [f"{p.relative_to(REPO)}: {f}" for f in forbidden if f in text]
+    assert not found, found
+
+
+def test_paths_named_in_the_docs_exist():
+    pattern = re.compile(r"`((?:hybridstab|configs|docs|tests|cli|benchmarks)/[\w./-]+\.(?:py|yaml|md|png))`")
+    missing = []
+    for doc in ("REPRODUCTION.md", "README.md"):
+        for m in pattern.finditer((REPO / doc).read_text()):
+            if not (REPO / m.group(1)).exists():
+                missing.append(f"{doc}: {m.group(1)}")
+    assert not missing, missing
+
+
+def _section_of(text: str, heading: str) -> str:
+    start = text.index(heading)
+    end = text.find("\n## ", start + len(heading))
+    return text[start:] if end < 0 else text[start:end]
+
+
+def _agrees(printed: str, value: float) -> bool:
+    """``printed`` is ``value`` to the digits printed (half a unit of the last printed digit)."""
+    mantissa, _, exponent = printed.lower().partition("e")
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    tol = 0.5 * 10.0 ** (-decimals) * 10.0 ** (int(exponent) if exponent else 0)
+    return abs(float(printed) - value) <= tol * (1 + 1e-9) + 1e-15
+
+
+def _check(printed: str, value: float, what: str) -> None:
+    assert _agrees(printed, value), STALE.format(what=f"{what} reads {printed}, a quick run computes {value!r}")
+
+
+def test_committed_numbers_agree_with_a_quick_run(quick):
+    """The numbers of REPRODUCTION.md that do not depend on the grid sizes (the same in --quick and in a
+    full run: Table I, the normal-form cycle, the gains, the switching normal, the barrier pairs' c/e,
+    the Fig. 4 trajectories, the design neighbourhood's c/e) against the quick run's reproduction.json."""
+    text = COMMITTED.read_text()
+    claims = quick["doc"]["claims"]
+    num = r"(-?\d+(?:\.\d+)?(?:e[+-]?\d+)?)"
+
+    # summary rows: the verdicts of the grid-independent claims, and their key numbers
+    for cid in ("C1", "C2", "C3", "C4", "C11"):
+        row = re.search(rf"^\| \[{cid}\]\(#{cid.lower()}\) \|.*\| (.*) \| (.*) \|$", text, re.M)
+        assert row, STALE.format(what=f"no summary row for {cid}")
+        assert claims[cid]["verdict"] in row.group(1), STALE.format(what=f"{cid}'s verdict is {row.group(1)}")
+    for cid in ("C1", "C2", "C11"):
+        assert f"| {claims[cid]['key'].replace('|', chr(92) + '|')} |" in text, \
+            STALE.format(what=f"{cid}'s key number is not \"{claims[cid]['key']}\"")
+
+    # C1: the Table I rows
+    c1 = _section_of(text, "## C1 — ")
+    for r in claims["C1"]["rows"]:
+        row = re.search(rf"^\| {r['lambda']:g} \| [\d.]+ \| {num} \| {num}(?: ≠)? \| \S+ \| {num} \| {num} \|$", c1, re.M)
+        assert row, STALE.format(what=f"no Table I row for λ = {r['lambda']:g}")
+        _check(row.group(1), r["computed"], f"C1 bound at λ = {r['lambda']:g}")
+        _check(row.group(2), r["rounded"], f"C1 rounded bound at λ = {r['lambda']:g}")
+        _check(row.group(3), r["threshold"], f"C1 threshold at λ = {r['lambda']:g}")
+        _check(row.group(4), r["multiplier_at_bound"], f"C1 multiplier at λ = {r['lambda']:g}")
+
+    # C2: the cycle of the normal form
+    c2, phase = _section_of(text, "## C2 — "), claims["C2"]["phase"]
+    m = re.search(rf"half map has the fixed point u\* = {num} .*?period {num}; direct simulation .*? u\* = {num}, "
+                  rf"period {num}", c2)
+    assert m, STALE.format(what="C2's cycle sentence is missing")
+    for g, value, what in zip(m.groups(), (phase["library"]["fixed_point_u"], phase["library"]["period"],
+                                           phase["simulation"]["fixed_point_u"], phase["simulation"]["period"]),
+                              ("u* (library)", "period (library)", "u* (simulation)", "period (simulation)")):
+        _check(g, value, f"C2 {what}")
+    m = re.search(rf"return-map multiplier {num} \(library\), {num} \(simulation\)", c2)
+    assert m, STALE.format(what="C2's multipliers are missing")
+    _check(m.group(1), phase["library"]["multiplier"], "C2 multiplier (library)")
+    _check(m.group(2), phase["simulation"]["multiplier"], "C2 multiplier (simulation)")
+
+    # C3: the gains
+    c3 = _section_of(text, "## C3 — ")
+    for label, key in (("computed (§IV formula, `place_poles_paper`)", "gains"),
+                       ("`scipy.signal.place_poles` (γ = −K)", "scipy_place_poles_gains")):
+        row = re.search(rf"^\| {re.escape(label)} \| (.*) \|$", c3, re.M)
+        assert row, STALE.format(what=f"C3 row {label} is missing")
+        for printed, value in zip(row.group(1).split(" | "), claims["C3"][key], strict=True):
+            _check(printed, value, f"C3 {key}")
+
+    # C4: the switching normal and the control direction
+    c4 = _section_of(text, "## C4 — ")
+    m = re.search(r"scaled onto the paper's, is \(([^)]*)\)", c4)
+    assert m, STALE.format(what="C4's computed normal is missing")
+    for printed, value in zip(m.group(1).split(", "), claims["C4"]["computed_normal"], strict=True):
+        _check(printed, value, "C4 computed normal")
+    m = re.search(rf"control direction\" v = \([^)]*\): {num}", c4)
+    assert m, STALE.format(what="C4's |n·v| is missing")
+    _check(m.group(1), claims["C4"]["on_control_direction"], "C4 |n·v|")
+
+    # C6: every reading's and the working design's pairs' c/e (from `hybridstab design`)
+    c6 = _section_of(text, "## C6 — ")
+    for v in claims["C6"]["variants"]:
+        row = re.search(rf"^\| {re.escape(v['reading'])} \|.*\| ([^|]*) \|$", c6, re.M)
+        assert row, STALE.format(what=f"C6 reading {v['reading']!r} is missing")
+        printed = re.findall(num + r" \(", row.group(1))
+        assert len(printed) == len(v["pairs"]), STALE.format(what=f"C6 reading {v['reading']!r} has other pairs")
+        for p_text, p in zip(printed, v["pairs"]):
+            assert f"{p['c_over_e']:.3g}" == p_text, STALE.format(
+                what=f"C6 {v['reading']!r}: pair c/e {p_text}, a quick run computes {p['c_over_e']:.3g}")
+    hyb = ", ".join(f"{p['c_over_e']:.3g}" for p in claims["C6"]["hybrid_pairs"])
+    assert hyb in _section_of(c6, "(c)"), STALE.format(what=f"C6(c) does not list the pairs' c/e {hyb}")
+
+    # C11: the two Fig. 4 trajectories
+    c11, h, l = _section_of(text, "## C11 — "), claims["C11"]["hybrid"], claims["C11"]["literal"]
+    m = re.search(rf"\*\*Working design\*\*.*?\*\*(\w+)\*\* at t = {num} after (\d+) switches \((\d+) mode runs\); "
+                  rf"first entry into the linear patch at t = {num}, (\d+) entr\w+ in all; final distance {num}", c11)
+    assert m, STALE.format(what="C11's working-design sentence is missing")
+    assert m.group(1) == h["outcome"], STALE.format(what=f"C11 working design {m.group(1)}, quick: {h['outcome']}")
+    _check(m.group(2), h["t_capture"] if h["t_capture"] is not None else h["t_end"], "C11 working design t")
+    assert (int(m.group(3)), int(m.group(4)), int(m.group(6))) == (h["switches"], h["mode_runs"], h["linear_entries"]), \
+        STALE.format(what="C11 working design switches / mode runs / entries")
+    _check(m.group(5), h["first_linear_entry"], "C11 first linear entry")
+    _check(m.group(7), h["final_distance"], "C11 final distance")
+    m = re.search(rf"\*\*Literal design\*\*.*?\*\*(\w+)\*\* at t = {num} after (\d+) switches \(closest approach "
+                  rf"to upright {num}\)", c11)
+    assert m, STALE.format(what="C11's literal-design sentence is missing")
+    assert m.group(1) == l["outcome"] and int(m.group(3)) == l["switches"], STALE.format(what="C11 literal design")
+    _check(m.group(2), l["t_end"], "C11 literal t_end")
+    _check(m.group(4), l["min_distance"], "C11 literal closest approach")
+
+    # design neighbourhood: the inner pair's c/e of every cell, the bound and threshold
+    nbh, dn = _section_of(text, "## Design neighbourhood"), claims["design_neighbourhood"]
+    cells = re.findall(r"\(c/e ([\d.]+)\)", nbh)
+    by = {(r["level_scale"], r["control_scale"]): r for r in dn["rows"]}
+    expected = [by[(fl, fc)]["inner_c_over_e"] for fl in dn["scales"] for fc in dn["scales"]]
+    assert len(cells) == len(expected), STALE.format(what="the design neighbourhood has another grid of scales")
+    for printed, value in zip(cells, expected):
+        _check(printed, value, "design neighbourhood c/e")
+    m = re.search(rf"Table I bound {num}, actual threshold {num}\)", nbh)
+    assert m, STALE.format(what="the design neighbourhood's bound is missing")
+    _check(m.group(1), dn["bound"], "design neighbourhood bound")
+    _check(m.group(2), dn["threshold"], "design neighbourhood threshold")
+
+
+def test_stale_check_catches_a_changed_number(quick):
+    """The check above fails on a number one unit off in its last printed digit (and passes the printed one)."""
+    assert _agrees("4.613129", quick["doc"]["claims"]["C1"]["rows"][2]["computed"])
+    assert not _agrees("4.613130", quick["doc"]["claims"]["C1"]["rows"][2]["computed"])
+    assert _agrees("84.19", 84.19) and not _agrees("84.20", 84.19) and _agrees("9.98e-05", 9.9801e-05)
+    assert not _agrees("9.97e-05", 9.9801e-05)

@@ -6,8 +6,13 @@
 (REPRODUCTION.md, :mod:`.report`) from that JSON document alone. The paper's printed values live
 in :mod:`.paper`, labelled as the paper's; no other number of the report is typed by hand.
 
+A full run also writes small copies of the report's figures (PNG, at most
+:data:`~.figures.COPY_MAX_WIDTH` pixels wide, no time stamp) into ``docs/figures/`` beside the
+report, which the report links: the results folder is not committed, the copies are. An unchanged
+figure leaves its copy untouched.
+
 ``quick=True`` runs the same steps on tiny grids (the test suite's smoke run, seconds); its
-report says so at the top.
+report says so at the top, links the figures in the output folder and writes no copies.
 """
 
 from __future__ import annotations
@@ -25,13 +30,15 @@ from typing import Callable
 from ... import __version__
 from ...io.atomic import atomic_write_text
 from .claims import CONFIGS, FULL_PLAN, QUICK_PLAN, VERDICTS, run_all
-from .report import CLAIM_IDS, render_report
+from .report import CLAIM_IDS, render_report, report_figures
 from .steps import DEFAULT_OUT, Context, shell
 
 __all__ = ["CLAIM_IDS", "VERDICTS", "default_report_path", "repo_root", "render_report", "reproduce"]
 
 JSON_NAME = "reproduction.json"
 SIDE_BY_SIDE = "basin_linear_vs_hybrid.png"
+#: where a full run puts the committed copies of the report's figures, relative to the report's folder
+FIGURE_COPIES = Path("docs") / "figures"
 
 
 def repo_root() -> Path:
@@ -87,7 +94,7 @@ def reproduce(out: str | Path = DEFAULT_OUT, *, quick: bool = False, threads: in
     :func:`repo_root`; ``log`` receives one line per step.
     """
     from ...surveying import set_threads
-    from .figures import plot_side_by_side
+    from .figures import plot_side_by_side, write_small_copies
 
     t0 = time.perf_counter()
     out = Path(out)
@@ -132,8 +139,11 @@ def reproduce(out: str | Path = DEFAULT_OUT, *, quick: bool = False, threads: in
         "plan": {k: getattr(plan, k) for k in plan.__dataclass_fields__},
         "timings": ctx.timings,
     }
+    doc = {"meta": meta, "claims": claims, "figures": figures}
+    if not quick:
+        doc["figure_copies"] = write_small_copies(report_figures(doc), report_path.parent / FIGURE_COPIES)
     meta["total_seconds"] = time.perf_counter() - t0
-    doc = _clean({"meta": meta, "claims": claims, "figures": figures})
+    doc = _clean(doc)
     atomic_write_text(out / JSON_NAME, json.dumps(doc, indent=2, allow_nan=False) + "\n")
     atomic_write_text(report_path, render_report(doc, report_path))
     return doc

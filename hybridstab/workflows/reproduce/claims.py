@@ -2,18 +2,13 @@
 
 Each ``claim_*`` function runs its steps (:mod:`hybridstab.workflows.reproduce.steps`: the library calls of
 the ``hybridstab`` commands it lists) and returns a JSON-ready dict: ``id``, ``verdict`` (one of
-:data:`VERDICTS`, decided in code from the measured numbers by the criteria below), ``key`` (the
-one number of the summary table, as text) and the measured numbers and commands. The report
-(:mod:`hybridstab.workflows.reproduce.report`) is written from these dicts only.
-
-Criteria (ours, not the paper's; the paper gives no tolerances):
-
-* :data:`BAND_REL_TOL`: a measured band width or length "is" the paper's "approximately x" when
-  it lies within this relative distance of x;
-* :data:`NOISE_DROP`: noise "does not significantly diminish" the domain when the captured
-  fraction drops by at most this much (absolute) from the noise-free run;
-* :data:`PERIOD_SPREAD`: the late motion of C8 is periodic-looking when the intervals between
-  up-crossings of h through 0 have a relative spread (std / mean) below this.
+:data:`VERDICTS`), ``criterion`` (the text of the claim's criterion), ``verdict_inputs`` (the
+measured numbers the verdict is decided from), ``key`` (the one number of the summary table, as
+text) and the measured numbers and commands. The verdict is
+``verdicts.decide(id, verdict_inputs)``: a pure function of those numbers, one per claim, in
+:mod:`hybridstab.workflows.reproduce.verdicts` with the criteria (ours, not the paper's: the
+paper gives no tolerances). The report (:mod:`hybridstab.workflows.reproduce.report`) is
+written from these dicts only.
 """
 
 from __future__ import annotations
@@ -26,13 +21,8 @@ from ...config import load_experiment
 from . import paper
 from .steps import (Context, finite, fmt_value, named_run, run_bound_step, run_design_step, run_phase_step,
                     run_sweep_step, run_trajectory_step, vary_text)
-
-REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
-VERDICTS = (REPRODUCED, PARTLY, NOT_REPRODUCED)
-
-BAND_REL_TOL = 0.25
-NOISE_DROP = 0.05
-PERIOD_SPREAD = 0.05
+from .verdicts import (C2_SPREAD_TOL, C3_GAIN_TOL, CRITERIA, NOISE_DROP, VERDICTS, c2_checks, c5_agrees, c8_periodic,
+                       decide, near)
 
 CONFIGS = {
     "normal_form": "configs/paper/normal_form.yaml",
@@ -90,6 +80,11 @@ QUICK_PLAN = Plan(quick=True, map_n=5, big_n=7, line_n=41, hybrid_line_n=25, swe
 # --------------------------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------------------------
+
+def verdict_fields(cid: str, inputs: dict) -> dict:
+    """``verdict``, ``criterion`` and ``verdict_inputs`` of claim ``cid`` (the verdict decided from ``inputs``)."""
+    return {"verdict": decide(cid, inputs), "criterion": CRITERIA[cid], "verdict_inputs": dict(inputs)}
+
 
 def public(d: dict) -> dict:
     """``d`` without the in-memory objects (keys starting with ``_``)."""
@@ -184,14 +179,16 @@ def claim_c1(ctx: Context) -> dict:
     n_match = sum(r["matches"] for r in rows)
     worst = max(rows, key=lambda r: abs(r["difference"]))
     lsd = 1.0 / scale
-    all_close = all(abs(r["rounded"] - r["paper"]) <= lsd + 1e-12 for r in rows)
-    verdict = REPRODUCED if all_close else (PARTLY if n_match else NOT_REPRODUCED)
+    for r in rows:
+        r["within_last_digit"] = bool(abs(r["rounded"] - r["paper"]) <= lsd + 1e-12)
+    decided = verdict_fields("C1", {"n_rows": len(rows), "n_match": n_match,
+                                    "n_within_last_digit": sum(r["within_last_digit"] for r in rows)})
     mismatches = [r for r in rows if not r["matches"]]
     key = f"{n_match}/{len(rows)} rows to the printed {paper.PAPER_TABLE1_DECIMALS} decimals"
     if mismatches:
         key += "; " + ", ".join(f"λ = {r['lambda']:g}: {r['rounded']:.{paper.PAPER_TABLE1_DECIMALS}f} vs printed "
                                 f"{r['paper']:.{paper.PAPER_TABLE1_DECIMALS}f}" for r in mismatches)
-    return {"id": "C1", "verdict": verdict, "key": key, "rows": rows, "n_match": n_match,
+    return {"id": "C1", **decided, "key": key, "rows": rows, "n_match": n_match,
             "largest_difference": worst["difference"], "largest_difference_lambda": worst["lambda"],
             "decimals": paper.PAPER_TABLE1_DECIMALS, "commands": [bound["command"]]}
 
@@ -208,19 +205,24 @@ def claim_c2(ctx: Context, plan: Plan) -> dict:
     limits = [v for v in (sim or {}).get("iterate_limits_u", []) if v is not None]
     spread = (max(limits) - min(limits)) if limits else None
     n_starts = len((sim or {}).get("iterate_limits_u", []))
-    exists = bool(pp["cycle_exists"])
-    unique = bool(sim and sim["sign_changes_of_P_minus_u"] == 1 and len(limits) == n_starts and spread is not None
-                  and spread < 1e-6)
     multiplier = lib["multiplier"] if lib else None
-    stable = multiplier is not None and abs(multiplier) < 1 and sim is not None and abs(sim["multiplier"]) < 1
-    trapping = bool(reg["trapping"] and check.get("tube_worst_steps", math.inf) <= 1.0
-                    and check.get("any_all_bounded", False))
-    ok = exists and unique and stable and trapping
-    verdict = REPRODUCED if ok else (PARTLY if exists else NOT_REPRODUCED)
-    key = (f"cycle multiplier {multiplier:.4f} (c/e = {pp['c_over_e']:g}, λ = {pp['lambda']:g}); "
-           f"{len(limits)}/{n_starts} iterated starts → one fixed point" if exists else "no cycle")
-    return {"id": "C2", "verdict": verdict, "key": key, "exists": exists, "unique": unique, "stable": stable,
-            "trapping": trapping, "iterate_spread": spread, "n_starts": n_starts, "n_converged": len(limits),
+    inputs = {"cycle_exists": bool(pp["cycle_exists"]),
+              "sign_changes": sim["sign_changes_of_P_minus_u"] if sim else None,
+              "n_starts": n_starts, "n_converged": len(limits), "iterate_spread": spread,
+              "multiplier_library": multiplier, "multiplier_simulation": sim["multiplier"] if sim else None,
+              "region_trapping": bool(reg["trapping"]), "tube_worst_steps": check.get("tube_worst_steps"),
+              "uniform_starts_all_bounded": bool(check.get("any_all_bounded", False))}
+    checks = c2_checks(**inputs)
+    exists = checks["exists"]
+    one_point = bool(limits) and len(limits) == n_starts and spread < C2_SPREAD_TOL
+    if exists:
+        key = (f"cycle multiplier {multiplier:.4f} (c/e = {pp['c_over_e']:g}, λ = {pp['lambda']:g}); "
+               f"{len(limits)}/{n_starts} iterated starts → "
+               + ("one fixed point" if one_point else f"limits spread over {spread:.1e}" if limits else "no limit"))
+    else:
+        key = "no cycle"
+    return {"id": "C2", **verdict_fields("C2", inputs), "key": key, **checks, "iterate_spread": spread,
+            "n_starts": n_starts, "n_converged": len(limits),
             "phase": pp, "survey": basin_entry(survey),
             "commands": [pp["command"], survey["command"]], "figures": [pp["figure"], survey["figure"]]}
 
@@ -245,10 +247,11 @@ def claim_c3_c4(ctx: Context) -> tuple[dict, dict, dict]:
     cl = sorted(re for re, _ in design["closed_loop_eigenvalues"])
     diff = gains - paper_gains
     max_diff = float(np.max(np.abs(diff)))
-    digits4 = bool(np.all(np.abs(diff) < 0.5e-4))
+    digits4 = bool(np.all(np.abs(diff) < C3_GAIN_TOL))
     pole_err = float(np.max(np.abs(np.array(cl) - np.array(sorted(poles)))))
-    c3_ok = digits4 and pole_err < 1e-9 and list(poles) == list(paper.PAPER_POLES)
-    c3 = {"id": "C3", "verdict": REPRODUCED if c3_ok else NOT_REPRODUCED,
+    c3_inputs = {"poles_as_paper": list(poles) == list(paper.PAPER_POLES), "max_gain_difference": max_diff,
+                 "pole_error": pole_err}
+    c3 = {"id": "C3", **verdict_fields("C3", c3_inputs),
           "key": "γ = (" + ", ".join(f"{g:.4f}" for g in gains) + f"); max |γ − paper| = {max_diff:.1e}",
           "poles": poles, "paper_poles": list(paper.PAPER_POLES), "gains": gains.tolist(),
           "paper_gains": list(paper.PAPER_GAINS), "max_difference": max_diff, "agree_4_decimals": digits4,
@@ -269,8 +272,9 @@ def claim_c3_c4(ctx: Context) -> tuple[dict, dict, dict]:
     on_tangent = float(abs(n_unit @ _unit(tangent)))
     on_v = float(abs(n_unit @ _unit(v)))
     angle_paper = angle_deg(n_paper, n_unit)
-    c4_ok = angle_paper < 1e-6 and on_stable < 1e-9 and on_tangent < 1e-9
-    c4 = {"id": "C4", "verdict": REPRODUCED if c4_ok else NOT_REPRODUCED,
+    c4_inputs = {"angle_deg": angle_paper, "max_on_stable_eigenvectors": on_stable,
+                 "on_control_curve_tangent": on_tangent}
+    c4 = {"id": "C4", **verdict_fields("C4", c4_inputs),
           "key": f"angle between the paper's h and the computed normal {angle_paper:.1e}°",
           "computed_normal": [float(x) for x in sn["computed"]], "paper_normal": n_paper.tolist(),
           "angle_deg": angle_paper, "configured_angle_deg": finite(sn.get("angle_deg")),
@@ -295,17 +299,15 @@ def claim_c5(ctx: Context, plan: Plan) -> dict:
     big = named_run(ctx, CONFIGS["linear"], [], plan.big_n, plot=plan.basin_png)
     width = line_interval(width_run)
     length = line_interval(length_run)
-    def near(x: float, ref: float) -> bool:
-        return abs(x - ref) <= BAND_REL_TOL * ref
-
-    w_ok = width["contains_center"] and near(width["length"], paper.PAPER_LINEAR_WIDTH)
-    l_ok = length["contains_center"] and near(length["length"], paper.PAPER_LINEAR_LENGTH)
+    inputs = {"width": width["length"], "width_contains_upright": bool(width["contains_center"]),
+              "length": length["length"], "length_contains_upright": bool(length["contains_center"])}
+    w_ok = c5_agrees(width["length"], width["contains_center"], paper.PAPER_LINEAR_WIDTH)
+    l_ok = c5_agrees(length["length"], length["contains_center"], paper.PAPER_LINEAR_LENGTH)
     half_length = max(abs(length["lo"] or 0.0), abs(length["hi"] or 0.0))
     half_ok = near(half_length, paper.PAPER_LINEAR_LENGTH)
-    verdict = REPRODUCED if (w_ok and l_ok) else (PARTLY if (w_ok or l_ok) else NOT_REPRODUCED)
     key = (f"width {width['length']:.4f} (paper ≈ {paper.PAPER_LINEAR_WIDTH:g}); "
            f"length {length['length']:.3f} (paper ≈ {paper.PAPER_LINEAR_LENGTH:g})")
-    return {"id": "C5", "verdict": verdict, "key": key, "width": width, "length": length,
+    return {"id": "C5", **verdict_fields("C5", inputs), "key": key, "width": width, "length": length,
             "width_ok": bool(w_ok), "length_ok": bool(l_ok), "half_length": half_length,
             "half_length_matches_paper_length": bool(half_ok),
             "length_q1_extent": length["length"] / math.sqrt(2.0),
@@ -356,14 +358,14 @@ def claim_c6(ctx: Context, plan: Plan) -> dict:
     hyb_small = named_run(ctx, CONFIGS["hybrid"], [], plan.map_n, plot=plan.basin_png)
     hyb_big = named_run(ctx, CONFIGS["hybrid"], [], plan.big_n, plot=plan.basin_png)
     hyb_design = run_design_step(ctx, CONFIGS["hybrid"])
-    literal_full = lit_big["captured_fraction"] == 1.0
     reproducing = [v["reading"] for v in variants if v["captured_fraction"] == 1.0]
-    working = hyb_small["captured_fraction"] == 1.0 and hyb_big["captured_fraction"] == 1.0
-    verdict = REPRODUCED if literal_full else (PARTLY if (reproducing or working) else NOT_REPRODUCED)
     best = max(variants, key=lambda v: v["captured_fraction"])
+    inputs = {"literal_fine_fraction": lit_big["captured_fraction"], "best_reading_fraction": best["captured_fraction"],
+              "working_coarse_fraction": hyb_small["captured_fraction"],
+              "working_fine_fraction": hyb_big["captured_fraction"]}
     key = (f"literal: {100 * lit_big['captured_fraction']:.2f}% of {lit_big['n_points']} points; "
            f"working design: {hyb_big['counts']['captured']}/{hyb_big['n_points']} captured")
-    return {"id": "C6", "verdict": verdict, "key": key, "square": list(paper.PAPER_SQUARE),
+    return {"id": "C6", **verdict_fields("C6", inputs), "key": key, "square": list(paper.PAPER_SQUARE),
             "literal_levels": list(lit_bar.levels), "literal_controls": list(lit_bar.controls),
             "literal_normal": list(lit_bar.normal), "literal_initial_patch": lit_bar.initial_patch,
             "literal_enter": lit_lin.enter_radius2, "literal_exit": lit_lin.exit_radius2,
@@ -398,8 +400,6 @@ def claim_c7(ctx: Context, plan: Plan, c5: dict, c6: dict) -> dict:
         areas[size] = {"grid_shape": hyb_run["grid_shape"], "same_grid": bool(same), "linear_fraction": lf,
                        "hybrid_fraction": hf, "ratio": hf / lf if lf > 0 else None,
                        "linear_counts": lin_run["counts"], "hybrid_counts": hyb_run["counts"]}
-    ok = ratio is not None and ratio >= paper.PAPER_WIDTH_RATIO
-    verdict = REPRODUCED if ok else (PARTLY if ratio and ratio > 1 else NOT_REPRODUCED)
     big_ratio = areas["big"]["ratio"]
     key = f"width ratio {ratio:.1f}" if ratio is not None else "no linear width"
     if big_ratio is not None:
@@ -407,7 +407,8 @@ def claim_c7(ctx: Context, plan: Plan, c5: dict, c6: dict) -> dict:
     lo, hi = paper.PAPER_SQUARE
     extent = math.sqrt(2.0) * min(hi - math.pi, math.pi - lo)    # the square along (1, -1) through upright
     covers = bool(hyb["contains_center"] and hyb["lo"] <= -extent and hyb["hi"] >= extent)
-    return {"id": "C7", "verdict": verdict, "key": key, "hybrid_width": hyb, "linear_width": lin,
+    return {"id": "C7", **verdict_fields("C7", {"width_ratio": ratio}), "key": key, "hybrid_width": hyb,
+            "linear_width": lin,
             "width_ratio": ratio, "areas": areas, "paper_ratio": paper.PAPER_WIDTH_RATIO,
             "square_extent_across": extent, "covers_square": covers,
             "square_side_ratio": (hi - lo) / lin["length"] if lin["length"] > 0 else None,
@@ -481,12 +482,12 @@ def claim_c8(ctx: Context, plan: Plan) -> dict:
                      "command": tf["command"]})
     counts = survey["counts"]
     bounded = fraction(counts, "bounded")
-    periodic = late["period_spread"] is not None and late["period_spread"] < PERIOD_SPREAD
-    ok = bounded == 1.0 and counts["captured"] == 0 and late["only_inner_pair"] and periodic
-    verdict = REPRODUCED if ok else (PARTLY if bounded > 0 else NOT_REPRODUCED)
+    periodic = c8_periodic(late["period_spread"])
+    inputs = {"bounded_fraction": bounded, "n_captured": counts["captured"],
+              "only_inner_pair": bool(late["only_inner_pair"]), "period_spread": late["period_spread"]}
     key = (f"{100 * bounded:.0f}% bounded, {counts['captured']} captured; late period of h "
            + (f"{late['period']:.3f}" if late["period"] else "—"))
-    return {"id": "C8", "verdict": verdict, "key": key, "survey": basin_entry(survey),
+    return {"id": "C8", **verdict_fields("C8", inputs), "key": key, "survey": basin_entry(survey),
             "bounded_fraction": bounded, "trajectory": {k: v for k, v in public(tr).items()
                                                         if k in ("outcome", "t_end", "switches", "command",
                                                                  "output", "figure", "dt", "t_max")},
@@ -526,12 +527,13 @@ def claim_c9(ctx: Context, plan: Plan) -> dict:
     larger_work = [e for e in working_exits if e > paper.PAPER_EXIT_RADIUS2]
     no_hysteresis = [r for r in rows if r["exit"] == r["enter"]]
     all_full = [r for r in rows if r["captured_fraction"] == 1.0]
-    paper_ok = paper_row["captured_fraction"] == 1.0
-    verdict = (REPRODUCED if paper_ok and not larger_work else PARTLY if paper_ok else NOT_REPRODUCED)
+    inputs = {"paper_pair_fraction": paper_row["captured_fraction"], "larger_exits_working": larger_work}
     key = (f"{paper.PAPER_ENTER_RADIUS2:g} / {paper.PAPER_EXIT_RADIUS2:g}: "
-           f"{100 * paper_row['captured_fraction']:.0f}% captured; exit radii² up to "
-           f"{max(working_exits) if working_exits else float('nan'):g} work too")
-    return {"id": "C9", "verdict": verdict, "key": key, "resolution": plan.sweep_resolution, "rows": rows,
+           f"{100 * paper_row['captured_fraction']:.0f}% captured; "
+           + (f"exit radii² up to {max(larger_work):g} capture every point too" if larger_work else
+              f"no exit radius² above {paper.PAPER_EXIT_RADIUS2:g} captures every point"))
+    return {"id": "C9", **verdict_fields("C9", inputs), "key": key, "resolution": plan.sweep_resolution,
+            "rows": rows,
             "skipped": skipped, "paper_row": paper_row, "working_exits_at_paper_enter": working_exits,
             "larger_exits_work": larger_work, "no_hysteresis_rows": no_hysteresis,
             "n_full": len(all_full), "n_rows": len(rows), "paper_exit_radius": math.sqrt(paper.PAPER_EXIT_RADIUS2),
@@ -562,11 +564,12 @@ def claim_c10(ctx: Context, plan: Plan) -> dict:
     fine = [r["sigma"] for r in rows[1:] if r["drop"] <= NOISE_DROP]
     bad = [r["sigma"] for r in rows[1:] if r["drop"] > NOISE_DROP]
     never_fall = all(r["escaped_fraction"] == 0.0 for r in rows)
-    verdict = REPRODUCED if not bad else (PARTLY if fine else NOT_REPRODUCED)
+    inputs = {"sigmas": [r["sigma"] for r in rows[1:]], "drops": [r["drop"] for r in rows[1:]]}
     captured = ", ".join(f"{100 * r['captured_fraction']:.0f}%" for r in rows)
     sigmas = ", ".join(f"{r['sigma']:g}" for r in rows)
     key = f"captured {captured} at σ = {sigmas}"
-    return {"id": "C10", "verdict": verdict, "key": key, "rows": rows, "sigmas_fine": fine, "sigmas_bad": bad,
+    return {"id": "C10", **verdict_fields("C10", inputs), "key": key, "rows": rows, "sigmas_fine": fine,
+            "sigmas_bad": bad,
             "largest_fine_sigma": max(fine) if fine else None, "never_escaped": bool(never_fall),
             "noise_drop_criterion": NOISE_DROP, "hold_time": exp.classify.hold_time, "seed": exp.noise.seed,
             "noisy_states": names, "resolution": plan.noise_resolution, "dt": exp.integrator.dt,
@@ -593,15 +596,10 @@ def _trajectory_numbers(tr: dict) -> dict:
 def claim_c11(ctx: Context) -> dict:
     hyb = _trajectory_numbers(run_trajectory_step(ctx, CONFIGS["hybrid"], paper.PAPER_X0))
     lit = _trajectory_numbers(run_trajectory_step(ctx, CONFIGS["literal"], paper.PAPER_X0))
-    if lit["outcome"] == "captured":
-        verdict = REPRODUCED
-    elif hyb["outcome"] == "captured":
-        verdict = PARTLY
-    else:
-        verdict = NOT_REPRODUCED
     key = (f"working design: {hyb['outcome']}" + (f" at t = {hyb['t_capture']:g}" if hyb["t_capture"] else "")
            + f"; literal: {lit['outcome']} at t = {lit['t_end']:g}")
-    return {"id": "C11", "verdict": verdict, "key": key, "x0": list(paper.PAPER_X0), "hybrid": hyb, "literal": lit,
+    decided = verdict_fields("C11", {"literal_outcome": lit["outcome"], "working_outcome": hyb["outcome"]})
+    return {"id": "C11", **decided, "key": key, "x0": list(paper.PAPER_X0), "hybrid": hyb, "literal": lit,
             "commands": [hyb["command"], lit["command"]], "figures": [hyb["figure"], lit["figure"]]}
 
 
