@@ -21,6 +21,18 @@ def _grid_text(summary: dict) -> str:
     return f"{shape} grid over {axes}"
 
 
+def _refine_text(summary: dict) -> str | None:
+    """A refined grid's line: the points computed, their share, the coarse lattice (None otherwise)."""
+    ref = summary.get("refine")
+    if ref is None:
+        return None
+    coarse = " x ".join(str(n) for n in ref["coarse_shape"])
+    return (f"refined: {ref['computed_points']} of {ref['full_points']} points computed "
+            f"({100 * ref['computed_share']:.2f}%, {ref['full_points'] / max(1, ref['computed_points']):.1f}x fewer "
+            f"than the full grid), from a {coarse} coarse grid in {ref['levels']} levels; the others inferred "
+            "(/basin/computed = 0)")
+
+
 def _sample_text(spec: dict) -> str:
     def law(v):
         if "normal" in v:
@@ -70,8 +82,8 @@ def _fractions_text(summary: dict) -> str:
 @quiet_option
 @click.option("--no-plot", is_flag=True, help="Skip the PNG basin map.")
 @click.option("--verify", "verify", is_flag=True,
-              help="Then recompute 1000 random points at dt / 2 (as `hybridstab verify`), store the report, "
-                   "exit 1 when over 1% of them change.")
+              help="Then recompute 1000 random points at dt / 2 (as `hybridstab verify`; a refined grid also "
+                   "1000 inferred points at dt), store the report, exit 1 when over 1% of them change.")
 @click.option("--tile-size", type=int, default=None, hidden=True,
               help="Points per tile (default 8192, or the partial file's when resuming).")
 @user_errors
@@ -149,7 +161,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         clock = time.perf_counter()
         from hybridstab.workflows.verify import store_verification, verify_result
 
-        report = verify_result(result)
+        report = verify_result(result, inferred=1000 if result.refine is not None else None)
         store_verification(h5, report)
         timings["verify"] = time.perf_counter() - clock
     timings["total"] = time.perf_counter() - STARTED
@@ -168,6 +180,8 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
                + (f", resumed ({fr.computed_points} points computed now)" if fr.resumed else ""))
     click.echo(format_counts(summary))
     click.echo(_fractions_text(summary))
+    if _refine_text(summary):
+        click.echo(_refine_text(summary))
     if report is not None:
         from .verify import format_verification
 
@@ -218,6 +232,8 @@ def show_command(file, as_json):
                f"{summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)")
     click.echo(format_counts(summary))
     click.echo(_fractions_text(summary))
+    if _refine_text(summary):
+        click.echo(_refine_text(summary))
     from hybridstab.workflows.verify import read_verification
 
     verification = read_verification(file)
@@ -241,6 +257,9 @@ def _show_partial(file: Path, as_json: bool) -> None:
                f"({_grid_text(info)})")
     click.echo(f"  started {info['created']} by hybridstab {info['hybridstab_version']}, "
                f"{info['compute_seconds']:.2f} s computed so far")
+    if info["refine_levels"] is not None:
+        click.echo(f"  a refined grid ({info['refine_levels']} levels): only the points near the basin boundaries are "
+                   "computed, the others are inferred when the run ends")
     if info["damaged_points"]:
         click.echo(f"  {info['damaged_points']} points flagged done hold no valid outcome (a damaged file); "
                    "--resume computes them again")

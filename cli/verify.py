@@ -12,8 +12,11 @@ from .common import EXIT_FAILED, echo_json, json_option, user_errors
 
 def format_verification(doc: dict) -> str:
     """The report as text (also what ``show`` prints of a stored one)."""
-    rows = [f"verified at dt = {doc['verified_dt']:g} ({doc['dt_factor']:g} x {doc['dt']:g}):"]
-    for name, g in doc["groups"].items():
+    rows = []
+    groups = {k: g for k, g in doc["groups"].items() if k != "inferred"}
+    if groups:
+        rows.append(f"verified at dt = {doc['verified_dt']:g} ({doc['dt_factor']:g} x {doc['dt']:g}):")
+    for name, g in groups.items():
         if not g["n"]:
             rows.append(f"  {name:<8} no points (the map has no {name} points)")
             continue
@@ -22,10 +25,30 @@ def format_verification(doc: dict) -> str:
     for w in doc["worst"][:5]:
         rows.append(f"    point {w['index']}: {w['outcome']} -> {w['new_outcome']} at x0 = "
                     + "(" + ", ".join(f"{v:.4g}" for v in w["x0"]) + ")")
+    if "inferred" in doc["groups"]:
+        rows += _inferred_rows(doc["groups"]["inferred"])
     state = "PASS" if doc["passed"] else "FAIL"
-    share = doc["groups"][doc["verdict_on"]]["share"] or 0.0
-    rows.append(f"{state}: {100 * share:.2f}% of the {doc['verdict_on']} changed (allowed {100 * doc['max_flip']:g}%)")
+    allowed = f"(allowed {100 * doc['max_flip']:g}%)"
+    checks = [doc["verdict_on"]] + (["inferred"] if "inferred" in doc["groups"] and doc["verdict_on"] != "inferred"
+                                    else [])
+    said = [f"{100 * (doc['groups'][k]['share'] or 0.0):.2f}% of the "
+            + ("inferred points wrong" if k == "inferred" else f"{k} changed") for k in checks]
+    rows.append(f"{state}: {', '.join(said)} {allowed}")
     return "\n".join(rows)
+
+
+def _inferred_rows(g: dict) -> list[str]:
+    """The lines of a refined map's inferred-points check."""
+    if not g["n"]:
+        return ["  inferred no points (every point of the map was computed)"]
+    rows = [f"  inferred {g['flips']:>6d} of {g['n']:>7d} inferred points wrong at dt = {g['dt']:g} "
+            f"({100 * g['share']:.2f}%, 95% interval [{100 * g['low']:.2f}%, {100 * g['high']:.2f}%])",
+            f"           the {g['population']} inferred points are {100 * g['population_share']:.1f}% of the map, so "
+            f"{100 * g['map_share']:.3f}% of the map is wrong [{100 * g['map_low']:.3f}%, {100 * g['map_high']:.3f}%]"]
+    for w in g["wrong"][:5]:
+        rows.append(f"    point {w['index']}: inferred {w['inferred']}, computed {w['computed']} at x0 = "
+                    + "(" + ", ".join(f"{v:.4g}" for v in w["x0"]) + ")")
+    return rows
 
 
 @click.command("verify")
@@ -34,24 +57,29 @@ def format_verification(doc: dict) -> str:
 @click.option("--sample", type=int, default=None,
               help="Recompute this many random points (seeded) [default 1000, unless only --boundary is given].")
 @click.option("--boundary", is_flag=True, help="Recompute every boundary point of a grid (a neighbour differs).")
+@click.option("--inferred", type=int, default=None,
+              help="Of a refined grid: integrate this many random inferred points (seeded) at the stored dt and "
+                   "count those inferred wrong.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random sample.")
 @click.option("--max-flip", type=float, default=0.01, show_default=True,
               help="The largest share of changed outcomes that passes (exit 1 beyond it).")
 @click.option("--no-store", is_flag=True, help="Do not write the report into FILE's /verify group.")
 @json_option
 @user_errors
-def verify_command(file, dt_factor, sample, boundary, seed, max_flip, no_store, as_json):
+def verify_command(file, dt_factor, sample, boundary, inferred, seed, max_flip, no_store, as_json):
     """Recompute points of a stored result FILE.h5 at a smaller step and report how many outcomes
-    change, with a 95% interval; exit 1 when the share exceeds --max-flip. The report is stored
-    in FILE as /verify (the file is rewritten atomically) and shown by `show`."""
+    change, with a 95% interval; exit 1 when the share exceeds --max-flip. With --inferred (a
+    refined grid), check inferred points at the stored step (exit 1 when more than --max-flip of
+    them are wrong). The report is stored in FILE as /verify (the file is rewritten atomically)
+    and shown by `show`."""
     from hybridstab.io.results import open_survey
     from hybridstab.workflows.verify import store_verification, verify_result
 
     result = open_survey(file)
-    if sample is None and not boundary:
+    if sample is None and not boundary and inferred is None:
         sample = 1000
-    report = verify_result(result, dt_factor=dt_factor, sample=sample, boundary=boundary, seed=seed,
-                           max_flip=max_flip)
+    report = verify_result(result, dt_factor=dt_factor, sample=sample, boundary=boundary, inferred=inferred,
+                           seed=seed, max_flip=max_flip)
     if not no_store:
         store_verification(file, report)
     doc = report.as_dict() | {"input": str(file), "stored": not no_store}

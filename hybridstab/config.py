@@ -298,14 +298,40 @@ class AxisConfig(_Model):
         return self
 
 
+#: the most refinement levels (``grid.refine.levels``): 2^12 + 1 points per axis at the least
+MAX_REFINE_LEVELS = 12
+#: grid dimensions a refinement works on (:mod:`hybridstab.refine`)
+REFINE_DIMS = (1, 2, 3)
+
+
+class RefineConfig(_Model):
+    """``grid.refine``: adaptive refinement of the basin boundaries (:mod:`hybridstab.refine`).
+
+    The axes' ``n`` is the final resolution; each ``n - 1`` must be divisible by 2^``levels``. The
+    coarse lattice (every 2^levels-th point) is computed first; each level then computes the points
+    of the next finer lattice inside the cells whose corners disagree (and one cell around them);
+    the points of cells whose corners all agree are inferred.
+    """
+
+    levels: Integer = Field(ge=1, le=MAX_REFINE_LEVELS)
+
+
 class GridConfig(_Model):
     """``grid``: 1 to 4 swept state coordinates (in this order) and fixed values of others.
 
-    State coordinates neither swept nor fixed start at their target value.
+    State coordinates neither swept nor fixed start at their target value. ``refine`` (optional)
+    computes only the points near the basin boundaries (:class:`RefineConfig`).
     """
 
     axes: dict[str, AxisConfig] = Field(min_length=1, max_length=4)
     fixed: dict[str, Real] = {}
+    refine: RefineConfig | None = None
+
+    @model_serializer(mode="wrap")
+    def _drop_no_refine(self, handler):
+        """Dump ``refine`` only when given (grid configs without it keep their hashes)."""
+        data = handler(self)
+        return {k: v for k, v in data.items() if not (k == "refine" and v is None)}
 
     @model_validator(mode="after")
     def _size(self) -> "GridConfig":
@@ -785,6 +811,7 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
                 errors.append((f"grid.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
             elif k in exp.grid.axes:
                 errors.append((f"grid.fixed.{k}", "is also a swept axis; a coordinate is either swept or fixed"))
+        errors += _check_refine(exp)
     if exp.sample is not None:
         for k in exp.sample.region:
             if k not in names:
@@ -819,6 +846,33 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
         if len(values) != plant.n_states:
             errors.append((f"classify.targets.{name}", f"expected {plant.n_states} values ({known}), "
                                                         f"got {len(values)}"))
+    return errors
+
+
+def _check_refine(exp: Experiment) -> list[tuple[str, str]]:
+    """``grid.refine`` against the rest: 1- to 3-D grids, final n - 1 divisible by 2^levels, no noise."""
+    grid = exp.grid
+    if grid.refine is None:
+        return []
+    k = grid.refine.levels
+    step = 2 ** k
+    if len(grid.axes) not in REFINE_DIMS:
+        return [("grid.refine", f"refinement works on 1-, 2- and 3-D grids, this one has {len(grid.axes)} axes "
+                                "(a 4-D region is better sampled: use sample:)")]
+    errors = []
+    for axis, spec in grid.axes.items():
+        if (spec.n - 1) % step:
+            lo = max(step + 1, (spec.n - 1) // step * step + 1)
+            hi = ((spec.n - 1) // step + 1) * step + 1
+            near = f"{lo} or {hi}" if lo != hi and lo < spec.n else f"{hi}"
+            errors.append((f"grid.axes.{axis}.n", f"with grid.refine.levels = {k}, n is the final resolution and "
+                                                  f"n - 1 must be divisible by 2^{k} = {step} (the coarse lattice "
+                                                  f"takes every {step}th point), got n = {spec.n}; e.g. n = {near}"))
+    if exp.noise.active:
+        errors.append(("grid.refine", "refinement cannot be combined with noise: under noise a point's outcome is "
+                                      "random (its stream is chosen by its flat index, for contiguous tiles), so "
+                                      "agreeing corners say nothing about the points between them; remove "
+                                      "grid.refine or set noise.sigma to 0"))
     return errors
 
 

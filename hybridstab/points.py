@@ -75,16 +75,16 @@ class PointResults:
         """(field, array) pairs in :data:`POINT_FIELDS` order."""
         return ((f, getattr(self, f.name)) for f in POINT_FIELDS)
 
-    def fill(self, start: int, stop: int, other: "PointResults") -> None:
-        """Copy ``other`` (flat, ``stop - start`` points) into points ``start:stop``."""
+    def fill(self, where: "slice | np.ndarray", other: "PointResults") -> None:
+        """Copy ``other`` (flat) into the points ``where`` (a slice or an index array)."""
         for f, array in self.items():
-            array[start:stop] = getattr(other, f.name)
+            array[where] = getattr(other, f.name)
 
     def resized(self, n_points: int) -> "PointResults":
         """Flat arrays of ``n_points`` points: these points first (cut or padded with fill values)."""
         out = PointResults.empty(n_points, self.final_state.shape[-1])
         m = min(n_points, self.size)
-        out.fill(0, m, PointResults(**{f.name: a[:m] for f, a in self.items()}))
+        out.fill(slice(0, m), PointResults(**{f.name: a[:m] for f, a in self.items()}))
         return out
 
     def reshaped(self, shape: tuple[int, ...]) -> "PointResults":

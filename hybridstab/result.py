@@ -50,6 +50,29 @@ class SampleRun:
 
 
 @dataclass(frozen=True)
+class RefineRun:
+    """How a refined grid (``grid.refine``) was computed: ``computed`` (grid-shaped bool) marks
+    the points integrated, the others were inferred (:mod:`hybridstab.refine`); ``by_level`` the
+    points computed at each level 0 .. ``levels``."""
+
+    levels: int
+    computed: np.ndarray
+    by_level: tuple[int, ...] = ()
+
+    @property
+    def computed_points(self) -> int:
+        return int(np.count_nonzero(self.computed))
+
+    def summary(self) -> dict:
+        """``refine`` of the JSON summary: levels, computed and full points, the computed share."""
+        full = int(self.computed.size)
+        return {"levels": self.levels, "coarse_shape": [(n - 1) // 2 ** self.levels + 1 for n in self.computed.shape],
+                "computed_points": self.computed_points, "full_points": full,
+                "computed_share": self.computed_points / full if full else 1.0,
+                "computed_by_level": list(self.by_level)}
+
+
+@dataclass(frozen=True)
 class SurveyResult:
     """A finished survey: per-point results shaped like the grid, or flat over the sample
     (``points``), and its summary. ``design`` is the :class:`Grid` or the :class:`SampleDesign`.
@@ -80,6 +103,8 @@ class SurveyResult:
     sample_run: SampleRun | None = None
     #: what fixes the per-point results (:func:`points_sha256`; a run reuses points only of its own)
     points_sha256: str = ""
+    #: for a refined grid: which points were computed (the others inferred)
+    refine: RefineRun | None = None
 
     outcome = property(lambda self: self.points.outcome)
     time_to_capture = property(lambda self: self.points.time_to_capture)
@@ -146,7 +171,7 @@ class SurveyResult:
         ``fractions`` of every outcome (and ``fractions_by_target``), each with the keys
         ``fraction``, ``low``, ``high`` and ``method``.
         """
-        steps = int(self.steps.sum())
+        steps = int(self.steps[self.steps > 0].sum())      # inferred points of a refined grid hold -1
         head = {"name": self.name, "n_points": int(self.outcome.size)}
         if self.sampled:
             run = self.sample_run
@@ -161,6 +186,8 @@ class SurveyResult:
         else:
             head |= {"grid_shape": list(self.grid.shape),
                      "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in zip(self.grid.names, self.grid.values)}}
+            if self.refine is not None:
+                head["refine"] = self.refine.summary()
         return head | {
             "counts": self.counts,
             "captured_fraction": self.captured_fraction,

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numba
 import numpy as np
@@ -23,8 +23,11 @@ from .config import ConfigError, Experiment, LoadedConfig, state_defaults
 from .kernel import run_batch
 from .points import PointResults
 from .problem import Problem, build_problem
-from .result import SampleRun, SurveyResult, category_fractions
+from .result import RefineRun, SampleRun, SurveyResult, category_fractions
 from .sampling import SampleDesign, round_sizes
+
+if TYPE_CHECKING:
+    from .refine import Refined
 
 #: Points per tile of a survey (the unit of progress, partial-file writes, resume and Ctrl-C).
 #: Each tile ends with the lanes kernel draining its lanes; at 2048 points that drain cost ~30%
@@ -67,7 +70,11 @@ class Grid:
     def points(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         """Initial states of flat points ``start:stop`` (C order over the grid), shape (m, n)."""
         stop = self.n_points if stop is None else stop
-        flat = np.arange(start, stop)
+        return self.points_at(np.arange(start, stop))
+
+    def points_at(self, flat: np.ndarray) -> np.ndarray:
+        """Initial states of the flat points ``flat`` (indices, C order over the grid), shape (m, n)."""
+        flat = np.asarray(flat, dtype=np.int64)
         idx = np.unravel_index(flat, self.shape)
         x0 = np.tile(self.base_state, (len(flat), 1))
         for k, (j, vals) in enumerate(zip(self.axis_index, self.values)):
@@ -207,23 +214,32 @@ def tile_spans(n_points: int, tile_size: int, todo: np.ndarray | None = None) ->
     return [(s, min(stop, s + tile_size)) for start, stop in runs for s in range(start, stop, tile_size)]
 
 
-def compute_tiles(problem: Problem, design: "Grid | SampleDesign", spans,
-                  on_tile: Callable[[int, int, PointResults], None], *,
+def compute_tiles(problem: Problem, design: "Grid | SampleDesign", tiles,
+                  on_tile: Callable[["slice | np.ndarray", PointResults], None], *,
                   progress: Callable[[int], None] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> bool:
-    """Run the kernel over each tile of ``spans`` and hand its results to ``on_tile(start, stop, r)``.
+    """Run the kernel over each tile and hand its results to ``on_tile(where, r)``.
 
-    ``progress(k)`` reports points finished while a tile runs (:func:`~hybridstab.kernel.run_batch`).
-    ``should_stop()`` is asked before each tile; when it answers true the loop ends early and
-    this returns False (True when every tile ran). Each point is independent of the others (with
-    noise its random stream is chosen by its flat index), so the results do not depend on the
-    tiles or the thread count.
+    A tile is a span ``(start, stop)`` of consecutive flat points (``where`` is then
+    ``slice(start, stop)``), or an array of flat indices of a grid (``where`` is that array; the
+    points of a refined grid, gathered). ``progress(k)`` reports points finished while a tile runs
+    (:func:`~hybridstab.kernel.run_batch`). ``should_stop()`` is asked before each tile; when it
+    answers true the loop ends early and this returns False (True when every tile ran). Each point
+    is independent of the others (with noise its random stream is chosen by its flat index, so
+    gathered tiles are refused under noise), so the results do not depend on the tiles or the
+    thread count.
     """
-    for start, stop in spans:
+    for tile in tiles:
         if should_stop is not None and should_stop():
             return False
-        r = run_batch(problem, design.points(start, stop), first_index=start, progress=progress)
-        on_tile(start, stop, r)
+        if isinstance(tile, np.ndarray):
+            if problem.has_noise:
+                raise ValueError("gathered tiles cannot carry noise (a point's stream is its flat index)")
+            where, x0, first = tile, design.points_at(tile), 0
+        else:
+            start, stop = tile
+            where, x0, first = slice(start, stop), design.points(start, stop), start
+        on_tile(where, run_batch(problem, x0, first_index=first, progress=progress))
     return True
 
 
@@ -235,9 +251,17 @@ def precision_met(points: PointResults, target_names: tuple[str, ...], design: S
 
 
 def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesign", arrays: PointResults, *,
-             wall_seconds: float, threads: int, sample_run: SampleRun | None = None) -> SurveyResult:
-    """The :class:`SurveyResult` of a finished survey from its flat per-point arrays."""
+             wall_seconds: float, threads: int, sample_run: SampleRun | None = None,
+             refined: "Refined | None" = None) -> SurveyResult:
+    """The :class:`SurveyResult` of a finished survey from its flat per-point arrays (of a refined
+    grid: the computed points' values; the inferred points are filled here from ``refined``)."""
     exp = loaded.experiment
+    refine_run = None
+    if refined is not None:
+        from .refine import fill_inferred
+
+        arrays = fill_inferred(arrays, refined, len(problem.target_names))
+        refine_run = RefineRun(levels=exp.grid.refine.levels, computed=refined.computed, by_level=refined.by_level)
     return SurveyResult(
         name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, design=design,
         state_names=problem.plant.state_names, state_units=problem.plant.state_units,
@@ -247,7 +271,7 @@ def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesig
         points=arrays.reshaped(design.shape), wall_seconds=wall_seconds, threads=threads,
         target_names=problem.target_names, targets=problem.all_targets,
         mode_names=tuple(f"patch_{i}" for i in range(len(problem.levels))) + (("linear",) if problem.has_linear else ()),
-        sample_run=sample_run, points_sha256=points_sha256(loaded),
+        sample_run=sample_run, points_sha256=points_sha256(loaded), refine=refine_run,
     )
 
 
@@ -267,6 +291,20 @@ def round_done(exp: Experiment, points: PointResults, target_names: tuple[str, .
     return precision_met(points, target_names, make_design(exp, size), cfg.confidence, cfg.precision)
 
 
+def refine_in_memory(exp: Experiment, problem: Problem, grid: Grid, arrays: PointResults, tile_size: int,
+                     progress: Callable[[int], None] | None = None) -> "Refined":
+    """The refinement recursion of :mod:`hybridstab.refine` over ``grid``, its computed points
+    written into ``arrays`` (flat over the grid)."""
+    from .refine import index_tiles, labels, refine
+
+    def compute(level: int, indices: np.ndarray) -> bool:
+        return compute_tiles(problem, grid, index_tiles(indices, tile_size), arrays.fill, progress=progress)
+
+    n_targets = len(problem.target_names)
+    return refine(grid.shape, exp.grid.refine.levels, compute,
+                  lambda indices: labels(arrays.outcome[indices], arrays.target[indices], n_targets))
+
+
 def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: int = DEFAULT_TILE,
                progress: Callable[[int], None] | None = None, problem: Problem | None = None) -> SurveyResult:
     """Integrate every point of ``loaded`` (its grid, or its sample in rounds) in memory.
@@ -281,6 +319,10 @@ def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: i
     if not exp.sampled:
         grid = make_grid(exp)
         arrays = PointResults.empty(grid.n_points, problem.plant.n_states)
+        if exp.grid.refine is not None:
+            refined = refine_in_memory(exp, problem, grid, arrays, tile_size, progress)
+            return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads,
+                            refined=refined)
         compute_tiles(problem, grid, tile_spans(grid.n_points, tile_size), arrays.fill, progress=progress)
         return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads)
     sizes = sample_rounds(exp)

@@ -12,7 +12,7 @@ import numpy as np
 from ..kernel.engine import OUTCOME_NAMES
 from ..points import POINT_FIELDS
 from ..result import fraction_table
-from .netcdf import CONVENTIONS, flag_attrs, udunits
+from .netcdf import COMPUTED_ATTRS, CONVENTIONS, flag_attrs, mode_flags, udunits
 
 
 def _require(module: str):
@@ -47,8 +47,10 @@ def to_dataset(result):
         attrs = {"long_name": fld.long_name}
         data[fld.name] = (dims + (("state",) if fld.per_state else ()), np.asarray(array, dtype=fld.dtype), attrs)
     data["outcome"][2].update(flag_attrs(range(len(OUTCOME_NAMES)), OUTCOME_NAMES, np.int8))
-    data["final_mode"][2].update(flag_attrs([-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names],
-                                             np.int32))
+    data["final_mode"][2].update(flag_attrs(*mode_flags(result), np.int32))
+    if not result.sampled and result.refine is not None:
+        data["computed"] = (dims, result.refine.computed.astype(np.uint8),
+                            COMPUTED_ATTRS | flag_attrs((0, 1), ("inferred", "computed"), np.uint8))
     data["target"][2].update(flag_attrs(range(-1, len(result.target_names)), ["none", *result.target_names], np.int8))
     coords["target_name"] = ("target_name", list(result.target_names))
     if result.targets is not None:
@@ -73,7 +75,8 @@ def to_dataframe(result):
     (one column per state coordinate, and each line axis of a grid), ``replicate`` (quasi-random
     samples), ``outcome``, ``time_to_capture``, ``final_<state>``, ``final_mode``, ``switches``,
     ``steps`` and ``target`` (categoricals for the codes; ``target`` is missing where nothing
-    captured the point)."""
+    captured the point), and for a refined grid ``computed`` (False where the outcome was
+    inferred; ``final_mode`` is missing there)."""
     pd = _require("pandas")
     n = result.points.size
     design = result.design
@@ -99,4 +102,6 @@ def to_dataframe(result):
     columns["switches"] = flat["switches"]
     columns["steps"] = flat["steps"]
     columns["target"] = pd.Categorical.from_codes(flat["target"].astype(np.int64), categories=list(result.target_names))
+    if not result.sampled and result.refine is not None:
+        columns["computed"] = result.refine.computed.reshape(n)
     return pd.DataFrame(columns)

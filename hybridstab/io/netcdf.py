@@ -34,3 +34,19 @@ def coordinate(group, name: str, values, **attrs):
     for k, v in attrs.items():
         ds.attrs[k] = v
     return ds
+
+
+#: attributes of ``/basin/computed`` (a refined grid's), besides its flags
+COMPUTED_ATTRS = {"long_name": "1 where the trajectory was integrated, 0 where the outcome was inferred from the "
+                               "corners of a cell of one outcome (grid.refine)"}
+
+
+def mode_flags(result) -> tuple[list[int], list[str]]:
+    """``final_mode``'s flag values and meanings: -1 open loop, the barrier patches, the linear
+    patch; and -2, an inferred point, in a refined grid."""
+    values, meanings = [-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names]
+    if getattr(result, "refine", None) is not None:
+        from ..refine import INFERRED_MODE
+
+        values, meanings = [INFERRED_MODE, *values], ["inferred", *meanings]
+    return values, meanings

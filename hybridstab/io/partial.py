@@ -178,15 +178,26 @@ class PartialFile:
 
     def write_tile(self, start: int, stop: int, r, compute_seconds: float) -> None:
         """Store the kernel results ``r`` of points ``start:stop``, then mark them done (see above)."""
+        self.write(slice(start, stop), r, compute_seconds)
+
+    def write(self, where: "slice | np.ndarray", r, compute_seconds: float) -> None:
+        """Store the kernel results ``r`` of the points ``where`` (a slice, or increasing flat
+        indices: a refined grid's gathered tile), then mark them done (see above)."""
         basin = self.f["basin"]
         for fld, array in r.items():
-            basin[fld.name][start:stop] = array
+            basin[fld.name][where] = array
         self.f.flush()                       # the data are on disk (in the OS) before ...
-        self.f["progress/done"][start:stop] = 1
+        self.f["progress/done"][where] = 1
         self.f["progress/compute_seconds"][0] = compute_seconds
         self.f.flush()                       # ... the flags that vouch for them
-        self.done[start:stop] = True
+        self.done[where] = True
         self.compute_seconds = compute_seconds
+
+    def read_labels(self, n_targets: int) -> np.ndarray:
+        """:func:`hybridstab.refine.labels` of every point as stored (meaningful where done)."""
+        from ..refine import labels
+
+        return labels(self.f["basin/outcome"][()], self.f["basin/target"][()], n_targets)
 
     def read_points(self, stop: int | None = None) -> PointResults:
         """The flat per-point results (of points ``:stop``) as stored."""
@@ -266,6 +277,19 @@ def read_partial_info(path: str | Path) -> dict:
             "hybridstab_version": str(f.attrs["hybridstab_version"]),
             "created": str(f.attrs["created"]),
             "tile_size": int(f.attrs["tile_size"]),
+            #: grid.refine.levels of a refined grid (its run computes only part of the points), else None
+            "refine_levels": _refine_levels(str(f.attrs["config"])),
         }
+
+
+def _refine_levels(config_yaml: str) -> int | None:
+    """``grid.refine.levels`` of a stored config text (None without refinement or when unreadable)."""
+    import yaml
+
+    try:
+        tree = yaml.safe_load(config_yaml)
+        return int(tree["grid"]["refine"]["levels"])
+    except (yaml.YAMLError, KeyError, TypeError, ValueError):
+        return None
 
 

@@ -7,6 +7,7 @@
     /basin/switches           int32, number of mode changes
     /basin/steps              int64, RK4 steps taken
     /basin/target             int8, index of the capturing target (-1 none); attr names
+    /basin/computed           uint8, a refined grid's only: 1 integrated, 0 inferred (grid.refine)
     /axes/<name>              float64 1-D per swept axis, attached as dimension scales
     /controller/gains, /controller/normal   resolved values actually run (when present)
     /  attrs: config, config_sha256, hybridstab_version, created, wall_seconds, summary, ...
@@ -37,7 +38,7 @@ from ..points import FIELD_NAMES, PointResults
 from ..result import fraction_table
 from ..surveying import SurveyResult
 from .atomic import ResultExistsError, atomic_path, atomic_write_text
-from .netcdf import CONVENTIONS, coordinate, flags, udunits
+from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, udunits
 
 __all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "open_survey", "read_result", "read_stored_identity",
            "write_result"]
@@ -117,7 +118,8 @@ def _write_points(group, result: SurveyResult, scales, state, labels) -> None:
     group["final_state"].attrs["state_names"] = list(result.state_names)
     for key in ("switches", "steps"):
         group[key].attrs["units"] = "1"
-    flags(group["final_mode"], [-1, *range(len(result.mode_names))], ["open_loop", *result.mode_names])
+    values, meanings = mode_flags(result)
+    flags(group["final_mode"], values, meanings)
     tgt = group["target"]
     tgt.attrs["names"] = list(result.target_names)
     flags(tgt, range(-1, len(result.target_names)), ["none", *result.target_names])
@@ -153,6 +155,14 @@ def _write_basin(f, result: SurveyResult) -> None:
                        long_name="state coordinate")
     # /axes first: format-1 readers take dims[k][0]; netCDF-4 finds /basin's own, in the same group
     _write_points(basin, result, list(zip(old_scales, scales)), state, names)
+    if result.refine is not None:
+        ds = basin.create_dataset("computed", data=result.refine.computed.astype(np.uint8), compression="gzip")
+        ds.attrs.update(COMPUTED_ATTRS)
+        flags(ds, (0, 1), ("inferred", "computed"))
+        for k, (old_scale, scale) in enumerate(zip(old_scales, scales)):
+            ds.dims[k].attach_scale(old_scale)
+            ds.dims[k].attach_scale(scale)
+            ds.dims[k].label = names[k]
 
 
 def _write_samples(f, result: SurveyResult, summary: dict) -> None:
@@ -282,7 +292,9 @@ def open_survey(path: str | Path) -> SurveyResult:
         target_names = tuple(str(t) for t in group["target"].attrs.get("names", ["target"])) \
             if "target" in group else ("target",)
         targets = group["target_state"][()] if "target_state" in group else None
-        meanings = str(group["final_mode"].attrs.get("flag_meanings", "open_loop")).split()
+        meanings = [m for m in str(group["final_mode"].attrs.get("flag_meanings", "open_loop")).split()
+                    if m != "inferred"]
+        computed = group["computed"][()].astype(bool) if "computed" in group else None
         ctrl = f.get("controller")
         gains = ctrl["gains"][()] if ctrl is not None and "gains" in ctrl else None
         normal = ctrl["normal"][()] if ctrl is not None and "normal" in ctrl else None
@@ -296,6 +308,12 @@ def open_survey(path: str | Path) -> SurveyResult:
     else:
         design = make_grid(exp)
         points = points.reshaped(design.shape)
+    refine = None
+    if computed is not None:
+        from ..result import RefineRun
+
+        refine = RefineRun(levels=exp.grid.refine.levels, computed=computed,
+                           by_level=tuple(summary.get("refine", {}).get("computed_by_level", ())))
 
     def text(key: str) -> str:
         return str(attrs.get(key, ""))
@@ -306,7 +324,7 @@ def open_survey(path: str | Path) -> SurveyResult:
         target=np.asarray(attrs["target"], dtype=np.float64), gains=gains, normal=normal, points=points,
         wall_seconds=float(attrs.get("wall_seconds", 0.0)), threads=int(attrs.get("threads", 0)),
         target_names=target_names, targets=targets, mode_names=tuple(meanings[1:]),
-        sample_run=sample_run, points_sha256=text("points_sha256"))
+        sample_run=sample_run, points_sha256=text("points_sha256"), refine=refine)
 
 
 def read_stored_identity(path: str | Path) -> tuple[str, str] | None:

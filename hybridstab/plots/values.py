@@ -4,7 +4,7 @@ mode switches, over the grid or the sampled points.
 A 1-D grid gives a curve; a 2-D grid a map; a 3-D or 4-D grid the map over its first two axes at
 the middle value of the others (said in the title). A sample gives its points on the first two
 sampled coordinates, coloured by the value. Points without a value (time to capture of a point
-never captured) are drawn in light grey.
+never captured, any value of a point a refined grid inferred) are drawn in light grey.
 """
 
 from __future__ import annotations
@@ -47,7 +47,15 @@ def _values(result, what: str) -> tuple[np.ndarray, str, bool]:
         raise ValueError(f"expected one of {', '.join(QUANTITIES)}, got {what!r}")
     field, label, log = QUANTITIES[what]
     values = np.asarray(getattr(result.points, field), dtype=np.float64)
+    if getattr(result, "refine", None) is not None:       # an inferred point has no value
+        values = np.where(result.refine.computed, values, np.nan)
     return (np.where(values > 0, values, np.nan) if log else values), label, log
+
+
+def _grey(result, log: bool) -> str:
+    """What a grey point means."""
+    what = "not captured" if log else "no value"
+    return what + (" or inferred" if getattr(result, "refine", None) is not None else "")
 
 
 def _plane_map(fig, ax, grid, plane: np.ndarray, label: str, log: bool, scale: np.ndarray | None = None) -> None:
@@ -109,8 +117,8 @@ def value_figure(result, what: str = "time") -> Figure:
     if mappable is not None:
         fig.colorbar(mappable, ax=ax, label=label + (" (log scale)" if log else ""))
     missing = int(np.sum(~np.isfinite(values)))
-    if missing and log:
-        note += ("; " if note else "") + f"grey: not captured ({missing} points)"
+    if missing and (log or getattr(result, "refine", None) is not None):
+        note += ("; " if note else "") + f"grey: {_grey(result, log)} ({missing} points)"
     ax.set_title(note, fontsize="small")
     fig.suptitle(f"{result.name}: {label}", fontsize="medium")
     return fig
@@ -145,7 +153,7 @@ def outcome_and_time_figure(result) -> Figure:
     values, label, log = _values(result, "time")
     _plane_map(fig, ax_t, grid, values, label, log)
     missing = int(np.sum(~np.isfinite(values)))
-    ax_t.set_title("time to capture" + (f" (grey: not captured, {missing} points)" if missing else ""),
+    ax_t.set_title("time to capture" + (f" (grey: {_grey(result, log)}, {missing} points)" if missing else ""),
                    fontsize="medium")
     fig.suptitle(result.name, fontsize="large")
     return fig

@@ -179,6 +179,8 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
     timings["write"] = t0 - clock
     rounds: list[int] = []
     met = None
+    refining = not exp.sampled and exp.grid.refine is not None
+    refined = None
     try:
         for size in sizes:
             design = make_design(exp, size) if exp.sampled else make_grid(exp)
@@ -191,15 +193,22 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
                 earlier = None
             if done_before is None:
                 done_before = int(pf.done[:sizes[-1]].sum())
-            if on_start is not None:
-                on_start(int(pf.done[:size].sum()), size)
             seconds_before = pf.compute_seconds
             t_round = time.perf_counter()
-            completed = compute_tiles(
-                problem, design, tile_spans(size, tile_size, todo=~pf.done[:size]),
-                lambda start, stop, r: pf.write_tile(start, stop, r, seconds_before + time.perf_counter() - t_round),
-                progress=progress, should_stop=should_stop)
-            if not completed or not pf.done[:size].all():
+
+            def write(where, r):
+                pf.write(where, r, seconds_before + time.perf_counter() - t_round)
+
+            if refining:
+                refined = _refine_levels(exp, problem, design, pf, tile_size, write, on_start=on_start,
+                                         progress=progress, should_stop=should_stop)
+                completed = refined is not None
+            else:
+                if on_start is not None:
+                    on_start(int(pf.done[:size].sum()), size)
+                completed = compute_tiles(problem, design, tile_spans(size, tile_size, todo=~pf.done[:size]), write,
+                                          progress=progress, should_stop=should_stop) and pf.done[:size].all()
+            if not completed:
                 timings["integration"] = time.perf_counter() - t0
                 done = int(pf.done[:size].sum())
                 return FileRun(output, partial, size, done, max(0, done - done_before), resumed, True, None,
@@ -213,20 +222,44 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
         final = rounds[-1]
         arrays = pf.read_points(final)
         wall = pf.compute_seconds
+        integrated = int(pf.done[:final].sum())       # all points, but a refined grid's inferred ones
     finally:
         if pf is not None:
             pf.close()
-    if (arrays.outcome < 0).any():       # cannot happen with every point flagged done
+    computed = slice(None) if refined is None else refined.computed.reshape(-1)
+    if (arrays.outcome[computed] < 0).any():       # cannot happen with every point flagged done
         raise PartialResultError(f"{partial}: points flagged done without an outcome; pass --force "
                                  "to start over.")
     result = assemble(loaded, problem, design, arrays, wall_seconds=wall, threads=threads,
-                      sample_run=sample_run_info(exp, rounds, met) if exp.sampled else None)
+                      sample_run=sample_run_info(exp, rounds, met) if exp.sampled else None, refined=refined)
     clock = time.perf_counter()
     write_result(output, result, force=overwrite)
     partial.unlink(missing_ok=True)
     timings["write"] += time.perf_counter() - clock
-    return FileRun(output, partial, final, final, max(0, final - done_before), resumed, False, result, tuple(notes),
-                   timings)
+    return FileRun(output, partial, final, final, max(0, integrated - done_before), resumed, False, result,
+                   tuple(notes), timings)
+
+
+def _refine_levels(exp, problem: Problem, grid, pf: PartialFile, tile_size: int, write, *, on_start, progress,
+                   should_stop):
+    """The refinement recursion (:mod:`hybridstab.refine`) into the partial file ``pf``: each
+    level computes its points not flagged done; the labels that choose the next level's points are
+    read back from the file, so a resumed run chooses the same points. None when stopped."""
+    from ..refine import index_tiles, refine
+
+    n_targets = len(problem.target_names)
+    needed = 0
+
+    def compute(level: int, indices: np.ndarray) -> bool:
+        nonlocal needed
+        todo = indices[~pf.done[indices]]
+        needed += indices.size
+        if on_start is not None:          # the bar counts the points needed so far
+            on_start(needed - todo.size, needed)
+        return compute_tiles(problem, grid, index_tiles(todo, tile_size), write, progress=progress,
+                             should_stop=should_stop)
+
+    return refine(grid.shape, exp.grid.refine.levels, compute, lambda indices: pf.read_labels(n_targets)[indices])
 
 
 def _create_partial(partial: Path, loaded: LoadedConfig, problem: Problem, design, identity: str,

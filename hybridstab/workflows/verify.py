@@ -9,7 +9,15 @@ result at ``dt x factor`` (the rest of the config unchanged) and counts the outc
 * the **boundary** points of a grid (a point with an axis neighbour of another outcome), where
   flips concentrate: their share says how far the boundaries move.
 
-The verdict compares the sample's share (the boundary's, without a sample) with ``max_flip``.
+A refined map (``grid.refine``) can also have its **inferred** points checked: a seeded random
+sample of them is integrated at the stored dt (the very trajectories a full grid computes there)
+and compared with the inferred outcome and capturing target; the wrong share, with its Wilson
+interval, estimates the share of the inferred points that are wrong, and times the inferred share
+of the grid, the share of the whole map.
+
+The verdict compares the sample's share (the boundary's, without a sample; the inferred points'
+when only they are checked) with ``max_flip``; inferred points checked beside a sample or the
+boundary must pass it too.
 :func:`store_verification` writes the report into the result file as a ``/verify`` group
 (the file is rewritten atomically).
 """
@@ -70,11 +78,17 @@ class Verification:
                 "max_flip": self.max_flip, "passed": self.passed, "seed": self.seed}
 
 
+def _stored_dt(result: SurveyResult) -> float:
+    return float(safe_load_unique(result.config_yaml)["integrator"]["dt"])
+
+
 def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float):
+    """(dt, x0, outcome, time to capture, target) of the points ``indices`` integrated at
+    dt x ``dt_factor`` (factor 1: the stored step, the stored config unchanged)."""
     tree = safe_load_unique(result.config_yaml)
     dt = float(tree["integrator"]["dt"])
-    loaded = experiment_from_mapping(tree, overrides=[f"integrator.dt={dt * dt_factor!r}"],
-                                     origin=f"{result.name} (its stored config)")
+    overrides = [] if dt_factor == 1.0 else [f"integrator.dt={dt * dt_factor!r}"]
+    loaded = experiment_from_mapping(tree, overrides=overrides, origin=f"{result.name} (its stored config)")
     exp = loaded.experiment
     problem = build_problem(exp)
     x0 = result.design.points(0, result.points.size)[indices]
@@ -82,24 +96,73 @@ def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float):
         parts = [run_batch(problem, x0[k:k + 1], first_index=int(i)) for k, i in enumerate(indices)]
         outcome = np.concatenate([p.outcome for p in parts])
         ttc = np.concatenate([p.time_to_capture for p in parts])
+        target = np.concatenate([p.target for p in parts])
     else:
         r = run_batch(problem, x0)
-        outcome, ttc = r.outcome, r.time_to_capture
-    return dt, x0, outcome, ttc
+        outcome, ttc, target = r.outcome, r.time_to_capture, r.target
+    return dt, x0, outcome, ttc, target
+
+
+def _label_name(result: SurveyResult, outcome: int, target: int) -> str:
+    """An outcome's name, with the capturing target's when the map has several targets."""
+    name = OUTCOME_NAMES[int(outcome)]
+    return f"{name} by {result.target_names[int(target)]}" if name == "captured" and len(result.target_names) > 1 else name
+
+
+def verify_inferred(result: SurveyResult, n: int, seed: int = 0) -> dict:
+    """Integrate a seeded random sample of ``n`` inferred points of a refined ``result`` at its own
+    dt and count those whose outcome or capturing target differs from the inferred one: the group
+    ``inferred`` of a report (``n``, ``flips`` = wrong, ``share``, ``low``, ``high``: Wilson 95%;
+    ``population``: the inferred points, ``population_share`` their share of the grid;
+    ``map_share``, ``map_low``, ``map_high``: the wrong share and its interval times
+    ``population_share``, the wrong share of the whole map; ``wrong``: examples)."""
+    if result.sampled or result.refine is None:
+        raise ConfigError("--inferred: this result is not a refined grid (grid.refine), so it has no inferred "
+                          "points; use --sample N or --boundary.")
+    if n < 1:
+        raise ConfigError(f"--inferred: expected a positive number of points, got {n}.")
+    inferred = np.flatnonzero(~np.asarray(result.refine.computed).reshape(-1))
+    total = int(result.points.size)
+    group = {"n": 0, "flips": 0, "share": None, "low": None, "high": None, "method": "wilson", "dt": _stored_dt(result),
+             "population": int(inferred.size), "population_share": inferred.size / total, "map_share": None, "map_low": None, "map_high": None, "wrong": []}
+    if inferred.size == 0:
+        return group
+    rng = np.random.default_rng((seed, 1))         # a stream of its own: independent of --sample's
+    idx = np.sort(rng.choice(inferred, size=min(n, inferred.size), replace=False))
+    _, x0, new_outcome, _, new_target = _recompute(result, idx, 1.0)
+    old_outcome = np.asarray(result.outcome).reshape(-1)[idx]
+    old_target = np.asarray(result.target_index).reshape(-1)[idx]
+    wrong = np.flatnonzero((new_outcome != old_outcome) | (new_target != old_target))
+    f = wilson(int(wrong.size), int(idx.size))
+    scale = inferred.size / total
+    group.update(n=int(idx.size), flips=int(wrong.size), share=f.fraction, low=f.low, high=f.high,
+                 map_share=f.fraction * scale, map_low=f.low * scale, map_high=f.high * scale,
+                 wrong=[{"index": int(idx[k]), "x0": [float(v) for v in x0[k]],
+                         "inferred": _label_name(result, old_outcome[k], old_target[k]),
+                         "computed": _label_name(result, new_outcome[k], new_target[k])} for k in wrong[:WORST_SHOWN]])
+    return group
 
 
 def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int | None = 1000,
-                  boundary: bool = False, seed: int = 0, max_flip: float = DEFAULT_MAX_FLIP) -> Verification:
+                  boundary: bool = False, inferred: int | None = None, seed: int = 0,
+                  max_flip: float = DEFAULT_MAX_FLIP) -> Verification:
     """Recompute a seeded random ``sample`` of points and/or the ``boundary`` points of a grid at
-    ``dt x dt_factor`` and count the changed outcomes (see the module doc)."""
+    ``dt x dt_factor`` and count the changed outcomes, and/or check ``inferred`` random inferred
+    points of a refined grid at its own dt (see the module doc)."""
     if not 0 < dt_factor < 1:
         raise ConfigError(f"--dt-factor: expected a factor in (0, 1) that makes the step smaller, got {dt_factor!r}.")
     if not 0 <= max_flip < 1:
         raise ConfigError(f"--max-flip: expected a share in [0, 1), got {max_flip!r}.")
-    if sample is None and not boundary:
-        raise ConfigError("verify: give --sample N, --boundary or both.")
+    if sample is None and not boundary and inferred is None:
+        raise ConfigError("verify: give --sample N, --boundary, --inferred N (a refined grid), or several.")
     if boundary and result.sampled:
         raise ConfigError("--boundary: a sampled result has no grid neighbours; use --sample N.")
+    checked = verify_inferred(result, inferred, seed) if inferred is not None else None
+    if sample is None and not boundary:
+        share = checked["share"] or 0.0
+        return Verification(dt=_stored_dt(result), dt_factor=dt_factor,
+                            groups={"inferred": checked}, worst=[], verdict_on="inferred", max_flip=max_flip,
+                            passed=share <= max_flip, seed=seed)
     n = result.points.size
     outcome_flat = np.asarray(result.outcome).reshape(-1)
     ttc_flat = np.asarray(result.time_to_capture).reshape(-1)
@@ -114,7 +177,7 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
     every = np.unique(np.concatenate(list(chosen.values()))) if chosen else np.zeros(0, np.int64)
     if every.size == 0:
         raise ConfigError("verify: no points to recompute (the map has no boundary points).")
-    dt, x0, new_outcome, new_ttc = _recompute(result, every, dt_factor)
+    dt, x0, new_outcome, new_ttc, _ = _recompute(result, every, dt_factor)
     where = {int(i): k for k, i in enumerate(every)}
     groups = {}
     for name, idx in chosen.items():
@@ -137,8 +200,12 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
               "time_to_capture": _t(ttc_flat[every[k]]), "new_time_to_capture": _t(new_ttc[k])} for k in order]
     verdict_on = "sample" if "sample" in groups else "boundary"
     share = groups[verdict_on]["share"] or 0.0
+    passed = share <= max_flip
+    if checked is not None:
+        groups["inferred"] = checked
+        passed = passed and (checked["share"] or 0.0) <= max_flip
     return Verification(dt=dt, dt_factor=dt_factor, groups=groups, worst=worst, verdict_on=verdict_on,
-                        max_flip=max_flip, passed=share <= max_flip, seed=seed)
+                        max_flip=max_flip, passed=passed, seed=seed)
 
 
 def store_verification(path: str | Path, report: Verification) -> Path:

@@ -1,0 +1,185 @@
+"""Adaptive refinement of basin boundaries (``grid.refine: {levels: K}``).
+
+**Lattices.** The final grid has N_a = (c_a - 1) 2^K + 1 points on axis a (the config's ``n``).
+Lattice L_k (k = 0 .. K) is the set of grid points whose indices are all multiples of
+s_k = 2^(K - k): L_0 is the coarse lattice (c_a points per axis), L_K the whole grid. A *cell* of
+L_k is a box of 2^d points of L_k with neighbouring indices, its *corners*.
+
+**Labels.** A point's label is its outcome together with its capturing target,
+label = outcome (T + 1) + target + 1 for T targets (:func:`labels`), so that a cell whose corners
+are captured by different targets counts as disagreeing.
+
+**The recursion.**
+
+* Level 0 computes every point of L_0.
+* Level k >= 1 computes the points of L_k that lie in a closed cell of L_(k-1) that is *marked*:
+  its corners do not all carry one label (*flagged*), or it touches a flagged cell (one-cell halo,
+  diagonal neighbours included) (:func:`needed_points`).
+* The labels v_k on all of L_k: a computed point has its own; any other point p of L_k lies in no
+  marked cell, so every cell of L_(k-1) containing p has corners of one label, and those cells
+  share a corner (two closed cells of a lattice meet in a common face): v_k(p) = v_(k-1)(q) at
+  the corner q = i // 2 of p's index i on L_k (:func:`inferred_labels`).
+
+Which points a level needs depends only on the labels of the points needed at the levels before,
+so the computed set is a deterministic function of the computed outcomes: a run that resumes
+recomputes the same masks from the points stored, and every computed point is the very trajectory
+a full grid integrates at that point. The points never computed are *inferred*: their outcome and
+target are v_K; the other per-point fields take the values of :data:`INFERRED` (NaN time to
+capture and final state, final mode -2, switches and steps -1).
+
+**Caveat.** A basin island (or a spike of one) that fits between the points of L_0 without
+touching them, in a cell whose corners and neighbours all agree, is never seen: refinement
+follows the boundaries the coarse lattice finds, it does not find new ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .points import PointResults
+
+#: the value of each per-point field at an inferred point (``outcome`` and ``target`` come from
+#: the cell's corners): no trajectory was integrated there
+INFERRED = {"time_to_capture": np.nan, "final_state": np.nan, "final_mode": -2, "switches": -1, "steps": -1}
+#: the flag value of ``final_mode`` at an inferred point (``flag_meanings`` word ``inferred``)
+INFERRED_MODE = INFERRED["final_mode"]
+
+
+def coarse_shape(shape: tuple[int, ...], levels: int) -> tuple[int, ...]:
+    """Points per axis of L_0: (N - 1) / 2^levels + 1 (ValueError unless every N - 1 divides)."""
+    step = 2 ** levels
+    if any((n - 1) % step for n in shape):
+        raise ValueError(f"grid shape {shape}: every n - 1 must be divisible by 2^{levels}")
+    return tuple((n - 1) // step + 1 for n in shape)
+
+
+def labels(outcome: np.ndarray, target: np.ndarray, n_targets: int) -> np.ndarray:
+    """label = outcome (T + 1) + target + 1 (int16): one value per (outcome, capturing target)."""
+    return (np.asarray(outcome, np.int16) * (n_targets + 1) + np.asarray(target, np.int16) + 1).astype(np.int16)
+
+
+def decode(label: np.ndarray, n_targets: int) -> tuple[np.ndarray, np.ndarray]:
+    """(outcome, target) of ``label`` (the inverse of :func:`labels`), as int8."""
+    label = np.asarray(label, np.int16)
+    return (label // (n_targets + 1)).astype(np.int8), (label % (n_targets + 1) - 1).astype(np.int8)
+
+
+def _sub(stride: int, ndim: int) -> tuple[slice, ...]:
+    return (slice(None, None, stride),) * ndim
+
+
+def _corner_views(v: np.ndarray):
+    """The 2^d arrays over the cells of ``v``'s lattice holding each cell's corner at one offset."""
+    cells = tuple(m - 1 for m in v.shape)
+    for offset in np.ndindex(*(2,) * v.ndim):
+        yield v[tuple(slice(o, o + c) for o, c in zip(offset, cells))]
+
+
+def flagged_cells(v: np.ndarray) -> np.ndarray:
+    """Cells (shape ``v.shape - 1``) of the lattice labelled ``v`` whose corners disagree."""
+    views = _corner_views(v)
+    first = next(views)
+    out = np.zeros(first.shape, dtype=bool)
+    for other in views:
+        out |= other != first
+    return out
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by one point in every direction, diagonals included (scipy.ndimage, loaded
+    here: it brings scipy.special, which a survey without refinement does not need)."""
+    from scipy import ndimage
+
+    return ndimage.binary_dilation(mask, structure=np.ones((3,) * mask.ndim, dtype=bool))
+
+
+def marked_cells(v: np.ndarray) -> np.ndarray:
+    """The flagged cells and every cell touching one (the one-cell halo, diagonals included)."""
+    return _dilate(flagged_cells(v))
+
+
+def needed_points(v: np.ndarray) -> np.ndarray:
+    """The points of the next finer lattice (shape 2 (m - 1) + 1) in the closed marked cells of
+    the lattice labelled ``v``: cell c spans indices 2c .. 2c + 2 there, its centre 2c + 1 dilated
+    by one point in every direction."""
+    centres = np.zeros(tuple(2 * m - 1 for m in v.shape), dtype=bool)
+    centres[(slice(1, None, 2),) * v.ndim] = marked_cells(v)
+    return _dilate(centres)
+
+
+def inferred_labels(v: np.ndarray) -> np.ndarray:
+    """Labels on the next finer lattice taken from the corner i // 2 of each point's index i (the
+    right value wherever the point lies in no marked cell; see the module doc)."""
+    index = np.ix_(*(np.arange(2 * m - 1) // 2 for m in v.shape))
+    return v[index]
+
+
+def lattice_indices(shape: tuple[int, ...], stride: int, mask: np.ndarray) -> np.ndarray:
+    """Flat (C order) indices on the grid of ``shape`` of the points of the lattice of ``stride``
+    marked in ``mask`` (a bool array over that lattice), in increasing order."""
+    coords = tuple(c * stride for c in np.nonzero(mask))
+    return np.ravel_multi_index(coords, shape).astype(np.int64) if coords[0].size else np.zeros(0, np.int64)
+
+
+@dataclass(frozen=True)
+class Refined:
+    """The outcome of the recursion: ``computed`` (grid-shaped bool) and the final labels."""
+
+    computed: np.ndarray
+    label: np.ndarray
+    by_level: tuple[int, ...]          # points computed at each level 0 .. K
+
+    @property
+    def computed_points(self) -> int:
+        return int(self.computed.sum())
+
+
+def refine(shape: tuple[int, ...], levels: int, compute: Callable[[int, np.ndarray], bool],
+           read_labels: Callable[[np.ndarray], np.ndarray]) -> Refined | None:
+    """Run the recursion of the module doc on the grid of ``shape``.
+
+    ``compute(k, indices)`` makes the results of the points ``indices`` (flat, increasing; level
+    ``k``'s new points) available, and returns False when the run is to stop (then this returns
+    None); ``read_labels(indices)`` gives the :func:`labels` of computed points.
+    """
+    ndim = len(shape)
+    computed = np.zeros(shape, dtype=bool)
+    v = None
+    by_level = []
+    for k in range(levels + 1):
+        stride = 2 ** (levels - k)
+        if k == 0:
+            need = np.ones(coarse_shape(shape, levels), dtype=bool)
+            v = np.zeros(need.shape, dtype=np.int16)
+        else:
+            need = needed_points(v)
+            v = inferred_labels(v)
+        new = need & ~computed[_sub(stride, ndim)]
+        indices = lattice_indices(shape, stride, new)
+        if not compute(k, indices):
+            return None
+        computed[_sub(stride, ndim)] |= new
+        v[new] = read_labels(indices)
+        by_level.append(int(indices.size))
+    return Refined(computed=computed, label=v, by_level=tuple(by_level))
+
+
+def fill_inferred(points: PointResults, refined: Refined, n_targets: int) -> PointResults:
+    """``points`` (flat over the grid; values at computed points) with every inferred point set:
+    outcome and target from its label, the other fields from :data:`INFERRED`."""
+    out = PointResults(**{f.name: a.copy() for f, a in points.items()})
+    inferred = ~refined.computed.reshape(-1)
+    outcome, target = decode(refined.label.reshape(-1)[inferred], n_targets)
+    out.outcome[inferred] = outcome
+    out.target[inferred] = target
+    for name, value in INFERRED.items():
+        getattr(out, name)[inferred] = value
+    return out
+
+
+def index_tiles(indices: np.ndarray, tile_size: int) -> list[np.ndarray]:
+    """``indices`` cut into consecutive tiles of at most ``tile_size`` points."""
+    return [indices[i:i + tile_size] for i in range(0, indices.size, tile_size)]
