@@ -7,7 +7,9 @@ can be shown and a run can be written to disk tile by tile and resumed (:mod:`hy
 each point is independent (with noise, its random stream is chosen by its flat index), so the
 results are identical for any tile size and thread count. A sampled survey (``sample:``) draws its
 points instead (:class:`hybridstab.sampling.SampleDesign`, point i a pure function of the seed and
-i) and reports fractions with confidence intervals (:mod:`hybridstab.sampling.intervals`).
+i) and reports fractions with confidence intervals (:mod:`hybridstab.sampling.intervals`). A
+refined grid (``grid.refine``, :mod:`hybridstab.refine`) computes only the points near its basin
+boundaries, in tiles of gathered points (arrays of flat indices), and infers the others.
 """
 
 from __future__ import annotations

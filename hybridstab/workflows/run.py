@@ -84,8 +84,13 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
     * A sampled survey runs in rounds (:func:`~hybridstab.surveying.sample_rounds`; one without
       ``precision``): each round grows the partial file, keeping the points done, and the run
       ends after the first round whose intervals all meet the precision (or the last).
+    * A refined grid (``grid.refine``) runs its levels (:mod:`hybridstab.refine`) in the partial
+      file of the final grid: each level's points are chosen from the stored outcomes of the
+      points before, computed in tiles of gathered points, and flagged done; the inferred points
+      are filled in the finished file only.
     * ``on_start(done, total)`` is called at the start of each round with the points already done
-      and the round's size (for a progress bar), ``progress(k)`` while each tile runs, with the points
+      and the round's size (for a progress bar; for a refined grid at each level, with the points
+      needed so far), ``progress(k)`` while each tile runs, with the points
       it finished since the last call (they add up to the tile)
     * ``on_slow_load()`` is called (from a timer thread) when loading the compiled kernel takes
       longer than :data:`SLOW_LOAD_SECONDS`, i.e. when numba compiles it (the first run only).
