@@ -65,10 +65,10 @@ def task_overhead(tiny_points: int, tiny_steps: int, repeat: int) -> dict:
         local.append(time.perf_counter() - t)
     remote = []
     with _cluster(1) as cluster, distributed.Client(cluster) as client:
-        client.submit(compute_tile, loaded.yaml_text, 1681, 0, tiny_points, 1, pure=False).result()   # warm
+        client.submit(compute_tile, loaded.yaml_text, 1681, (0, tiny_points), 1, pure=False).result()   # warm
         for _ in range(repeat):
             t = time.perf_counter()
-            client.submit(compute_tile, loaded.yaml_text, 1681, 0, tiny_points, 1, pure=False).result()
+            client.submit(compute_tile, loaded.yaml_text, 1681, (0, tiny_points), 1, pure=False).result()
             remote.append(time.perf_counter() - t)
     return {"tiny_points": tiny_points, "tiny_steps": tiny_steps, "repeat": repeat,
             "local_median_s": statistics.median(local), "dask_median_s": statistics.median(remote),

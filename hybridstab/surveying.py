@@ -7,14 +7,16 @@ can be shown and a run can be written to disk tile by tile and resumed (:mod:`hy
 each point is independent (with noise, its random stream is chosen by its flat index), so the
 results are identical for any tile size and thread count. A sampled survey (``sample:``) draws its
 points instead (:class:`hybridstab.sampling.SampleDesign`, point i a pure function of the seed and
-i) and reports fractions with confidence intervals (:mod:`hybridstab.sampling.intervals`).
+i) and reports fractions with confidence intervals (:mod:`hybridstab.sampling.intervals`). A
+refined grid (``grid.refine``, :mod:`hybridstab.refine`) computes only the points near its basin
+boundaries, in tiles of gathered points (arrays of flat indices), and infers the others.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numba
 import numpy as np
@@ -23,8 +25,11 @@ from .config import ConfigError, Experiment, LoadedConfig, state_defaults
 from .execution.backends import LocalBackend, TileJob
 from .points import PointResults
 from .problem import Problem, build_problem
-from .result import SampleRun, SurveyResult, category_fractions
+from .result import RefineRun, SampleRun, SurveyResult, category_fractions
 from .sampling import SampleDesign, round_sizes
+
+if TYPE_CHECKING:
+    from .refine import Refined
 
 #: Points per tile of a survey (the unit of progress, partial-file writes, resume and Ctrl-C).
 #: Each tile ends with the lanes kernel draining its lanes; at 2048 points that drain cost ~30%
@@ -67,7 +72,11 @@ class Grid:
     def points(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         """Initial states of flat points ``start:stop`` (C order over the grid), shape (m, n)."""
         stop = self.n_points if stop is None else stop
-        flat = np.arange(start, stop)
+        return self.points_at(np.arange(start, stop))
+
+    def points_at(self, flat: np.ndarray) -> np.ndarray:
+        """Initial states of the flat points ``flat`` (indices, C order over the grid), shape (m, n)."""
+        flat = np.asarray(flat, dtype=np.int64)
         idx = np.unravel_index(flat, self.shape)
         x0 = np.tile(self.base_state, (len(flat), 1))
         for k, (j, vals) in enumerate(zip(self.axis_index, self.values)):
@@ -215,9 +224,17 @@ def precision_met(points: PointResults, target_names: tuple[str, ...], design: S
 
 
 def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesign", arrays: PointResults, *,
-             wall_seconds: float, threads: int, sample_run: SampleRun | None = None) -> SurveyResult:
-    """The :class:`SurveyResult` of a finished survey from its flat per-point arrays."""
+             wall_seconds: float, threads: int, sample_run: SampleRun | None = None,
+             refined: "Refined | None" = None) -> SurveyResult:
+    """The :class:`SurveyResult` of a finished survey from its flat per-point arrays (of a refined
+    grid: the computed points' values; the inferred points are filled here from ``refined``)."""
     exp = loaded.experiment
+    refine_run = None
+    if refined is not None:
+        from .refine import fill_inferred
+
+        arrays = fill_inferred(arrays, refined, len(problem.target_names))
+        refine_run = RefineRun(levels=exp.grid.refine.levels, computed=refined.computed, by_level=refined.by_level)
     return SurveyResult(
         name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, design=design,
         state_names=problem.plant.state_names, state_units=problem.plant.state_units,
@@ -227,7 +244,7 @@ def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesig
         points=arrays.reshaped(design.shape), wall_seconds=wall_seconds, threads=threads,
         target_names=problem.target_names, targets=problem.all_targets,
         mode_names=tuple(f"patch_{i}" for i in range(len(problem.levels))) + (("linear",) if problem.has_linear else ()),
-        sample_run=sample_run, points_sha256=points_sha256(loaded),
+        sample_run=sample_run, points_sha256=points_sha256(loaded), refine=refine_run,
     )
 
 
@@ -251,6 +268,22 @@ class SurveyInterrupted(Exception):
     """An in-memory survey stopped by its ``should_stop`` before every point was computed."""
 
 
+def refine_in_memory(job: TileJob, exp: Experiment, arrays: PointResults, tile_size: int, backend, *,
+                     progress: Callable[[int], None] | None = None,
+                     should_stop: Callable[[], bool] | None = None) -> "Refined | None":
+    """The refinement recursion of :mod:`hybridstab.refine` over the grid of ``job``, its computed
+    points written into ``arrays`` (flat over the grid) by ``backend``; None when stopped."""
+    from .refine import index_tiles, labels, refine
+
+    def compute(level: int, indices: np.ndarray) -> bool:
+        return backend.run_tiles(job, index_tiles(indices, tile_size), arrays.fill, progress=progress,
+                                 should_stop=should_stop)
+
+    n_targets = len(job.problem.target_names)
+    return refine(job.design.shape, exp.grid.refine.levels, compute,
+                  lambda indices: labels(arrays.outcome[indices], arrays.target[indices], n_targets))
+
+
 def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: int = DEFAULT_TILE,
                progress: Callable[[int], None] | None = None, problem: Problem | None = None,
                backend=None, should_stop: Callable[[], bool] | None = None) -> SurveyResult:
@@ -266,6 +299,16 @@ def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: i
     problem = problem or build_problem(exp)
     threads = backend.set_threads(threads)
     t0 = time.perf_counter()
+    if not exp.sampled and exp.grid.refine is not None:
+        grid = make_grid(exp)
+        arrays = PointResults.empty(grid.n_points, problem.plant.n_states)
+        refined = refine_in_memory(TileJob(problem, grid, loaded.yaml_text, exp.name), exp, arrays,
+                                   backend.tile_size(grid.n_points, tile_size), backend, progress=progress,
+                                   should_stop=should_stop)
+        if refined is None:
+            raise SurveyInterrupted(f"{exp.name}: stopped on request")
+        return assemble(loaded, problem, grid, arrays, wall_seconds=time.perf_counter() - t0, threads=threads,
+                        refined=refined)
     sizes = sample_rounds(exp) if exp.sampled else [make_grid(exp).n_points]
     arrays = PointResults.empty(0, problem.plant.n_states)
     rounds, met = [], None

@@ -204,3 +204,17 @@ def test_python_api_runs_on_the_cluster(tmp_path, scheduler):
     here = hs.survey(cfg, threads=1)
     for (field, a), (_, b) in zip(on_cluster.points.items(), here.points.items()):
         np.testing.assert_array_equal(a, b, err_msg=field.name)
+
+
+def test_a_refined_grid_on_the_cluster_writes_the_local_file(tmp_path, scheduler):
+    """Refinement sends gathered tiles (arrays of grid indices) to the workers."""
+    cfg = _config(tmp_path, name="refined", n=(17, 17), source="double_pendulum_linear.yaml", t_max=20.0)
+    tree = yaml.safe_load(cfg.read_text())
+    tree["grid"]["refine"] = {"levels": 2}
+    write_yaml(cfg, tree)
+    code, out, err = _run("run", cfg, "--out", tmp_path / "dask", "--scheduler", scheduler, "--tile-size", 16,
+                          "--no-plot", "--json")
+    assert code == 0, err
+    assert json.loads(out)["refine"]["computed_points"] < 17 * 17
+    assert _run("run", cfg, "--out", tmp_path / "local", "--no-plot", "--threads", 1)[0] == 0
+    assert_same_datasets(tmp_path / "dask" / "refined.h5", tmp_path / "local" / "refined.h5")

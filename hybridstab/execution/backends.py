@@ -1,7 +1,9 @@
 """Backends that run a survey's tiles: :class:`LocalBackend` (this process) and :class:`DaskBackend`.
 
-Both take a :class:`TileJob` and a list of spans ``(start, stop)`` and hand each finished tile to
-``on_tile(start, stop, results)``; a stop request (``should_stop()``) ends the run early and the
+Both take a :class:`TileJob` and a list of tiles and hand each finished tile to
+``on_tile(where, results)``. A tile is a span ``(start, stop)`` of consecutive flat points
+(``where`` is then ``slice(start, stop)``) or an increasing array of flat grid indices (a refined
+grid's points, gathered; ``where`` is that array). A stop request (``should_stop()``) ends the run early and the
 call returns False. Locally a stop reaches into the running tile (the kernel polls a flag), whose
 finished points are handed over too: the others have outcome -1 (not finished). The local backend runs the tiles in order; the dask backend submits them all
 at once and hands them over in the order they finish (each span is written where it belongs, so
@@ -14,7 +16,9 @@ import math
 import queue
 import uuid
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Sequence, Union
+
+import numpy as np
 
 from ..config import ConfigError
 from ..points import PointResults
@@ -26,7 +30,23 @@ TILES_PER_WORKER_THREAD = 4
 #: ... but never fewer points than this in a tile (each task costs a round trip to a worker)
 MIN_DISTRIBUTED_TILE = 1024
 
-OnTile = Callable[[int, int, PointResults], None]
+Tile = Union[tuple[int, int], np.ndarray]
+OnTile = Callable[[Union[slice, np.ndarray], PointResults], None]
+
+
+def tile_points(design, tile: Tile, has_noise: bool) -> tuple[Union[slice, np.ndarray], np.ndarray, int]:
+    """(where, initial states, first index) of a tile of ``design``. With noise a point's random
+    stream is chosen by its flat index, counted from the tile's first: only spans carry noise."""
+    if isinstance(tile, np.ndarray):
+        if has_noise:
+            raise ValueError("gathered tiles cannot carry noise (a point's stream is its flat index)")
+        return tile, design.points_at(tile), 0
+    start, stop = tile
+    return slice(start, stop), design.points(start, stop), start
+
+
+def tile_length(tile: Tile) -> int:
+    return int(tile.size) if isinstance(tile, np.ndarray) else int(tile[1] - tile[0])
 
 
 @dataclass(frozen=True)
@@ -61,17 +81,17 @@ class LocalBackend:
     def describe(self) -> dict:
         return {"backend": "local"}
 
-    def run_tiles(self, job: TileJob, spans: Sequence[tuple[int, int]], on_tile: OnTile, *,
+    def run_tiles(self, job: TileJob, tiles: Sequence[Tile], on_tile: OnTile, *,
                   progress: Callable[[int], None] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> bool:
         from ..kernel import run_batch
 
-        for start, stop in spans:
+        for tile in tiles:
             if should_stop is not None and should_stop():
                 return False
-            r = run_batch(job.problem, job.design.points(start, stop), first_index=start, progress=progress,
-                          should_stop=should_stop)
-            on_tile(start, stop, r)          # a tile cut short by a stop: its finished points count
+            where, x0, first = tile_points(job.design, tile, job.problem.has_noise)
+            r = run_batch(job.problem, x0, first_index=first, progress=progress, should_stop=should_stop)
+            on_tile(where, r)                # a tile cut short by a stop: its finished points count
             if (r.outcome < 0).any():
                 return False
         return True
@@ -112,7 +132,7 @@ class DaskBackend:
         return {"backend": "dask", "scheduler": self.where, "workers": len(threads), "worker_threads": threads,
                 "threads_per_task": self.threads}
 
-    def run_tiles(self, job: TileJob, spans: Sequence[tuple[int, int]], on_tile: OnTile, *,
+    def run_tiles(self, job: TileJob, tiles: Sequence[Tile], on_tile: OnTile, *,
                   progress: Callable[[int], None] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> bool:
         from .tasks import compute_tile
@@ -120,10 +140,10 @@ class DaskBackend:
         arrived: queue.Queue = queue.Queue()
         token = uuid.uuid4().hex[:8]
         pending = {}
-        for start, stop in spans:
-            future = self.client.submit(compute_tile, job.config_yaml, job.n_points, start, stop, self.threads,
-                                        key=f"hybridstab-{job.name}-{token}-{start}-{stop}", pure=False)
-            pending[future.key] = (future, start, stop)
+        for number, tile in enumerate(tiles):
+            future = self.client.submit(compute_tile, job.config_yaml, job.n_points, tile, self.threads,
+                                        key=f"hybridstab-{job.name}-{token}-{number}", pure=False)
+            pending[future.key] = (future, tile)
             future.add_done_callback(arrived.put)
         try:
             while pending:
@@ -133,17 +153,18 @@ class DaskBackend:
                     future = arrived.get(timeout=STOP_POLL_SECONDS)
                 except queue.Empty:
                     continue
-                _, start, stop = pending.pop(future.key)
-                on_tile(start, stop, _tile_result(future, job, start, stop))
+                _, tile = pending.pop(future.key)
+                where = tile if isinstance(tile, np.ndarray) else slice(*tile)
+                on_tile(where, _tile_result(future, job, tile))
                 if progress is not None:
-                    progress(stop - start)
+                    progress(tile_length(tile))
             return True
         finally:
             if pending:
-                self.client.cancel([future for future, _, _ in pending.values()])
+                self.client.cancel([future for future, _ in pending.values()])
 
 
-def _tile_result(future, job: TileJob, start: int, stop: int) -> PointResults:
+def _tile_result(future, job: TileJob, tile: Tile) -> PointResults:
     """The tile's results; a task that failed on the cluster becomes a one-paragraph error."""
     try:
         return future.result()
@@ -153,7 +174,7 @@ def _tile_result(future, job: TileJob, start: int, stop: int) -> PointResults:
         from distributed import KilledWorker
 
         if isinstance(exc, KilledWorker):
-            raise ClusterError(f"{job.name}: points {start}..{stop - 1} killed every worker that ran them "
+            raise ClusterError(f"{job.name}: a tile of {tile_length(tile)} points killed every worker that ran it "
                                f"(dask's distributed.scheduler.allowed-failures); the tiles that finished "
                                "are kept, and --resume continues the run.") from None
         raise

@@ -1,7 +1,7 @@
 """What a dask worker runs: one tile of a survey, from plain data.
 
 A task carries the canonical config text (``LoadedConfig.yaml_text``, includes inlined), the size
-of the design it belongs to and the tile's span, never a compiled function: the worker validates
+of the design it belongs to and the tile (a span, or an array of grid indices), never a compiled function: the worker validates
 the config, builds the problem and loads the kernel from numba's cache once per config and
 process (:func:`prepared`), then integrates the tile exactly as a local run does
 (:func:`hybridstab.kernel.run_batch`, point ``start + i`` of the same grid or sample design). One
@@ -44,13 +44,16 @@ def worker_threads() -> int:
         return 1
 
 
-def compute_tile(config_yaml: str, n_points: int, start: int, stop: int, threads: int | None):
-    """The :class:`~hybridstab.points.PointResults` of points ``start:stop`` of the design."""
+def compute_tile(config_yaml: str, n_points: int, tile, threads: int | None):
+    """The :class:`~hybridstab.points.PointResults` of a tile of the design: points
+    ``start:stop`` for a span, or the flat indices of an array (see :mod:`.backends`)."""
     import numba
 
     from ..kernel import run_batch
+    from .backends import tile_points
 
     with _ONE_AT_A_TIME:
         problem, design = prepared(config_yaml, n_points)
+        _, x0, first = tile_points(design, tile, problem.has_noise)
         numba.set_num_threads(max(1, min(threads or worker_threads(), numba.config.NUMBA_NUM_THREADS)))
-        return run_batch(problem, design.points(start, stop), first_index=start)
+        return run_batch(problem, x0, first_index=first)
