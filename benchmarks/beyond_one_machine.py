@@ -18,9 +18,12 @@ One command (see benchmarks/README.md; needs the extra: pip install 'hybridstab[
    and the cold workers' cost (each builds the problem and loads the kernel from numba's cache,
    what its first tile would pay), then the survey on warm workers. Every distributed result is
    checked equal, point by point, to the local one.
-3. The prediction for N machines: T(N) ~ T_1 / N + (tasks / N) x overhead + start-up, from the
-   one-worker time T_1 and the measured overhead (this machine has 2 cores; more workers than
-   cores were not measured).
+3. The prediction for N single-threaded workers (this machine has 2 cores; more were not run):
+   with the default tile b(N) for N worker threads (:func:`~hybridstab.execution.backends.distributed_tile_size`)
+   there are m = ceil(P / b) tasks for P points, and with T_1 the one-worker survey time
+       T(N) ~ ceil(m / N) x (T_1 / m + overhead)     (start-up and cold workers apart):
+   the makespan of m equal tasks on N workers, each paying its round trip (the tasks are not
+   equal, so the measured 2-worker time against this model says how much the imbalance costs).
 """
 
 from __future__ import annotations
@@ -122,6 +125,23 @@ def square(n: int) -> dict:
     return out
 
 
+def predict(doc: dict, workers=(1, 2, 4, 8, 16, 32, 64, 128)) -> dict:
+    """The model of the module docstring (part 3) from a run's numbers."""
+    from hybridstab.execution.backends import distributed_tile_size
+    from hybridstab.surveying import DEFAULT_TILE
+
+    points = doc["square"]["points"]
+    t1 = doc["square"]["runs"]["dask_1_worker"]["wall_s"]
+    overhead = doc["task_overhead"]["overhead_s"]
+    out = {}
+    for n in workers:
+        tile = distributed_tile_size(points, n, DEFAULT_TILE)
+        tasks = -(-points // tile)
+        out[str(n)] = {"tile": tile, "tasks": tasks,
+                       "seconds": -(-tasks // n) * (t1 / tasks + overhead)}
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=401)
@@ -146,11 +166,10 @@ def main(argv=None) -> int:
                  f"kernel, before the survey), {r['tasks']} tasks of {r['tile']} points, "
                  f"identical to local: {r['identical_to_local']}") if "startup_s" in r else ""
         print(f"  {name:<16} {r['wall_s']:8.2f} s  (x{base / r['wall_s']:.2f} of local 1 thread){extra}")
-    t1 = sq["runs"]["dask_1_worker"]["wall_s"]
-    tasks = sq["runs"]["dask_2_worker"]["tasks"]
-    doc["prediction"] = {str(k): t1 / k + tasks / k * o["overhead_s"] for k in (1, 2, 4, 8, 16, 32)}
-    print("predicted survey wall time on N single-thread workers (T_1 / N + tasks / N x overhead; start-up apart): "
-          + ", ".join(f"N={k}: {v:.1f} s" for k, v in doc["prediction"].items()))
+    doc["prediction"] = predict(doc)
+    print(f"measured on 2 workers: {sq['runs']['dask_2_worker']['wall_s']:.1f} s; predicted survey wall time on N "
+          "single-thread workers (ceil(m / N) x (T_1 / m + overhead); start-up apart): "
+          + ", ".join(f"N={k}: {v['seconds']:.1f} s ({v['tasks']} tasks)" for k, v in doc["prediction"].items()))
     if args.json is not None:
         args.json.write_text(json.dumps(doc, indent=2) + "\n")
     ok = all(r.get("identical_to_local", True) for r in sq["runs"].values())

@@ -6,19 +6,24 @@
 # shorter integrator.t_max), `n_points`, and `counts`, the expected number of grid points with
 # each outcome. `config_sha256` and `hybridstab_version` record what produced the counts.
 #
-# Tolerance (`tolerance`, an entry may carry its own): a recomputed count c of an outcome with
-# expected count e on N points passes when
+# Tolerance (`tolerance`, an entry may carry its own). The default is `{kind: exact}`: a grid
+# survey is deterministic (fixed-step RK4 without fast-math, every point independent of threads,
+# tiles and cluster; noise streams seeded by point index), so on one platform its counts come out
+# the same every time, and any change, even one boundary point or a one-point basin vanishing, is
+# a change of behaviour that a person should look at (and accept with --update). Opt-ins:
+# `{kind: absolute, count: K}` allows |c - e| <= K; `{kind: binomial, sigmas: S, floor: F}`
+# allows a count c of an outcome with expected count e on N points
 #     |c - e| <= max(floor, sigmas * sqrt(N * p * (1 - p))),   p = e / N
-# (binomial-style: `sigmas` standard deviations of a count of N Bernoulli(p) points, never
-# tighter than `floor` points). `{kind: absolute, count: K}` allows |c - e| <= K instead, and
-# `{kind: exact}` no difference. A sampled config (sample:) is checked with `n = resolution`
-# points; unless its entry says otherwise, a count passes when |c - e| <= N * (the half-width of
-# the recomputed fraction's confidence interval) (`{kind: interval}`).
+# (S standard deviations of a count of N Bernoulli(p) points, never tighter than F points), for a
+# file checked across platforms whose libm or CPU may move a few boundary points. A sampled config
+# (sample:) is checked with `n = resolution` points; unless its entry says otherwise, a count
+# passes when |c - e| <= N * (the half-width of the recomputed fraction's confidence interval)
+# (`{kind: interval}`).
 #
 # Written by `hybridstab check --update`. Never edit the counts by hand: when a change of the
 # basin sizes is intended, rerun that command deliberately and review the diff.
 format: hybridstab-baselines/1
-tolerance: {kind: binomial, sigmas: 3.0, floor: 2}
+tolerance: {kind: exact}
 baselines:
 - config: ../configs/paper/double_pendulum_linear.yaml
   resolution: 21

@@ -26,9 +26,10 @@ SAMPLED = ["configs/examples/unit_disk_sample.yaml", "configs/examples/double_pe
 
 def test_the_baselines_file_covers_the_paper_configs():
     text = BASELINES.read_text()
-    assert "max(floor, sigmas * sqrt(N * p * (1 - p)))" in text       # the tolerance, stated in the header
+    assert "The default is `{kind: exact}`" in text                    # the tolerance and why, in the header
+    assert "max(floor, sigmas * sqrt(N * p * (1 - p)))" in text       # the binomial rule, an opt-in
     b = load_baselines(BASELINES)
-    assert b.tolerance == DEFAULT_TOLERANCE
+    assert b.tolerance == DEFAULT_TOLERANCE == {"kind": "exact"}
     assert sorted(e.path for e in b.entries) == sorted((REPO / p).resolve() for p in PAPER + SAMPLED)
     for e in b.entries:
         if str(e.path).endswith(tuple(PAPER)):
@@ -80,6 +81,29 @@ def test_check_fails_naming_the_drift(tmp_path):
     ok = CliRunner().invoke(cli, ["check", "--baselines", str(path), str(REPO / PAPER[2]), "--json"])
     assert ok.exit_code == 0, ok.output
     assert json.loads(ok.stdout)["ok"] is True
+
+
+def test_the_default_tolerance_catches_a_one_point_basin_vanishing(tmp_path):
+    """The literal design captures exactly 1 of its 441 baseline points: a run in which that point
+    were lost must fail (the former binomial default, floor 2, let it pass)."""
+    literal = next(i for i, e in enumerate(yaml.safe_load(BASELINES.read_text())["baselines"])
+                   if e["config"].endswith("double_pendulum_literal.yaml"))
+
+    def edit(data):
+        e = data["baselines"][literal]
+        assert e["counts"]["captured"] == 1
+        e["counts"]["captured"] += 1                  # as if one point more were expected ...
+        e["counts"]["escaped"] -= 1                   # ... the same one-point difference as 1 -> 0
+
+    path, _ = _altered_copy(tmp_path, edit)
+    res = CliRunner().invoke(cli, ["check", "--baselines", str(path), str(REPO / PAPER[1]), "--json"])
+    assert res.exit_code == 1, res.output
+    bad = [c for c in json.loads(res.stdout)["entries"][0]["comparisons"] if not c["ok"]]
+    assert [(c["outcome"], c["delta"], c["allowed"]) for c in bad] == [("captured", -1, 0.0), ("escaped", 1, 0.0)]
+    data = yaml.safe_load(path.read_text())
+    data["tolerance"] = {"kind": "binomial", "sigmas": 3.0, "floor": 2}          # the opt-in rule lets it pass
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    assert CliRunner().invoke(cli, ["check", "--baselines", str(path), str(REPO / PAPER[1])]).exit_code == 0
 
 
 def test_update_creates_and_rewrites_baselines(tmp_path, tiny_pendulum_config):

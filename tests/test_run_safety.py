@@ -310,3 +310,46 @@ def test_sigint_stops_a_tile_of_endless_trajectories(tmp_path):
         proc.wait()
     info = read_partial_info(partial_path(out / "endless.h5"))
     assert info["n_points"] == 5 and info["done_points"] <= 3        # x = -0.5, 0, 0.5 are captured early
+
+
+def _without_permission_override() -> list[str]:
+    """A command prefix under which file permissions hold: root bypasses them through its
+    CAP_DAC_OVERRIDE capability, which setpriv drops (for anyone else, nothing is needed)."""
+    import shutil
+
+    if os.geteuid() != 0:
+        return []
+    if shutil.which("setpriv") is None:
+        pytest.skip("running as root without setpriv (util-linux): permissions cannot be made to hold")
+    caps = "-dac_override,-dac_read_search"
+    return ["setpriv", f"--inh-caps={caps}", f"--bounding-set={caps}"]
+
+
+@pytest.mark.parametrize("command", ["run", "check-update"])
+def test_read_only_folders_are_one_line_errors(tmp_path, tiny_pendulum_config, command):
+    """A folder the user may not write to, with the file system's permissions in force: `run`
+    refuses its --out before any work (bad input, exit 2); `check --update` fails writing the
+    baselines file (an I/O failure, exit 1). One line naming the folder, no traceback, nothing
+    written."""
+    import subprocess
+    import sys
+
+    folder = tmp_path / "read_only"
+    folder.mkdir()
+    if command == "run":
+        args = ["run", str(tiny_pendulum_config), "--out", str(folder), "--no-plot"]
+    else:
+        args = ["check", "--baselines", str(folder / "baselines.yaml"), "--update", str(tiny_pendulum_config),
+                "--resolution", "3"]
+    folder.chmod(0o500)
+    try:
+        proc = subprocess.run([*_without_permission_override(), sys.executable, "-m", "hybridstab", *args],
+                              capture_output=True, text=True, timeout=300)
+    finally:
+        folder.chmod(0o700)
+    assert proc.returncode == (2 if command == "run" else 1), proc.stderr
+    assert "Traceback" not in proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    said = "--out" if command == "run" else "Permission denied"
+    assert len(lines) == 1 and str(folder) in lines[0] and said in lines[0], proc.stderr
+    assert list(folder.iterdir()) == []

@@ -97,6 +97,13 @@ class LocalBackend:
         return True
 
 
+def distributed_tile_size(n_points: int, worker_threads: int, default: int) -> int:
+    """Tiles small enough that each of ``worker_threads`` gets about :data:`TILES_PER_WORKER_THREAD`
+    of them (the load balances), at most ``default`` and at least :data:`MIN_DISTRIBUTED_TILE` points."""
+    slots = max(1, worker_threads)
+    return int(min(default, max(MIN_DISTRIBUTED_TILE, math.ceil(n_points / (TILES_PER_WORKER_THREAD * slots)))))
+
+
 class DaskBackend:
     """The tiles run as tasks of a dask.distributed ``client`` (one task per tile).
 
@@ -123,9 +130,8 @@ class DaskBackend:
         return [int(w.get("nthreads", 1)) for w in self.client.scheduler_info()["workers"].values()]
 
     def tile_size(self, n_points: int, default: int) -> int:
-        """Tiles small enough that every worker thread gets about :data:`TILES_PER_WORKER_THREAD`."""
-        slots = max(1, sum(self.worker_threads()))
-        return int(min(default, max(MIN_DISTRIBUTED_TILE, math.ceil(n_points / (TILES_PER_WORKER_THREAD * slots)))))
+        """:func:`distributed_tile_size` for the worker threads the scheduler knows now."""
+        return distributed_tile_size(n_points, sum(self.worker_threads()), default)
 
     def describe(self) -> dict:
         threads = self.worker_threads()

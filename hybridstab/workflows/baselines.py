@@ -2,17 +2,19 @@
 
 A baselines file (``results/baselines.yaml``) lists configs, each with the reduced resolution it
 is checked at (every grid axis gets ``n = resolution``; ``set`` holds further overrides, e.g. a
-shorter ``integrator.t_max``) and the expected count of each outcome. A count ``c`` of an outcome
-whose expected count is ``e`` on ``N`` points passes when
+shorter ``integrator.t_max``) and the expected count of each outcome.
 
-    |c - e| <= allowed(e, N) = max(floor, sigmas * sqrt(N p (1 - p))),   p = e / N
+The default tolerance is ``{kind: exact}``: the computation is deterministic (same config, same
+counts, whatever the threads, tiles or cluster), so a count that moves by one point, or a
+one-point basin that vanishes, fails and is looked at. Opt-ins: ``{kind: absolute, count: K}``
+allows ``|c - e| <= K``; ``{kind: binomial, sigmas: S, floor: F}`` allows a count ``c`` of an
+outcome whose expected count is ``e`` on ``N`` points
 
-(``tolerance: {kind: binomial, sigmas: 3, floor: 2}``): a binomial-style bound, three standard
-deviations of a count of N independent Bernoulli(p) points, never tighter than ``floor`` points.
-The computation is deterministic; the tolerance lets harmless numerical changes (another CPU,
-compiler or library version moving a few boundary points) pass and catches changes of the basin
-itself. ``{kind: absolute, count: K}`` allows a fixed ``|c - e| <= K``; ``{kind: exact}`` no
-difference at all. An entry may carry its own ``tolerance``. Config paths are relative to the
+    |c - e| <= allowed(e, N) = max(F, S * sqrt(N p (1 - p))),   p = e / N
+
+S standard deviations of a count of N independent Bernoulli(p) points, never tighter than F
+points: for files checked across platforms, where another CPU, compiler or libm may move a few
+boundary points. An entry may carry its own ``tolerance``. Config paths are relative to the
 baselines file.
 
 A sampled config (``sample:``) is checked at ``n = resolution`` points (or its own n with
@@ -41,7 +43,7 @@ from ..kernel import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
 FORMAT = "hybridstab-baselines/1"
-DEFAULT_TOLERANCE = {"kind": "binomial", "sigmas": 3.0, "floor": 2}
+DEFAULT_TOLERANCE = {"kind": "exact"}
 DEFAULT_RESOLUTION = 21
 #: the tolerance of a sampled config's entry that does not give its own
 SAMPLED_TOLERANCE = {"kind": "interval"}
@@ -55,14 +57,19 @@ HEADER = """\
 # shorter integrator.t_max), `n_points`, and `counts`, the expected number of grid points with
 # each outcome. `config_sha256` and `hybridstab_version` record what produced the counts.
 #
-# Tolerance (`tolerance`, an entry may carry its own): a recomputed count c of an outcome with
-# expected count e on N points passes when
+# Tolerance (`tolerance`, an entry may carry its own). The default is `{kind: exact}`: a grid
+# survey is deterministic (fixed-step RK4 without fast-math, every point independent of threads,
+# tiles and cluster; noise streams seeded by point index), so on one platform its counts come out
+# the same every time, and any change, even one boundary point or a one-point basin vanishing, is
+# a change of behaviour that a person should look at (and accept with --update). Opt-ins:
+# `{kind: absolute, count: K}` allows |c - e| <= K; `{kind: binomial, sigmas: S, floor: F}`
+# allows a count c of an outcome with expected count e on N points
 #     |c - e| <= max(floor, sigmas * sqrt(N * p * (1 - p))),   p = e / N
-# (binomial-style: `sigmas` standard deviations of a count of N Bernoulli(p) points, never
-# tighter than `floor` points). `{kind: absolute, count: K}` allows |c - e| <= K instead, and
-# `{kind: exact}` no difference. A sampled config (sample:) is checked with `n = resolution`
-# points; unless its entry says otherwise, a count passes when |c - e| <= N * (the half-width of
-# the recomputed fraction's confidence interval) (`{kind: interval}`).
+# (S standard deviations of a count of N Bernoulli(p) points, never tighter than F points), for a
+# file checked across platforms whose libm or CPU may move a few boundary points. A sampled config
+# (sample:) is checked with `n = resolution` points; unless its entry says otherwise, a count
+# passes when |c - e| <= N * (the half-width of the recomputed fraction's confidence interval)
+# (`{kind: interval}`).
 #
 # Written by `hybridstab check --update`. Never edit the counts by hand: when a change of the
 # basin sizes is intended, rerun that command deliberately and review the diff.
