@@ -63,7 +63,8 @@ class Problem:
         return bool(np.any(self.sigma > 0))
 
     def kernel_args(self) -> tuple:
-        """Arguments of ``engine.sweep`` / ``engine.trajectory`` between x0 and the point index."""
+        """The problem packed for the kernels (``engine.PROBLEM_TYPE``: ``engine.sweep``,
+        ``sweep_lanes`` and ``trajectory`` take it as one argument after x0)."""
         return (self.params, self.target, self.wrap_mask, self.angle_mask, int(self.wrap), self.normal,
                 self.levels, self.controls, self.rule, self.gains, self.feature_kind, int(self.has_linear),
                 self.enter_r2, self.exit_r2, self.dt, self.n_steps, self.capture_r2, self.escape_r2,

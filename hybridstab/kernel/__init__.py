@@ -62,11 +62,11 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0,
     stop = np.zeros(1, dtype=np.uint8)
     if problem.kernel == "lanes":
         def kernel():
-            engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, *problem.kernel_args(), int(first_index),
+            engine.sweep_lanes(problem.plant.rhs_lanes.get(), x0, problem.kernel_args(), int(first_index),
                                engine.LANES, lane_chunks(n_points), stop, *outputs)
     else:
         def kernel():
-            engine.sweep(problem.plant.rhs.get(), x0, *problem.kernel_args(), int(first_index), stop, *outputs)
+            engine.sweep(problem.plant.rhs.get(), x0, problem.kernel_args(), int(first_index), stop, *outputs)
     if progress is None and should_stop is None:
         kernel()
     else:
@@ -150,7 +150,7 @@ def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> T
     info_i = np.zeros(5, dtype=np.int64)
     info_f = np.zeros(1)
     args = dataclasses.replace(problem, n_steps=n_steps).kernel_args()
-    engine.trajectory(problem.plant.rhs.get(), x0, *args, int(index), rec_x, rec_mode, rec_u, info_i, info_f)
+    engine.trajectory(problem.plant.rhs.get(), x0, args, int(index), rec_x, rec_mode, rec_u, info_i, info_f)
     k = int(info_i[3])
     return Trajectory(t=np.arange(k + 1) * problem.dt, x=rec_x[: k + 1], mode=rec_mode[: k + 1],
                       u=rec_u[: k + 1], outcome=int(info_i[0]), final_mode=int(info_i[1]),

@@ -425,28 +425,33 @@ _u1 = uint8[::1]
 _PROBLEM_TYPES = (_f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64, _f1, int64, int64, float64, float64,
                   float64, int64, float64, float64, _f1, _f1, _f1, int64, int64, int64, float64[:, ::1])
 
-SWEEP_SIGNATURE = void(
-    RHS_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, _u1,
-    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1],
-)
+#: the problem's arrays and numbers, packed in one tuple (``Problem.kernel_args``'s order)
+PROBLEM_TYPE = types.Tuple(_PROBLEM_TYPES)
+#: the types of the per-point outputs (the fields of ``hybridstab.points.POINT_FIELDS``, in order)
+OUTPUTS_TYPE = types.Tuple((int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1]))
+
+SWEEP_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, _u1, *OUTPUTS_TYPE.types)
 
 
 @lazy_njit(SWEEP_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
-          gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-          lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index, stop,
-          outcome, t_capture, final_state, final_mode, switches, steps, target_index):
+def sweep(rhs, x0, problem, first_index, stop, outcome, t_capture, final_state, final_mode, switches, steps,
+          target_index):
     """Integrate every row of ``x0`` (shape (N, n)) in parallel and write per-point results.
 
     Row i is grid point ``first_index + i``: with noise it draws from the stream of that index.
     When another thread sets ``stop[0]``, the trajectories end within a poll and the points not
     finished get outcome :data:`NOT_FINISHED` (or keep what the caller put there).
 
+    ``problem`` packs the problem's arrays and numbers (``PROBLEM_TYPE``), unpacked here once.
+    (The outputs stay separate arguments: packed in a tuple and unpacked before the ``prange``
+    loop, the writes of all but the first output were lost in numba 0.68's parallel lowering.)
+
     Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
     captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
     (RK4 steps taken), ``target_index`` (the capturing target, -1 none). Each point is independent
     of the others, so results do not depend on the number of threads.
     """
+    (params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise, seed, hold_steps, targets) = problem
     n_points, n = x0.shape
     no_rec_x = np.empty((0, n))
     no_rec_i = np.empty(0, dtype=np.int32)
@@ -473,16 +478,13 @@ def sweep(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, 
 
 
 TRAJECTORY_SIGNATURE = void(
-    RHS_TYPE, _f1, *_PROBLEM_TYPES, int64,
+    RHS_TYPE, _f1, PROBLEM_TYPE, int64,
     float64[:, ::1], int32[::1], _f1, int64[::1], _f1,
 )
 
 
 @lazy_njit(TRAJECTORY_SIGNATURE, error_model="numpy")
-def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
-               gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-               lower, upper, sigma, has_noise, seed, hold_steps, targets, index,
-               rec_x, rec_mode, rec_u, info_i, info_f):
+def trajectory(rhs, x0, problem, index, rec_x, rec_mode, rec_u, info_i, info_f):
     """One recorded trajectory from ``x0``: states (n_steps + 1, n), modes and controls per step.
 
     With noise it draws from the stream of grid point ``index`` (as ``sweep`` would).
@@ -491,6 +493,7 @@ def trajectory(rhs, x0, params, target, wrap_mask, angle_mask, wrap, normal, lev
     (time to capture).
     Rows after the last step taken are left untouched.
     """
+    (params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise, seed, hold_steps, targets) = problem
     x = x0.copy()
     o, tc, m, s, k, w = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
                                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
@@ -605,15 +608,16 @@ def begin_point(x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels
 
 
 @njit(cache=True, error_model="numpy")
-def refill_lanes(x0, queue, stride, idle, X, x, d, U, active, point, step, mode, since, sw, rng, target,
-                 wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear,
-                 enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps,
-                 targets, first_index, outcome, t_capture, final_state, final_mode, switches, steps,
-                 target_index):
+def refill_lanes(x0, queue, stride, idle, lanes, automaton, first_index, outputs):
     """Fill every idle lane with the next points ``queue, queue + stride, ...`` of x0 (a point
     that ends before its first step is written out at once and the next one taken). Returns the
     new (queue, number of idle lanes). Out of line, so the hot loop of ``sweep_lanes`` stays
-    small: written inline it slowed every step by ~20% even when it never ran."""
+    small: written inline it slowed every step by ~20% even when it never ran. ``lanes`` packs
+    the chunk's lane state (X, x, d, U, active, point, step, mode, since, sw, rng), ``automaton`` what the automaton's start needs
+    (the problem without params, sigma and has_noise), ``outputs`` the per-point outputs."""
+    (X, x, d, U, active, point, step, mode, since, sw, rng) = lanes
+    (target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps, targets) = automaton
+    outcome, t_capture, final_state, final_mode, switches, steps, target_index = outputs
     n_points, n = x0.shape
     for i in range(active.shape[0]):
         while active[i] == 0 and queue < n_points:
@@ -649,18 +653,14 @@ def refill_lanes(x0, queue, stride, idle, X, x, d, U, active, point, step, mode,
 
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
-SWEEP_LANES_SIGNATURE = void(
-    RHS_LANES_TYPE, float64[:, ::1], *_PROBLEM_TYPES, int64, int64, int64, _u1,
-    int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1],
-)
+SWEEP_LANES_SIGNATURE = void(RHS_LANES_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, int64, int64, _u1,
+                             *OUTPUTS_TYPE.types)
 
 
 @lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
-                gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-                lower, upper, sigma, has_noise, seed, hold_steps, targets, first_index, lanes, n_chunks, stop,
-                outcome, t_capture, final_state, final_mode, switches, steps, target_index):
-    """``sweep``'s contract (same arguments, outputs and ``stop`` flag, plus ``lanes`` and ``n_chunks``): the
+def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outcome, t_capture, final_state,
+                final_mode, switches, steps, target_index):
+    """``sweep``'s contract (same packed problem, outputs and ``stop`` flag, plus ``lanes`` and ``n_chunks``): the
     points are dealt into ``n_chunks`` interleaved chunks (chunk c: points c, c + n_chunks, ...,
     a sample of the whole grid, so chunks of one survey take similar times) run in parallel, each
     through ``lanes`` lanes, a lane refilled with the chunk's next point when its trajectory ends.
@@ -671,6 +671,7 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
     (The chunk's loop is written inside the prange body, not in a function of its own: called
     as a function with its ~35 array arguments it ran 1.6x slower, the reference counting of
     the arrays across the inlined helpers no longer pruned.)"""
+    (params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise, seed, hold_steps, targets) = problem
     n_points, n = x0.shape
     k = levels.shape[0]
     n_extra = targets.shape[0]
@@ -712,11 +713,9 @@ def sweep_lanes(rhs_lanes, x0, params, target, wrap_mask, angle_mask, wrap, norm
                 break                             # points in the lanes and the queue stay unfinished
             if idle > 0 and queue < n_points:
                 queue, idle = refill_lanes(
-                    x0, queue, n_chunks, idle, X, x, d, U, active, point, step, mode, since, sw, rng, target,
-                    wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear,
-                    enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps,
-                    targets, first_index, outcome, t_capture, final_state, final_mode, switches, steps,
-                    target_index)
+                    x0, queue, n_chunks, idle, (X, x, d, U, active, point, step, mode, since, sw, rng),
+                    (target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps, targets),
+                    first_index, (outcome, t_capture, final_state, final_mode, switches, steps, target_index))
             if idle == lanes:
                 break
             rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active)
