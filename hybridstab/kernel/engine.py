@@ -444,7 +444,8 @@ def sweep(rhs, x0, problem, first_index, stop, outcome, t_capture, final_state, 
 
     ``problem`` packs the problem's arrays and numbers (``PROBLEM_TYPE``), unpacked here once.
     (The outputs stay separate arguments: packed in a tuple and unpacked before the ``prange``
-    loop, the writes of all but the first output were lost in numba 0.68's parallel lowering.)
+    loop, the writes to final_mode, switches, steps and target_index were lost in numba 0.68's
+    parallel lowering; those arrays kept their uninitialized bytes.)
 
     Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
     captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
