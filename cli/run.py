@@ -117,6 +117,11 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     name = loaded.experiment.name
     h5 = out_dir / f"{name}.h5"
     png = h5.with_suffix(".png")
+    if not no_plot and png.is_dir():
+        from hybridstab.io.atomic import ResultExistsError
+
+        raise ResultExistsError(f"{png} is a directory, not a file hybridstab can replace (not even with --force); "
+                                "remove it, or pass --no-plot, or write elsewhere (--out).")
     if not (no_plot or force or resume) and png.exists():
         from hybridstab.io.atomic import ResultExistsError
 

@@ -353,3 +353,13 @@ def test_read_only_folders_are_one_line_errors(tmp_path, tiny_pendulum_config, c
     said = "--out" if command == "run" else "Permission denied"
     assert len(lines) == 1 and str(folder) in lines[0] and said in lines[0], proc.stderr
     assert list(folder.iterdir()) == []
+
+
+@pytest.mark.parametrize("which", ["h5", "png"])
+def test_an_output_name_that_is_a_directory_is_refused_before_any_work(tmp_path, tiny_pendulum_config, which):
+    out = tmp_path / "out"
+    (out / f"tiny.{which}").mkdir(parents=True)
+    res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "--out", str(out), "--force"])
+    assert res.exit_code == 2, res.output
+    assert f"tiny.{which} is a directory" in res.stderr and "Traceback" not in res.output
+    assert [p.name for p in out.iterdir()] == [f"tiny.{which}"]              # nothing computed, nothing written

@@ -29,6 +29,9 @@ def atomic_path(path: str | Path, *, force: bool = True, suffix: str = ".tmp") -
     on any exception removed. With ``force=False`` an existing ``path`` raises
     :class:`ResultExistsError` before anything is written."""
     path = Path(path)
+    if path.is_dir():                     # a rename onto it would fail only after all the work
+        raise ResultExistsError(f"{path} is a directory, not a file hybridstab can replace (not even with "
+                                "--force); remove it, or write elsewhere (--out) or under another name.")
     if not force and path.exists():
         raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
     path.parent.mkdir(parents=True, exist_ok=True)

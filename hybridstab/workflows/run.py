@@ -105,6 +105,10 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
       these files left behind are removed.
     """
     output = Path(output)
+    for path in (output, partial_path(output)):
+        if path.is_dir():
+            raise ResultExistsError(f"{path} is a directory, not a file hybridstab can replace (not even with "
+                                    "--force); remove it, or write elsewhere (--out) or under another name.")
     if tile_size is not None and tile_size < 1:
         raise ConfigError(f"--tile-size: expected a positive integer, got {tile_size}.")
     with run_lock(output):
