@@ -47,7 +47,7 @@ class _SharedBar:
                 self.shared.bar(k)
 
         def close(self) -> None:
-            pass
+            """Nothing to close: the batch command closes the shared bar once every experiment ran."""
 
 
 def _fmt(value, spec: str) -> str:

@@ -117,14 +117,11 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     name = loaded.experiment.name
     h5 = out_dir / f"{name}.h5"
     png = h5.with_suffix(".png")
-    if not no_plot and png.is_dir():
-        from hybridstab.io.atomic import ResultExistsError
+    from hybridstab.io.atomic import ResultExistsError, refuse_directory
 
-        raise ResultExistsError(f"{png} is a directory, not a file hybridstab can replace (not even with --force); "
-                                "remove it, or pass --no-plot, or write elsewhere (--out).")
+    if not no_plot:
+        refuse_directory(png)              # before the run, not after it
     if not (no_plot or force or resume) and png.exists():
-        from hybridstab.io.atomic import ResultExistsError
-
         raise ResultExistsError(f"{png} already exists; pass --force to overwrite it (or --no-plot).")
     execution = execution_for(loaded.execution, scheduler, cluster)
     n_points = initial_conditions(loaded.experiment).n_points

@@ -60,6 +60,40 @@ def assert_same_datasets(path_a, path_b, skip_attrs=("summary", "created", "wall
                 np.testing.assert_array_equal(x.attrs[k], y.attrs[k], err_msg=f"{name} attribute {k}")
 
 
+def stop_after(k: int):
+    """A ``should_stop`` that says stop from its (k + 1)-th call on."""
+    calls = {"n": 0}
+
+    def should_stop():
+        calls["n"] += 1
+        return calls["n"] > k
+
+    return should_stop
+
+
+def wait_for_partial_progress(proc, partial, at_least: int, timeout: float = 120.0) -> int:
+    """Wait until the partial file of the running ``proc`` flags ``at_least`` points done; return
+    the count (the test fails if the run ends first or nothing moves within ``timeout``)."""
+    import time
+
+    from hybridstab.io.partial import read_partial_info
+
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if proc.poll() is not None:
+            pytest.fail(f"run ended before it could be interrupted: {proc.communicate()}")
+        if partial.exists():
+            try:
+                done = read_partial_info(partial)["done_points"]
+            except Exception:       # noqa: BLE001 - a file being written or replaced; look again
+                done = 0
+            if done >= at_least:
+                return done
+        time.sleep(0.01)
+    proc.kill()
+    pytest.fail("no progress in the partial file")
+
+
 def write_yaml(path: Path, data) -> Path:
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

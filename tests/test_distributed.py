@@ -20,7 +20,7 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from .conftest import PAPER_CONFIGS, assert_same_datasets, write_yaml
+from .conftest import PAPER_CONFIGS, assert_same_datasets, wait_for_partial_progress, write_yaml
 
 distributed = pytest.importorskip("distributed", reason="the dask extra is installed by README's test command")
 
@@ -143,16 +143,7 @@ def test_client_killed_mid_run_resumes_locally(tmp_path, scheduler):
     proc = subprocess.Popen([sys.executable, "-m", "hybridstab", "run", str(cfg), "--out", str(out), "--scheduler",
                              scheduler, "--tile-size", "3", "--no-plot"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.monotonic()
-    done = 0
-    while time.monotonic() - t0 < 60 and done < 6:
-        assert proc.poll() is None, proc.communicate()
-        if partial.exists():
-            try:
-                done = read_partial_info(partial)["done_points"]
-            except Exception:       # noqa: BLE001 - the file is being written; look again
-                pass
-        time.sleep(0.02)
+    wait_for_partial_progress(proc, partial, at_least=6, timeout=60)
     proc.kill()
     proc.communicate()
     info = read_partial_info(partial)

@@ -20,10 +20,9 @@ from hybridstab.io.results import open_survey
 from hybridstab.refine import decode, labels, needed_points, refine
 from hybridstab.surveying import make_grid, run_survey
 from hybridstab.workflows.run import run_to_file
-from hybridstab.workflows.verify import verify_result
 from hybridstab_cli.main import cli
 
-from .conftest import PAPER_CONFIGS, REPO, experiment, write_yaml
+from .conftest import PAPER_CONFIGS, REPO, experiment, stop_after, write_yaml
 
 EXAMPLES = REPO / "configs" / "examples"
 FIELDS = ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps", "target")
@@ -276,16 +275,6 @@ def test_duffing_spirals_two_targets(tmp_path):
 # ----------------------------------------------------------------------------- files, resume, CLI
 
 
-def _stop_after(k: int):
-    calls = {"n": 0}
-
-    def should_stop():
-        calls["n"] += 1
-        return calls["n"] > k
-
-    return should_stop
-
-
 def _basin(path):
     with h5py.File(path, "r") as f:
         return {k: f["basin"][k][()] for k in (*FIELDS, "computed")}, json.loads(f.attrs["summary"])
@@ -311,7 +300,7 @@ def test_interrupted_refined_run_resumes_bitwise(tmp_path, line_file, stop_at):
     run's, dataset by dataset."""
     cfg, ref = line_file
     out = tmp_path / "line.h5"
-    fr = run_to_file(load_experiment(cfg), out, threads=1, tile_size=37, should_stop=_stop_after(stop_at))
+    fr = run_to_file(load_experiment(cfg), out, threads=1, tile_size=37, should_stop=stop_after(stop_at))
     by_level = _basin(ref)[1]["refine"]["computed_by_level"]
     tiles = np.cumsum([-(-n // 37) for n in by_level])           # tiles run by the end of each level
     level = int(np.searchsorted(tiles, stop_at, side="right"))     # the level the stop falls in

@@ -12,7 +12,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import h5py
 import numpy as np
@@ -26,7 +25,7 @@ from hybridstab.io.partial import PartialFile, partial_path, read_partial_info
 from hybridstab.workflows.run import run_to_file
 from hybridstab.surveying import tile_spans
 
-from .conftest import write_yaml
+from .conftest import stop_after, wait_for_partial_progress, write_yaml
 
 DATASETS = ("outcome", "time_to_capture", "final_state", "final_mode", "switches", "steps")
 SLOW_T_MAX = 3000.0
@@ -75,16 +74,6 @@ def assert_same_result(path, ref):
         assert f["basin/outcome"].dims[0][0] == f["axes/x1"]
         assert "summary" in f.attrs and "partial" not in f.attrs and "progress" not in f
         assert list(f["basin/outcome"].attrs["names"]) == list(OUTCOME_NAMES)
-
-
-def stop_after(k: int):
-    calls = {"n": 0}
-
-    def should_stop():
-        calls["n"] += 1
-        return calls["n"] > k
-
-    return should_stop
 
 
 # ----------------------------------------------------------------------------- in process
@@ -201,23 +190,6 @@ def _start(cfg, out, *extra):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
-def _wait_for_progress(proc, partial, at_least: int, timeout: float = 120.0) -> int:
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if proc.poll() is not None:
-            pytest.fail(f"run ended before it could be interrupted: {proc.communicate()}")
-        if partial.exists():
-            try:
-                done = read_partial_info(partial)["done_points"]
-            except Exception:       # noqa: BLE001 - a file being replaced; try again
-                done = 0
-            if done >= at_least:
-                return done
-        time.sleep(0.01)
-    proc.kill()
-    pytest.fail("no progress in the partial file")
-
-
 @pytest.mark.parametrize("sig, code", [(signal.SIGKILL, -signal.SIGKILL), (signal.SIGINT, 130),
                                        (signal.SIGTERM, 143)], ids=["SIGKILL", "SIGINT", "SIGTERM"])
 def test_signal_mid_run_then_resume_gives_identical_outputs(tmp_path, slow, sig, code):
@@ -226,7 +198,7 @@ def test_signal_mid_run_then_resume_gives_identical_outputs(tmp_path, slow, sig,
     h5 = out / "nfslow.h5"
     partial = partial_path(h5)
     proc = _start(cfg, out)
-    _wait_for_progress(proc, partial, at_least=20)
+    wait_for_partial_progress(proc, partial, at_least=20)
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == code, stderr

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -237,7 +238,7 @@ def test_long_horizons_get_smaller_tiles_so_a_stop_is_answered_soon():
     assert default_tile_size(1_000_000) * 1_000_000 <= TILE_STEP_BUDGET
 
 
-def _disk_grid(tmp_path, name: str, *, dt: float, t_max: float, n: int, fixed_y: bool = False) -> "Path":
+def _disk_grid(tmp_path, name: str, *, dt: float, t_max: float, n: int, fixed_y: bool = False) -> Path:
     """The unit-disk flow (configs/examples/unit_disk_sample.yaml) on a grid: captured inside the
     circle, escaped outside, bounded on it (a circle of equilibria)."""
     import yaml

@@ -186,5 +186,31 @@ def _tile_result(future, job: TileJob, tile: Tile) -> PointResults:
         raise
 
 
+#: surveys (experiments, combinations, entries) of one command whose tiles are in flight at once
+#: on a distributed backend, each from a thread of this process
+MAX_CONCURRENT_SURVEYS = 64
+
+
+def surveys_at_once(run: Callable[[Any], Any], items: Sequence, *,
+                    on_interrupt: Callable[[], None] | None = None):
+    """``run(item)`` for every item from up to :data:`MAX_CONCURRENT_SURVEYS` threads (so a cluster
+    has the tiles of all of them), yielded in the items' order. On an exception here (Ctrl-C)
+    ``on_interrupt()`` tells the running ones to stop, the queued ones are dropped, and it
+    propagates."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    items = list(items)
+    if not items:
+        return
+    with ThreadPoolExecutor(max_workers=min(len(items), MAX_CONCURRENT_SURVEYS)) as pool:
+        try:
+            yield from pool.map(run, items)
+        except BaseException:
+            if on_interrupt is not None:
+                on_interrupt()
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+
+
 class ClusterError(ConfigError):
     """The cluster could not be reached, or could not run a tile (reported with exit code 2)."""

@@ -23,15 +23,21 @@ def file_mode() -> int:
     return 0o666 & ~mask
 
 
+def refuse_directory(path: str | Path) -> None:
+    """:class:`ResultExistsError` when ``path``, a file about to be written, is a directory (a
+    rename onto it would fail, and only after the work that produced the file)."""
+    if Path(path).is_dir():
+        raise ResultExistsError(f"{path} is a directory, not a file hybridstab can replace (not even with "
+                                "--force); remove it, or write elsewhere (--out) or under another name.")
+
+
 @contextmanager
 def atomic_path(path: str | Path, *, force: bool = True, suffix: str = ".tmp") -> Iterator[Path]:
     """Yield a temporary path next to ``path`` to write; on success it is renamed to ``path``,
     on any exception removed. With ``force=False`` an existing ``path`` raises
     :class:`ResultExistsError` before anything is written."""
     path = Path(path)
-    if path.is_dir():                     # a rename onto it would fail only after all the work
-        raise ResultExistsError(f"{path} is a directory, not a file hybridstab can replace (not even with "
-                                "--force); remove it, or write elsewhere (--out) or under another name.")
+    refuse_directory(path)
     if not force and path.exists():
         raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -305,10 +305,9 @@ def measure_all(entries: Sequence[Entry], tolerance: dict, *, threads: int | Non
         for e in entries:
             yield measure(e, tolerance, threads=threads)
         return
-    from concurrent.futures import ThreadPoolExecutor
+    from ..execution.backends import surveys_at_once
 
-    with ThreadPoolExecutor(max_workers=max(1, min(len(entries), 64))) as pool:
-        yield from pool.map(lambda e: measure(e, tolerance, threads=threads, backend=backend), entries)
+    yield from surveys_at_once(lambda e: measure(e, tolerance, threads=threads, backend=backend), entries)
 
 
 def select(baselines: Baselines, configs: Sequence[str | Path], *, add_missing: bool = False,

@@ -138,10 +138,6 @@ class _Planned:
     replace: bool
 
 
-#: experiments of a distributed batch whose tiles are in flight at once (one client thread each)
-MAX_CONCURRENT_EXPERIMENTS = 64
-
-
 def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, threads: int | None = None,
                       overrides: Sequence[str] = (),
                       plot: bool = True, tile_size: int | None = None,
@@ -156,7 +152,7 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
     size (only ``sample.n``, ``precision`` or ``n_max`` changed) is extended from its points.
 
     ``backend`` (:mod:`hybridstab.execution`): on a distributed one every config is loaded first
-    and the experiments run at once (up to :data:`MAX_CONCURRENT_EXPERIMENTS`, each from a thread
+    and the experiments run at once (:func:`~hybridstab.execution.backends.surveys_at_once`, each from a thread
     of this process that writes its own files), so the cluster has the tiles of all of them to
     work on; locally they run one after another.
     """
@@ -166,11 +162,10 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
     run = dict(threads=threads, plot=plot, tile_size=tile_size, progress_factory=progress_factory,
                should_stop=should_stop, backend=backend, report=report)
     if backend is not None and backend.distributed:
-        plans = [p for p in (_plan(Path(c), out_dir, report, names, overrides, force) for c in configs) if p is not None]
-        from concurrent.futures import ThreadPoolExecutor
+        from ..execution.backends import surveys_at_once
 
-        with ThreadPoolExecutor(max_workers=max(1, min(len(plans), MAX_CONCURRENT_EXPERIMENTS))) as pool:
-            list(pool.map(lambda plan: _execute(plan, **run), plans))
+        plans = [p for p in (_plan(Path(c), out_dir, report, names, overrides, force) for c in configs) if p is not None]
+        list(surveys_at_once(lambda plan: _execute(plan, **run), plans))      # each fills its own row
         return report
     for config in configs:
         if report.interrupted:

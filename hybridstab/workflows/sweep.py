@@ -195,10 +195,6 @@ def prepare_sweep(config: str | Path, vary: Sequence[str], resolution: int | Non
     return keys, values, runs
 
 
-#: combinations of a distributed sweep whose tiles are in flight at once (one client thread each)
-MAX_CONCURRENT_COMBINATIONS = 64
-
-
 def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None = None,
               overrides: Sequence[str] = (),
               threads: int | None = None, progress_factory: Callable[[int], Callable[[int], None]] | None = None,
@@ -206,13 +202,11 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
     """Run every combination in memory; with ``save_dir`` also write ``save_dir/<name>_sweep/<index>.h5``.
 
     ``backend`` (:mod:`hybridstab.execution`): on a distributed one the combinations run at once
-    (up to :data:`MAX_CONCURRENT_COMBINATIONS`), so the cluster has all their tiles to work on;
+    (:func:`~hybridstab.execution.backends.surveys_at_once`), so the cluster has all their tiles to work on;
     the rows come out in combination order either way. ``prepared``: what :func:`prepare_sweep`
     returned for these arguments (it is called otherwise).
     """
     import threading
-    from concurrent.futures import ThreadPoolExecutor
-
     from ..io.results import write_result
     from ..surveying import initial_conditions, run_survey
 
@@ -248,13 +242,9 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
     t0 = time.perf_counter()
     jobs = [(index, combination, loaded) for index, (combination, loaded) in enumerate(runs)]
     if distributed:
-        with ThreadPoolExecutor(max_workers=min(len(jobs), MAX_CONCURRENT_COMBINATIONS)) as pool:
-            try:
-                sweep.rows.extend(pool.map(lambda job: one(*job), jobs))
-            except BaseException:           # Ctrl-C: the other combinations stop within a poll
-                stop.set()
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+        from ..execution.backends import surveys_at_once
+
+        sweep.rows.extend(surveys_at_once(lambda job: one(*job), jobs, on_interrupt=stop.set))
     else:
         sweep.rows.extend(one(*job) for job in jobs)
     sweep.wall_seconds = time.perf_counter() - t0
