@@ -1,11 +1,48 @@
 """Compiling on first use: the one decorator every lazily compiled numba function in hybridstab uses
-(the kernel's sweeps, the plants' right-hand sides, generated plant modules)."""
+(the kernel's sweeps, the plants' right-hand sides, generated plant modules), and the vector width
+the compiler may use for them."""
 
 from __future__ import annotations
 
+import numba
 from numba import njit
 
-__all__ = ["lazy_njit"]
+__all__ = ["lazy_njit", "prefer_full_width_vectors"]
+
+#: LLVM's tuning flag that keeps the loop vectorizer at 256 bits on AVX-512 CPUs (Skylake-SP and later)
+_PREFER_256 = "prefer-256-bit"
+
+
+def prefer_full_width_vectors() -> str | None:
+    """Let numba vectorize with the CPU's widest registers: on an AVX-512 machine, remove LLVM's
+    ``prefer-256-bit`` tuning, which otherwise keeps the lanes kernel's loops over trajectories
+    at 4 doubles a vector instead of 8 (measured on a Xeon (Skylake-SP): the pendulum's
+    ``rhs_lanes`` 11.9 instead of 16.7 ns per lane and call; see benchmarks/README.md).
+
+    Results do not change: every lane's arithmetic is the same IEEE operations whatever the
+    vector width (no reduction runs across lanes, and numba never contracts to FMA), which
+    tests/test_lanes.py checks bitwise against the one-trajectory-at-a-time kernel.
+
+    Sets ``numba.config.CPU_FEATURES`` to the host's features plus ``-prefer-256-bit``, which
+    numba reads once, when it sets up its compiler; so this is done at import of
+    :mod:`hybridstab.jit`, before anything is compiled. It leaves things alone when the user set
+    ``NUMBA_CPU_FEATURES``, when the CPU has no AVX-512, or when numba has already compiled
+    something in this process (its compiler is then set up). The features are part of numba's
+    cache key, so the cache holds the kernel once per setting. Returns the features set, or None.
+    """
+    from numba.core import codegen
+    from numba.core.registry import cpu_target
+
+    if numba.config.CPU_FEATURES is not None or "_toplevel_target_context" in vars(cpu_target):
+        return None
+    features = codegen.get_host_cpu_features()
+    if "+avx512f" not in features.split(","):
+        return None
+    numba.config.CPU_FEATURES = f"{features},-{_PREFER_256}"
+    return numba.config.CPU_FEATURES
+
+
+prefer_full_width_vectors()
 
 
 class lazy_njit:

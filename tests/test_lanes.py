@@ -83,6 +83,25 @@ def test_lanes_are_bitwise_the_reference_on_the_pendulum():
         assert set(ref.outcome.tolist()) == expected and ref.switches.max() > 8, name
 
 
+def test_lanes_are_bitwise_the_reference_without_barriers():
+    """The cases the vectorized decision (engine.decide_lanes) decides itself or hands to the
+    per-lane code outside the barrier patches: open loop (mode -1: the damped pendulum, with
+    wrapped angles and bounds), a second target (Duffing: every lane goes the per-lane way) and a
+    linear law acting everywhere (K = 0: the linear cart-pole design)."""
+    examples = PAPER_CONFIGS.parent / "examples"
+    cases = (("damped_pendulum_basins.yaml", ("theta", "omega"), 60.0, {0, 2}, {-1, 0}),
+             ("duffing_basins.yaml", ("x", "v"), 200.0, {0}, {0, 1}),
+             ("cart_pole_linear.yaml", ("theta", "omega"), 20.0, {0, 2}, {-1, 0}))
+    for name, axes, t_max, outcomes, targets in cases:
+        loaded = load_experiment(examples / name, [f"grid.axes.{a}.n=13" for a in axes] + [f"integrator.t_max={t_max}"])
+        pb = build_problem(loaded.experiment)
+        ref, lanes = _both(pb, make_grid(loaded.experiment).points())
+        for field in FIELDS:
+            np.testing.assert_array_equal(getattr(ref, field), getattr(lanes, field), err_msg=f"{name} {field}")
+        assert outcomes <= set(ref.outcome.tolist()) and targets <= set(ref.target.tolist()), name
+        assert pb.levels.shape[0] == 0, name
+
+
 def test_lanes_kernel_from_the_config_is_deterministic_across_threads():
     loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml",
                              ["integrator.kernel=lanes", "grid.axes.q1.n=10", "grid.axes.q2.n=7",

@@ -559,6 +559,52 @@ def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H
         status[i] = ESCAPED if status[i] < 0 and raw[i] > escape_r2 else status[i]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def decide_lanes(H, R2, status, active, step, mode, since, sw, U, levels, controls, has_linear, enter_r2, n_steps,
+                 capture_r2, may_decide, below, at_or_below, done):
+    """The automaton's common step for every lane at once, branch-free so the loops vectorize.
+
+    Every active lane takes its step (``step[i] += 1``). A lane is *decided* here (``done[i] =
+    1``) when its next step is certain to be ``automaton_decide``'s plain case: its state is
+    inside the bounds (status -1), it stays in a barrier patch (mode < K, and it does not enter
+    the linear patch: not (has_linear and r2 < enter_r2)), or runs open loop (mode -1, K = 0) away
+    from the target (r2 >= capture_r2), and the horizon is not reached (step < n_steps), and
+    ``may_decide`` (no extra targets to look at). For those lanes this writes what
+    automaton_decide and control_value would: the patch walk of ``next_mode`` counted without
+    branches (below = #{l_m < h}, at_or_below = #{l_m <= h}, up = max(mode, below - 1), new =
+    min(up, at_or_below), switches (up - mode) + (up - new)), linear_since = -1 and the control
+    ``controls[new]`` (0 open loop). Every other active lane (an exit, the linear patch, a capture,
+    the horizon, extra targets) is left with done[i] = 0 to the per-lane code, and an idle lane
+    gets done[i] = 1. ``below`` and ``at_or_below`` are scratch."""
+    k = levels.shape[0]
+    L = H.shape[0]
+    for i in range(L):
+        below[i] = 0
+        at_or_below[i] = 0
+        step[i] += active[i]
+    for m in range(k):
+        lm = levels[m]
+        for i in range(L):
+            below[i] += lm < H[i]
+            at_or_below[i] += lm <= H[i]
+    for i in range(L):
+        md = mode[i]
+        up = max(md, below[i] - 1)
+        new = min(up, at_or_below[i])
+        plain = (status[i] < 0) & (step[i] < n_steps) & (md < k) & may_decide
+        plain = plain & (not (has_linear & (R2[i] < enter_r2))) & (not ((md < 0) & (R2[i] < capture_r2)))
+        decided = plain & (active[i] != 0)
+        mode[i] = new if decided else md
+        sw[i] += (up - md) + (up - new) if decided else 0
+        since[i] = -1 if decided else since[i]
+        U[i] = 0.0 if decided else U[i]
+        done[i] = 1 if decided or active[i] == 0 else 0
+    for m in range(k):                   # U = controls[mode] by selects: a gather would not vectorize
+        cm = controls[m]
+        for i in range(L):
+            U[i] = cm if (done[i] != 0) & (active[i] != 0) & (mode[i] == m) else U[i]
+
+
 @njit(cache=True, error_model="numpy")
 def rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active):
     """One RK4 step of every lane of X (shape (n, L)) with the controls U held, lane i at time
@@ -693,6 +739,9 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
         R2 = np.empty(lanes)
         RAW = np.empty(lanes)
         status = np.empty(lanes, dtype=np.int64)
+        BELOW = np.empty(lanes, dtype=np.int64)
+        AT_OR_BELOW = np.empty(lanes, dtype=np.int64)
+        done = np.empty(lanes, dtype=np.uint8)
         active = np.zeros(lanes, dtype=np.uint8)
         point = np.zeros(lanes, dtype=np.int64)
         step = np.zeros(lanes, dtype=np.int64)
@@ -729,10 +778,11 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
                         for j in range(n):
                             X[j, i] = x[j]
             observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, RAW, status)
+            decide_lanes(H, R2, status, active, step, mode, since, sw, U, levels, controls, has_linear, enter_r2,
+                         n_steps, capture_r2, n_extra == 0, BELOW, AT_OR_BELOW, done)
             for i in range(lanes):
-                if active[i] == 0:
+                if done[i] != 0:
                     continue
-                step[i] += 1
                 md, sn = mode[i], since[i]
                 which = -1
                 if status[i] >= 0:
