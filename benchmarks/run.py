@@ -139,7 +139,7 @@ def short_horizon(args, pb, x0, exe, protos_ok):
     results = {}
     results["kernel, all threads"] = W.run_kernel(pbS, x0, W.threads_all())
     results["reference kernel"] = W.run_kernel(dataclasses.replace(pbS, kernel="reference"), x0, 1)
-    for name in ("c_nofma", "c_ksc", "c", "c_omp", "c_lanes4", "c_lanes8"):
+    for name in ("c_nofma", "c_ksc", "c", "c_omp", "c_lanes4", "c_lanes8", "c_simd"):
         if name in exe:
             results[name] = W.run_c(exe[name], pbS, x0, record=name in ("c_nofma", "c"))
     results["numpy"] = impl_numpy.run(pbS, x0, record=True)
@@ -160,6 +160,9 @@ def short_horizon(args, pb, x0, exe, protos_ok):
     return ref, results
 
 
+SIMD_ROW = "C omp simd + libmvec, fast-math"
+
+
 def time_side_by_side(args, pb, x0, exe):
     """Kernel (1 / all threads) and C (1 / all threads), interleaved, best of args.repeat."""
     T = W.threads_all()
@@ -170,6 +173,9 @@ def time_side_by_side(args, pb, x0, exe):
             ("kernel, plant written as equations", 1, lambda: W.run_kernel(pb_eq, x0, 1)),
             ("C -O3 -march=native", 1, lambda: W.run_c(exe["c"], pb, x0)),
             ("C -O3 -march=native OpenMP", T, lambda: W.run_c(exe["c_omp"], pb, x0))]
+    if "c_simd" in exe:                                 # issue 13's bar, side by side with the kernel
+        jobs += [(SIMD_ROW, 1, lambda: W.run_c(exe["c_simd"], pb, x0)),
+                 (SIMD_ROW + " OpenMP", T, lambda: W.run_c(exe["c_simd_omp"], pb, x0))]
     best: dict = {}
     say(f"\n== timing (interleaved, best of {args.repeat}; {loadavg()}) ==")
     for r in range(args.repeat):
@@ -644,6 +650,7 @@ def main(argv=None) -> int:
             ("kernel, plant written as equations", 1): best[("kernel, plant written as equations", 1)],
             ("C -O3 -march=native", 1): best[("C -O3 -march=native", 1)],
             ("C -O3 -march=native OpenMP", T): best[("C -O3 -march=native OpenMP", T)]}
+    full.update({key: r for key, r in best.items() if key[0].startswith(SIMD_ROW)})
     wait_quiet(args.wait_quiet)
     full[("C, kernel's sincos", 1)] = W.run_c(exe["c_ksc"], pb, x0)
     wait_quiet(args.wait_quiet)
@@ -766,6 +773,12 @@ def main(argv=None) -> int:
            f"{k1 / steps_total * 1e9:.1f} ns/step; final states within 1e-6 of the built-in's at "
            f"{100 * agree:.0f}% of points: the arithmetic order differs and the workload is chaotic)"
            + busy((eq1, 1), (rk1, 1)))
+    if (SIMD_ROW, 1) in best:
+        rs1 = best[(SIMD_ROW, 1)]
+        target(k1 <= rs1.seconds,
+               f"kernel at or below the vectorized C (OpenMP SIMD, libmvec, -ffast-math; issue 13) on one thread: "
+               f"{k1 / rs1.seconds:.2f}x ({k1 / steps_total * 1e9:.1f} vs {rs1.seconds / steps_total * 1e9:.1f} "
+               f"ns/step; in CPU time {rk1.cpu / rs1.cpu:.2f}x)" + busy((rk1, 1), (rs1, 1)))
     r1 = full[("hybridstab reference kernel", 1)]
     say(f"info: the reference kernel (integrator.kernel: reference, one trajectory at a time, same results) "
         f"on one thread: {r1.seconds / c1:.2f}x the scalar C reference, {r1.seconds / k1:.2f}x the default kernel")

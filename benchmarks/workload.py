@@ -100,6 +100,11 @@ def cc() -> str | None:
     return None
 
 
+#: the vectorized C bar: -fno-builtin-sin/cos keeps GCC from fusing sin and cos into a sincos call,
+#: which has no vector variant and would stop the loop from vectorizing
+SIMD_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fno-builtin-sin", "-fno-builtin-cos", "-fopenmp-simd",
+              "-mprefer-vector-width=512", "-DLANES=8"]
+
 C_BUILDS = {
     # name: (source, flags)
     "c": ("ref.c", ["-O3", "-march=native"]),
@@ -110,6 +115,9 @@ C_BUILDS = {
     "c_lanes4": ("lanes.c", ["-O3", "-march=native", "-DLANES=4"]),
     "c_lanes8": ("lanes.c", ["-O3", "-march=native", "-DLANES=8"]),
     "c_lanes8_omp": ("lanes.c", ["-O3", "-march=native", "-DLANES=8", "-fopenmp"]),
+    # issue 13's bar: OpenMP SIMD + libmvec + fast math (simd.c; the widest vectors the CPU has)
+    "c_simd": ("simd.c", SIMD_FLAGS),
+    "c_simd_omp": ("simd.c", [*SIMD_FLAGS, "-fopenmp"]),
 }
 
 
@@ -123,7 +131,7 @@ def build_c(names=None, quiet=True) -> dict[str, Path]:
     for name in names or C_BUILDS:
         src, flags = C_BUILDS[name]
         exe = BUILD / name
-        libs = ["-lm"] + (["-lmvec"] if src == "lanes.c" else [])
+        libs = ["-lm"] + (["-lmvec"] if src in ("lanes.c", "simd.c") else [])
         cmd = [compiler, *flags, "-o", str(exe), str(HERE / src), *libs]
         subprocess.run(cmd, check=True, capture_output=quiet)
         out[name] = exe
@@ -131,7 +139,7 @@ def build_c(names=None, quiet=True) -> dict[str, Path]:
 
 
 def write_input(path: Path, problem, x0: np.ndarray) -> None:
-    """The input file of ref.c / lanes.c: magic "HSBIN001" then float64 values (layout in ref.c)."""
+    """The input file of ref.c / lanes.c / simd.c: magic "HSBIN001" then float64 values (layout in ref.c)."""
     p = problem
     n = x0.shape[1]
     if getattr(p, "has_noise", False):
