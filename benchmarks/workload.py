@@ -50,8 +50,9 @@ class Result:
                    np.asarray(r.steps, dtype=np.int64), seconds, tuple(all_seconds))
 
 
-def load_workload(n: int = 64, steps: int = 10_000, lo: float = 2.5, hi: float = 3.7):
-    """(experiment, problem, x0) of the fixed workload with an n x n grid and ``steps`` steps."""
+def load_workload(n: int = 64, steps: int = 10_000, lo: float = 2.5, hi: float = 3.7, extra: tuple = ()):
+    """(experiment, problem, x0) of the fixed workload with an n x n grid and ``steps`` steps;
+    ``extra``: further config overrides (``key=value``), applied after the workload's own."""
     from hybridstab.config import load_experiment
     from hybridstab.problem import build_problem
     from hybridstab.surveying import make_grid
@@ -62,7 +63,7 @@ def load_workload(n: int = 64, steps: int = 10_000, lo: float = 2.5, hi: float =
         f"grid.axes.q2.min={lo}", f"grid.axes.q2.max={hi}",
         "grid.fixed.p1=0.0", "grid.fixed.p2=0.0",
         f"integrator.dt={DT}", f"integrator.t_max={steps * DT}",
-        "classify.capture_radius2=1.0e-300", "classify.escape_radius=1.0e300",
+        "classify.capture_radius2=1.0e-300", "classify.escape_radius=1.0e300", *extra,
     ])
     exp = loaded.experiment
     problem = build_problem(exp)

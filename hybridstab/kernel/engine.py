@@ -38,10 +38,14 @@ import math
 
 import numpy as np
 from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
+from llvmlite import ir
 from numba.core.extending import intrinsic
 
 from ..jit import lazy_njit
 from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
+# fdlibm's sin / cos kernel coefficients, for ``sincos_turn`` (fixed numbers: that the cache does
+# not watch the file they are written in does not matter)
+from ..plants.double_pendulum import _C1, _C2, _C3, _C4, _C5, _C6, _S1, _S2, _S3, _S4, _S5, _S6
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
 #: the outcome a point keeps when a stop request ends its batch before its trajectory does
@@ -89,15 +93,114 @@ def stream_seed(seed, index):
     return b
 
 
-@njit(cache=True, error_model="numpy")
+@intrinsic
+def float_bits(typingctx, x):
+    """The IEEE-754 binary64 encoding of x as a uint64 (a bitcast: no conversion, no branch)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.uint64(types.float64), codegen
+
+
+@intrinsic
+def bits_float(typingctx, bits):
+    """The float64 whose IEEE-754 binary64 encoding is the uint64 ``bits`` (a bitcast)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.uint64), codegen
+
+
+# fdlibm e_log.c: ln 2 in two parts (ln2_hi has 32 trailing zero bits, so k ln2_hi is exact) and
+# the minimax coefficients of (log(1+f) - 2s + s f) / s with s = f / (2 + f), error < 2^-58.99
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
+_LG1, _LG2, _LG3 = 6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01
+_LG4, _LG5, _LG6 = 2.222219843214978396e-01, 1.818357216161805012e-01, 1.531383769920937332e-01
+_LG7 = 1.479819860511658591e-01
+_U64_HI_SHIFT = np.uint64(32)
+_U64_LOW_WORD = np.uint64(0xFFFFFFFF)
+_U64_MANT_HI = np.uint64(0x000FFFFF)
+_U64_SQRT_HALF_HI = np.uint64(0x3FE6A09E)          # high word of sqrt(2)/2
+_U64_REBIAS = np.uint64(0x3FF00000 - 0x3FE6A09E)   # moves the exponent step from 1 to sqrt(2)
+_U64_EXP_SHIFT = np.uint64(20)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def log_branch_free(x):
+    """Natural log of a positive normal float64 x (here a uniform u1 in [2^-53, 1]) without
+    branches, so a loop over lanes vectorizes; fdlibm's e_log.c method (as FreeBSD / musl write
+    it, branch-free), < 1 ulp.
+
+    x = 2^k m with m in [sqrt(2)/2, sqrt(2)), k and m taken from the bits (adding
+    0x3ff00000 - 0x3fe6a09e to the high word makes the exponent field step where the mantissa
+    passes sqrt(2)); f = m - 1 (exact); s = f / (2 + f), so log(1 + f) = 2s + 2s^3/3 + ... =
+    f - f^2/2 + s (f^2/2 + R(s^2)) with R the Lg1..Lg7 polynomial; log x = k ln2 + log(1 + f),
+    ln 2 in two parts. Out of its domain (0, negative, subnormal, inf, NaN) the result is
+    meaningless."""
+    bits = float_bits(x)
+    hi = (bits >> _U64_HI_SHIFT) + _U64_REBIAS
+    k = np.float64(hi >> _U64_EXP_SHIFT) - 1023.0
+    hi = (hi & _U64_MANT_HI) + _U64_SQRT_HALF_HI
+    f = bits_float((hi << _U64_HI_SHIFT) | (bits & _U64_LOW_WORD)) - 1.0
+    hfsq = 0.5 * f * f
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * (_LG2 + w * (_LG4 + w * _LG6))
+    t2 = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7)))
+    big_r = t2 + t1
+    return s * (hfsq + big_r) + k * _LN2_LO - hfsq + f + k * _LN2_HI
+
+
+_HALF_PI = 0.5 * math.pi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def sincos_turn(u):
+    """(sin 2 pi u, cos 2 pi u) for u in [0, 1) without branches (a loop over lanes vectorizes).
+
+    2 pi u = k pi/2 + r with k = floor(4u + 1/2) and r = f pi/2, where f = 4u - k is exact (4u is
+    exact, |f| <= 1/2) and |r| <= pi/4; sin r and cos r by fdlibm's __kernel_sin / __kernel_cos
+    polynomials (the plants' ``sincos``'s), the quadrant k mod 4 applied by selects. The only
+    roundings are r's product and the kernels', so the error is absolute, < 2e-16 of the exact
+    sin / cos of 2 pi u (tests/test_noise.py), and the quadrant points are exact (sin 2 pi u = 0
+    at u = 1/2, where libm's sin of the rounded 2 pi u gives 1.2e-16)."""
+    kf = math.floor(4.0 * u + 0.5)
+    r = (4.0 * u - kf) * _HALF_PI
+    z = r * r
+    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    q = np.int64(kf) & 3
+    odd = (q & 1) == 1
+    ss = c if odd else s
+    cc = s if odd else c
+    ss = -ss if (q & 2) != 0 else ss
+    cc = -cc if ((q + 1) & 2) != 0 else cc
+    return ss, cc
+
+
+_U64_UNIFORM_SHIFT = np.uint64(11)
+_U64_ONE = np.uint64(1)
+_TWO_M53 = 1.0 / 9007199254740992.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def standard_normal_pair(state):
-    """Two independent N(0, 1) variates by Box-Muller from two 53-bit uniforms; (state, z0, z1)."""
+    """Two independent N(0, 1) variates by Box-Muller; returns (state, z0, z1).
+
+    Two SplitMix64 outputs a, b give the 53-bit uniforms u1 = (a >> 11 + 1) 2^-53 in (0, 1] and
+    u2 = (b >> 11) 2^-53 in [0, 1); then z0 = rho cos(2 pi u2), z1 = rho sin(2 pi u2) with
+    rho = sqrt(-2 log u1). log and sin / cos are the branch-free ``log_branch_free`` and
+    ``sincos_turn``, so a loop drawing for many streams at once vectorizes (``add_noise_lanes``)."""
     state, a = splitmix64(state)
     state, b = splitmix64(state)
-    u1 = ((a >> np.uint64(11)) + np.uint64(1)) * (1.0 / 9007199254740992.0)   # (0, 1]
-    u2 = (b >> np.uint64(11)) * (1.0 / 9007199254740992.0)                     # [0, 1)
-    r = math.sqrt(-2.0 * math.log(u1))
-    return state, r * math.cos(TWO_PI * u2), r * math.sin(TWO_PI * u2)
+    u1 = ((a >> _U64_UNIFORM_SHIFT) + _U64_ONE) * _TWO_M53
+    u2 = (b >> _U64_UNIFORM_SHIFT) * _TWO_M53
+    rho = math.sqrt(-2.0 * log_branch_free(u1))
+    sn, cs = sincos_turn(u2)
+    return state, rho * cs, rho * sn
 
 
 @njit(cache=True, error_model="numpy")
@@ -344,6 +447,31 @@ def add_noise(x, sigma, sqdt, rng_state):
         if j + 1 < n:
             x[j + 1] += sigma[j + 1] * sqdt * z1
     return rng_state
+
+
+@njit(cache=True, error_model="numpy")
+def add_noise_lanes(X, sigma, sqdt, rng, active):
+    """``add_noise`` on every lane (column) i of X with active[i] != 0, from stream state rng[i]:
+    bitwise what add_noise gives lane by lane. Every lane draws and only the active ones keep the
+    draw (selects, not branches), so the loops over lanes vectorize. Coordinates go in pairs
+    (j, j + 1), z0 to j and z1 to j + 1; a lone last coordinate takes z0 and drops z1."""
+    n, L = X.shape
+    for j in range(0, n, 2):
+        a = sigma[j] * sqdt
+        if j + 1 < n:
+            b = sigma[j + 1] * sqdt
+            for i in range(L):
+                state, z0, z1 = standard_normal_pair(rng[i])
+                on = active[i] != 0
+                rng[i] = state if on else rng[i]
+                X[j, i] = X[j, i] + a * z0 if on else X[j, i]
+                X[j + 1, i] = X[j + 1, i] + b * z1 if on else X[j + 1, i]
+        else:
+            for i in range(L):
+                state, z0, _ = standard_normal_pair(rng[i])
+                on = active[i] != 0
+                rng[i] = state if on else rng[i]
+                X[j, i] = X[j, i] + a * z0 if on else X[j, i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -721,13 +849,7 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
                 break
             rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active)
             if has_noise:
-                for i in range(lanes):
-                    if active[i] != 0:
-                        for j in range(n):
-                            x[j] = X[j, i]
-                        rng[i] = add_noise(x, sigma, sqdt, rng[i])
-                        for j in range(n):
-                            X[j, i] = x[j]
+                add_noise_lanes(X, sigma, sqdt, rng, active)
             observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, RAW, status)
             for i in range(lanes):
                 if active[i] == 0:
