@@ -18,13 +18,13 @@ def _normals(seed, index, n):
     return engine.normal_stream(seed, index, n)
 
 
-@njit(cache=False)
+@njit(cache=False, error_model="numpy")
 def _log_many(u, out):
     for i in range(u.shape[0]):
         out[i] = engine.log_branch_free(u[i])
 
 
-@njit(cache=False)
+@njit(cache=False, error_model="numpy")
 def _sincos_turn_many(u, s, c):
     for i in range(u.shape[0]):
         s[i], c[i] = engine.sincos_turn(u[i])

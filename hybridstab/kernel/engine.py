@@ -458,20 +458,25 @@ def add_noise_lanes(X, sigma, sqdt, rng, active):
     n, L = X.shape
     for j in range(0, n, 2):
         a = sigma[j] * sqdt
+        xa = X[j]
         if j + 1 < n:
             b = sigma[j + 1] * sqdt
+            # row j | 1 (= j + 1, j even): LLVM sees it is >= 0, so no negative-index wrap-around
+            # select is left on it; with X[j + 1] that select hid from LLVM that its overlap
+            # check of the row with itself is void, the check always failed and the scalar loop ran
+            xb = X[j | 1]
             for i in range(L):
                 state, z0, z1 = standard_normal_pair(rng[i])
                 on = active[i] != 0
                 rng[i] = state if on else rng[i]
-                X[j, i] = X[j, i] + a * z0 if on else X[j, i]
-                X[j + 1, i] = X[j + 1, i] + b * z1 if on else X[j + 1, i]
+                xa[i] = xa[i] + a * z0 if on else xa[i]
+                xb[i] = xb[i] + b * z1 if on else xb[i]
         else:
             for i in range(L):
                 state, z0, _ = standard_normal_pair(rng[i])
                 on = active[i] != 0
                 rng[i] = state if on else rng[i]
-                X[j, i] = X[j, i] + a * z0 if on else X[j, i]
+                xa[i] = xa[i] + a * z0 if on else xa[i]
 
 
 @njit(cache=True, error_model="numpy")
