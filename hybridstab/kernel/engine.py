@@ -655,7 +655,7 @@ def trajectory(rhs, x0, problem, index, rec_x, rec_mode, rec_u, info_i, info_f):
 # surveys before). Every rhs_lanes computes exactly what the plant's rhs computes, so the results
 # are bitwise those of ``sweep``, whatever the lanes, chunks or threads.
 
-LANES = 64
+LANES = 128
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -693,49 +693,71 @@ def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def decide_lanes(H, R2, status, active, step, mode, since, sw, U, levels, controls, has_linear, enter_r2, n_steps,
-                 capture_r2, may_decide, below, at_or_below, done):
-    """The automaton's common step for every lane at once, branch-free so the loops vectorize.
+def patch_bounds(mode, levels):
+    """(l_{mode-1}, l_{mode+1}) for a barrier patch ``mode`` (-inf below the first patch, +inf
+    above the last), (-inf, +inf) for any other mode: ``next_mode`` keeps a state in barrier
+    patch i exactly while l_{i-1} <= h <= l_{i+1} (and it does not enter the linear patch)."""
+    k = levels.shape[0]
+    lo = -np.inf
+    hi = np.inf
+    if 0 <= mode < k:
+        if mode > 0:
+            lo = levels[mode - 1]
+        if mode < k - 1:
+            hi = levels[mode + 1]
+    return lo, hi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def decide_lanes(H, R2, status, active, step, mode, since, sw, U, lo, hi, levels, controls, rule, has_linear,
+                 enter_r2, exit_r2, n_steps, capture_r2, may_decide, done):
+    """The automaton's common step for every lane at once, branch-free so the loop vectorizes.
 
     Every active lane takes its step (``step[i] += 1``). A lane is *decided* here (``done[i] =
-    1``) when its next step is certain to be ``automaton_decide``'s plain case: its state is
-    inside the bounds (status -1), it stays in a barrier patch (mode < K, and it does not enter
-    the linear patch: not (has_linear and r2 < enter_r2)), or runs open loop (mode -1, K = 0) away
-    from the target (r2 >= capture_r2), and the horizon is not reached (step < n_steps), and
-    ``may_decide`` (no extra targets to look at). For those lanes this writes what
-    automaton_decide and control_value would: the patch walk of ``next_mode`` counted without
-    branches (below = #{l_m < h}, at_or_below = #{l_m <= h}, up = max(mode, below - 1), new =
-    min(up, at_or_below), switches (up - mode) + (up - new)), linear_since = -1 and the control
-    ``controls[new]`` (0 open loop). Every other active lane (an exit, the linear patch, a capture,
-    the horizon, extra targets) is left with done[i] = 0 to the per-lane code, and an idle lane
-    gets done[i] = 1. ``below`` and ``at_or_below`` are scratch."""
-    k = levels.shape[0]
+    1``) when its step is certain to be ``automaton_decide``'s plain case: its state is inside
+    the bounds (status -1), it is in a barrier patch (mode < K) and does not enter the linear
+    patch (not (has_linear and r2 < enter_r2)), or runs open loop (mode -1, K = 0) away from the
+    target (r2 >= capture_r2), the horizon is not reached (step < n_steps), and ``may_decide``
+    (no extra targets to look at). automaton_decide then sets linear_since = -1 and keeps the
+    mode, and so its control, while lo[i] <= h <= hi[i] (``patch_bounds`` of the lane's mode,
+    which the caller keeps up to date): nothing else to write. The rare decided lane whose h left
+    its patch's bounds is walked to its new patch by ``next_mode`` itself (switches counted,
+    control ``controls[new]``, bounds renewed). Every other active lane (an exit, the linear
+    patch, a capture, the horizon, extra targets) is left with done[i] = 0 to the per-lane code;
+    an idle lane gets done[i] = 1."""
     L = H.shape[0]
+    k = levels.shape[0]
+    moved = 0
     for i in range(L):
-        below[i] = 0
-        at_or_below[i] = 0
-        step[i] += active[i]
-    for m in range(k):
-        lm = levels[m]
-        for i in range(L):
-            below[i] += lm < H[i]
-            at_or_below[i] += lm <= H[i]
-    for i in range(L):
+        on = active[i] != 0
+        st = step[i] + active[i]
+        step[i] = st
         md = mode[i]
-        up = max(md, below[i] - 1)
-        new = min(up, at_or_below[i])
-        plain = (status[i] < 0) & (step[i] < n_steps) & (md < k) & may_decide
-        plain = plain & (not (has_linear & (R2[i] < enter_r2))) & (not ((md < 0) & (R2[i] < capture_r2)))
-        decided = plain & (active[i] != 0)
-        mode[i] = new if decided else md
-        sw[i] += (up - md) + (up - new) if decided else 0
+        r2 = R2[i]
+        plain = (status[i] < 0) & (st < n_steps) & (md < k) & may_decide
+        plain = plain & (not (has_linear & (r2 < enter_r2))) & (not ((md < 0) & (r2 < capture_r2)))
+        decided = plain & on
+        stays = (H[i] >= lo[i]) & (H[i] <= hi[i])
         since[i] = -1 if decided else since[i]
-        U[i] = 0.0 if decided else U[i]
-        done[i] = 1 if decided or active[i] == 0 else 0
-    for m in range(k):                   # U = controls[mode] by selects: a gather would not vectorize
-        cm = controls[m]
-        for i in range(L):
-            U[i] = cm if (done[i] != 0) & (active[i] != 0) & (mode[i] == m) else U[i]
+        done[i] = (1 if stays else 2) if decided else (0 if on else 1)
+        moved += decided & (not stays)
+    if moved > 0:
+        move_lanes(H, R2, mode, sw, U, lo, hi, levels, controls, rule, has_linear, enter_r2, exit_r2, done)
+
+
+@njit(cache=True, error_model="numpy")
+def move_lanes(H, R2, mode, sw, U, lo, hi, levels, controls, rule, has_linear, enter_r2, exit_r2, done):
+    """``decide_lanes``'s rare case, out of line so its loop stays small: the lanes with done[i]
+    == 2 walk to their new barrier patch by ``next_mode`` (switches counted, control
+    ``controls[new]``, patch bounds renewed) and are done."""
+    for i in range(H.shape[0]):
+        if done[i] == 2:
+            new, ns = next_mode(mode[i], H[i], R2[i], levels, has_linear, enter_r2, exit_r2, rule)
+            mode[i] = new
+            sw[i] += ns
+            U[i] = controls[new]
+            lo[i], hi[i] = patch_bounds(new, levels)
+            done[i] = 1
 
 
 @njit(cache=True, error_model="numpy")
@@ -793,9 +815,10 @@ def refill_lanes(x0, queue, stride, idle, lanes, automaton, first_index, outputs
     that ends before its first step is written out at once and the next one taken). Returns the
     new (queue, number of idle lanes). Out of line, so the hot loop of ``sweep_lanes`` stays
     small: written inline it slowed every step by ~20% even when it never ran. ``lanes`` packs
-    the chunk's lane state (X, x, d, U, active, point, step, mode, since, sw, rng), ``automaton`` what the automaton's start needs
+    the chunk's lane state (X, x, d, U, active, point, step, mode, since, sw, rng, and the patch
+    bounds lo, hi of ``decide_lanes``), ``automaton`` what the automaton's start needs
     (the problem without params, sigma and has_noise), ``outputs`` the per-point outputs."""
-    (X, x, d, U, active, point, step, mode, since, sw, rng) = lanes
+    (X, x, d, U, active, point, step, mode, since, sw, rng, lo, hi) = lanes
     (target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps, targets) = automaton
     outcome, t_capture, final_state, final_mode, switches, steps, target_index = outputs
     n_points, n = x0.shape
@@ -822,6 +845,7 @@ def refill_lanes(x0, queue, stride, idle, lanes, automaton, first_index, outputs
             point[i] = p
             step[i] = 0
             mode[i] = md
+            lo[i], hi[i] = patch_bounds(md, levels)
             since[i] = sn
             sw[i] = ns
             rng[i] = stream_seed(seed, first_index + p)
@@ -872,8 +896,8 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
         R2 = np.empty(lanes)
         RAW = np.empty(lanes)
         status = np.empty(lanes, dtype=np.int64)
-        BELOW = np.empty(lanes, dtype=np.int64)
-        AT_OR_BELOW = np.empty(lanes, dtype=np.int64)
+        LO = np.full(lanes, -np.inf)
+        HI = np.full(lanes, np.inf)
         done = np.empty(lanes, dtype=np.uint8)
         active = np.zeros(lanes, dtype=np.uint8)
         point = np.zeros(lanes, dtype=np.int64)
@@ -896,7 +920,7 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
                 break                             # points in the lanes and the queue stay unfinished
             if idle > 0 and queue < n_points:
                 queue, idle = refill_lanes(
-                    x0, queue, n_chunks, idle, (X, x, d, U, active, point, step, mode, since, sw, rng),
+                    x0, queue, n_chunks, idle, (X, x, d, U, active, point, step, mode, since, sw, rng, LO, HI),
                     (target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps, targets),
                     first_index, (outcome, t_capture, final_state, final_mode, switches, steps, target_index))
             if idle == lanes:
@@ -905,8 +929,8 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
             if has_noise:
                 add_noise_lanes(X, sigma, sqdt, rng, active)
             observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, RAW, status)
-            decide_lanes(H, R2, status, active, step, mode, since, sw, U, levels, controls, has_linear, enter_r2,
-                         n_steps, capture_r2, n_extra == 0, BELOW, AT_OR_BELOW, done)
+            decide_lanes(H, R2, status, active, step, mode, since, sw, U, LO, HI, levels, controls, rule, has_linear,
+                         enter_r2, exit_r2, n_steps, capture_r2, n_extra == 0, done)
             for i in range(lanes):
                 if done[i] != 0:
                     continue
@@ -924,6 +948,7 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
                             verdict, tc, which = CAPTURED, step[i] * dt, hit
                 if verdict < 0:
                     mode[i] = md
+                    LO[i], HI[i] = patch_bounds(md, levels)
                     since[i] = sn
                     sw[i] += ns
                     if md == k:                   # the linear law needs the state itself
