@@ -27,10 +27,11 @@ if str(HERE) not in sys.path:
 import workload as W  # noqa: E402
 
 
-def noisy_overrides(sigma: float, steps: int, seed: int = 1) -> tuple[str, ...]:
-    """Noise on p1 and p2, and a hold time (required with noise) twice the horizon."""
-    return (f"noise={{sigma: {{p1: {sigma!r}, p2: {sigma!r}}}, seed: {seed}}}",
-            f"classify.hold_time={2 * steps * W.DT!r}")
+def noisy_overrides(sigma: float, steps: int, coords=("p1", "p2"), seed: int = 1) -> tuple[str, ...]:
+    """Noise on ``coords`` (p1 and p2: the paper's noise, on the angular accelerations), and a hold
+    time (required with noise) twice the horizon."""
+    per = ", ".join(f"{c}: {sigma!r}" for c in coords)
+    return (f"noise={{sigma: {{{per}}}, seed: {seed}}}", f"classify.hold_time={2 * steps * W.DT!r}")
 
 
 def main(argv=None) -> dict:
@@ -38,6 +39,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--n", type=int, default=32, help="grid points per axis (32)")
     ap.add_argument("--steps", type=int, default=2000, help="RK4 steps per trajectory (2000)")
     ap.add_argument("--sigma", type=float, default=1e-3, help="noise sigma on p1 and p2 (1e-3)")
+    ap.add_argument("--coords", default="p1,p2",
+                    help="coordinates with noise (p1,p2; q1,q2,p1,p2 draws twice the normals)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=3, help="interleaved repeats, best kept (3)")
     ap.add_argument("--json", type=Path, default=None)
@@ -48,7 +51,7 @@ def main(argv=None) -> dict:
     from hybridstab.surveying import set_threads
 
     _, quiet, x0 = W.load_workload(args.n, args.steps)
-    _, noisy, _ = W.load_workload(args.n, args.steps, extra=noisy_overrides(args.sigma, args.steps))
+    _, noisy, _ = W.load_workload(args.n, args.steps, extra=noisy_overrides(args.sigma, args.steps, tuple(args.coords.split(","))))
     assert noisy.has_noise and not quiet.has_noise
     set_threads(args.threads)
     problems = {"without noise": quiet, "with noise": noisy}
@@ -65,10 +68,10 @@ def main(argv=None) -> dict:
             assert steps[name] == x0.shape[0] * args.steps, (name, steps[name])
     ns = {name: 1e9 * min(times[name]) / steps[name] for name in problems}
     out = {"version": __version__, "kernel": quiet.kernel, "n": args.n, "steps": args.steps,
-           "sigma": args.sigma, "threads": args.threads, "repeat": args.repeat,
+           "sigma": args.sigma, "coords": args.coords, "threads": args.threads, "repeat": args.repeat,
            "seconds": times, "ns_per_step": ns, "ratio": ns["with noise"] / ns["without noise"]}
     print(f"hybridstab {__version__}, {quiet.kernel} kernel, {args.n}x{args.n} points, {args.steps} steps, "
-          f"{args.threads} thread(s), best of {args.repeat} interleaved")
+          f"{args.threads} thread(s), best of {args.repeat} interleaved, noise on {args.coords}")
     for name in problems:
         print(f"  {name:14s} {ns[name]:8.1f} ns/step   (runs: {', '.join(f'{t:.3f}' for t in times[name])} s)")
     print(f"  ratio noisy / noiseless: {out['ratio']:.2f}")

@@ -253,7 +253,7 @@ class IntegratorConfig(_Model):
     """``integrator``: fixed-step classical RK4 with step ``dt`` up to the horizon ``t_max``.
 
     ``kernel`` says how the same arithmetic is scheduled, not what is computed: ``lanes`` (the
-    default) integrates blocks of 64 trajectories in lockstep through the plant's vectorizable
+    default) integrates blocks of 128 trajectories in lockstep through the plant's vectorizable
     ``rhs_lanes``; ``reference`` integrates one trajectory at a time through ``rhs``. Every plant's
     ``rhs_lanes`` computes exactly what its ``rhs`` computes, so both give bitwise the same
     results (tests/test_lanes.py); ``lanes`` is several times faster.

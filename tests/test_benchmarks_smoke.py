@@ -27,7 +27,8 @@ def test_benchmark_runs_on_a_tiny_workload(tmp_path):
     log = json.loads(out.read_text())
     names = {r["name"] for r in log["rows"]}
     assert {"hybridstab kernel", "hybridstab reference kernel", "C -O3 -march=native", "C -O3 -march=native OpenMP",
-            "C, kernel's sincos", "numpy, vectorized over trajectories"} <= names
+            "C, kernel's sincos", "numpy, vectorized over trajectories", "C omp simd + libmvec, fast-math"} <= names
+    assert any(line.startswith(("PASS", "FAIL")) and "vectorized C" in line for line in log["targets"])
     assert any(r["name"].startswith("solve_ivp") for r in log["rows"])
     short = {a["name"]: a for a in log["agreement_short"]}
     for name in ("kernel, all threads", "reference kernel", "c_nofma", "numpy", "proto direct"):
@@ -38,3 +39,14 @@ def test_benchmark_runs_on_a_tiny_workload(tmp_path):
         assert a["mode_eq"] == a["n"] and a["switch_eq"] == a["n"] and a["max_abs"] < 1e-9, a["name"]
     assert log["reference"]["early_exits"] == 0 and log["reference"]["nonfinite"] == 0
     assert all(line.startswith(("PASS", "FAIL")) for line in log["targets"])
+
+
+def test_noise_overhead_benchmark_runs(tmp_path):
+    """benchmarks/noise_overhead.py on a tiny workload: it runs both problems, every trajectory
+    takes every step (asserted inside), and it writes its numbers."""
+    out = tmp_path / "noise.json"
+    proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / "noise_overhead.py"), "--n", "4", "--steps", "20",
+                           "--repeat", "1", "--json", str(out)], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    log = json.loads(out.read_text())
+    assert set(log["ns_per_step"]) == {"with noise", "without noise"} and log["ratio"] > 0

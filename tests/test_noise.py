@@ -163,9 +163,10 @@ def test_lanes_noise_is_add_noise_lane_by_lane():
     bitwise equal states and stream states, inactive lanes untouched, for an even and an odd
     number of coordinates (the lone last one takes z0)."""
     rng = np.random.default_rng(8)
-    for n in (3, 4):
+    for n, quiet in ((3, ()), (4, ()), (4, (0, 1))):
         X = rng.normal(size=(n, 64))
         sigma = rng.uniform(0.0, 0.1, n)
+        sigma[list(quiet)] = 0.0
         states = rng.integers(0, 2**63, 64, dtype=np.uint64) * np.uint64(2) + np.uint64(1)
         active = (rng.random(64) < 0.7).astype(np.uint8)
         X0, want_x, want_s = X.copy(), X.copy(), states.copy()
@@ -177,7 +178,24 @@ def test_lanes_noise_is_add_noise_lane_by_lane():
         np.testing.assert_array_equal(X, want_x)
         np.testing.assert_array_equal(states, want_s)
         on = active == 1
-        assert np.all(X[:, on] != X0[:, on]) and np.array_equal(X[:, ~on], X0[:, ~on])
+        noisy = sigma != 0.0
+        assert np.all(X[noisy][:, on] != X0[noisy][:, on]) and np.array_equal(X[:, ~on], X0[:, ~on])
+        assert np.array_equal(X[~noisy], X0[~noisy])
+
+
+def test_a_pair_of_coordinates_without_noise_draws_nothing():
+    """sigma = (0, 0, s, s): the stream serves the noisy pair only, so after one step x3 moved by
+    exactly s sqrt(dt) times the stream's first normal and the state is the one after one pair
+    (two SplitMix64 outputs), independently computed from ``splitmix64``."""
+    seed, index, s, dt = 5, 17, 0.2, 0.01
+    state = np.uint64(engine.stream_seed(seed, index))          # the kernel's stream state is a uint64
+    x = np.array([1.0, 2.0, 3.0, 4.0])
+    after = engine.add_noise(x, np.array([0.0, 0.0, s, s]), math.sqrt(dt), state)
+    z = engine.normal_stream(seed, index, 1)
+    assert x[0] == 1.0 and x[1] == 2.0
+    assert x[2] == 3.0 + s * math.sqrt(dt) * z[0] and x[3] == 4.0 + s * math.sqrt(dt) * z[1]
+    two = engine.splitmix64(engine.splitmix64(state)[0])[0]
+    assert after == two
 
 
 def test_stream_is_standard_normal_and_streams_are_independent():

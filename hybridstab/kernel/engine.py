@@ -436,12 +436,21 @@ def step_verdict(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, 
     return verdict, mode, linear_since, ns, tc, u0, which
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def noisy_pair(sigma, j):
+    """Whether coordinate j or j + 1 (if there is one) has noise: the pair draws normals only then."""
+    return sigma[j] != 0.0 or (j + 1 < sigma.shape[0] and sigma[j + 1] != 0.0)
+
+
 @njit(cache=True, error_model="numpy")
 def add_noise(x, sigma, sqdt, rng_state):
-    """x_j += sigma_j sqrt(dt) N(0, 1) for every coordinate (normals in pairs from ``rng_state``);
-    returns the advanced stream state."""
+    """x_j += sigma_j sqrt(dt) N(0, 1) for every coordinate with noise (normals in pairs from
+    ``rng_state``, one pair for coordinates (j, j + 1), j even, if either has sigma != 0); returns
+    the advanced stream state."""
     n = x.shape[0]
     for j in range(0, n, 2):
+        if not noisy_pair(sigma, j):
+            continue
         rng_state, z0, z1 = standard_normal_pair(rng_state)
         x[j] += sigma[j] * sqdt * z0
         if j + 1 < n:
@@ -457,6 +466,8 @@ def add_noise_lanes(X, sigma, sqdt, rng, active):
     (j, j + 1), z0 to j and z1 to j + 1; a lone last coordinate takes z0 and drops z1."""
     n, L = X.shape
     for j in range(0, n, 2):
+        if not noisy_pair(sigma, j):
+            continue
         a = sigma[j] * sqdt
         xa = X[j]
         if j + 1 < n:
@@ -646,8 +657,10 @@ def trajectory(rhs, x0, problem, index, rec_x, rec_mode, rec_u, info_i, info_f):
 #
 # The same automaton and the same RK4, integrating L trajectories in lockstep: every step, one
 # vectorized pass classifies all lanes and computes their switching coordinates
-# (``observe_lanes``), the mode logic runs per lane (``automaton_decide``, shared with
-# ``integrate``), and the RK4 stages run over all lanes at once through the plant's ``rhs_lanes``
+# (``observe_lanes``), a second one decides the automaton's common case, a lane staying in its
+# barrier patch (``decide_lanes``), the rest of the mode logic runs per lane (``automaton_decide``,
+# shared with ``integrate``), noise is drawn for all lanes at once (``add_noise_lanes``), and the
+# RK4 stages run over all lanes at once through the plant's ``rhs_lanes``
 # (signature RHS_LANES_SIGNATURE), whose loop over lanes the compiler vectorizes when the plant's
 # arithmetic is branch-free (the double pendulum's sin/cos is written for that). When a lane's
 # trajectory ends, the lane is refilled with the next trajectory of its chunk, so lanes stay busy
@@ -655,6 +668,10 @@ def trajectory(rhs, x0, problem, index, rec_x, rec_mode, rec_u, info_i, info_f):
 # surveys before). Every rhs_lanes computes exactly what the plant's rhs computes, so the results
 # are bitwise those of ``sweep``, whatever the lanes, chunks or threads.
 
+#: lanes per chunk: the lane loops pay a fixed cost per pass (LLVM's run-time overlap checks of the
+#: ~10 arrays they touch), so wider is faster while the chunk's lanes are busy; measured on the
+#: benchmark workload 72 ns/step at 64 lanes, 64 at 128, 63 at 256, but 256 made the hybrid 61 x 61
+#: survey 12% slower (a chunk's last, long trajectories pay for every idle lane)
 LANES = 128
 
 
