@@ -100,13 +100,13 @@ def test_format_1_keys_still_read_with_h5py(hybrid_file):
     assert list(stored.axes) == ["q1", "q2"] and stored.summary["n_points"] == 20
 
 
-def test_an_axis_named_like_a_result_dataset_is_refused():
+def test_an_axis_named_like_a_result_dataset_is_refused(tmp_path):
     tree = {"name": "x", "plant": {"model": "equations", "states": ["steps", "y"],
                                    "equations": {"steps": "-steps", "y": "-y"}},
             "integrator": {"dt": 0.1, "t_max": 1.0},
             "grid": {"axes": {"steps": {"min": -1, "max": 1, "n": 3}}}}
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("HYBRIDSTAB_CACHE_DIR", str(REPO / ".pytest-plant-cache-unused"))
+        mp.setenv("HYBRIDSTAB_CACHE_DIR", str(tmp_path / "plant-cache"))
         with pytest.raises(ConfigError, match="names a dataset of the result file"):
             experiment(tree)
 
