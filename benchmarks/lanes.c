@@ -2,7 +2,8 @@
  * AVX-512) and the RK4 step in GCC vector types, sin / cos from glibc's libmvec
  * (_ZGVdN4v_sin / _ZGVeN8v_sin ..., documented accuracy 4 ulp) instead of scalar libm.
  * The automaton (classify, next_mode, capture, control) runs per lane in scalar code, exactly as
- * in ref.c; exited lanes are masked (frozen), not refilled. Same input / output / JSON as ref.c.
+ * in ref.c (blocks.h, shared with simd.c); exited lanes are masked (frozen), not refilled. Same input /
+ * output / JSON as ref.c.
  * Build: cc -O3 -march=native [-fopenmp] -DLANES=4|8 lanes.c -lmvec -lm
  */
 #ifndef LANES
@@ -66,101 +67,7 @@ static void rk4_lanes(vd X[NS], vd U, const int *act, const double *params, doub
     }
 }
 
-/* the block of lanes i0 .. i0 + m - 1: engine.integrate per lane, RK4 across lanes */
-static void integrate_block(const Problem *P, long i0, int m, double *out) {
-    const long W = NS + 5;
-    vd X[NS], U;
-    int act[LANES];
-    long mode[LANES], sw[LANES], since[LANES];
-    for (int l = 0; l < LANES; l++) {
-        long src = i0 + (l < m ? l : m - 1);
-        for (int j = 0; j < NS; j++) X[j][l] = P->x0[src * NS + j];
-        U[l] = 0.0;
-        act[l] = l < m;
-        sw[l] = 0;
-        double x[NS], d[NS], h = 0.0, r2 = 0.0;
-        for (int j = 0; j < NS; j++) x[j] = X[j][l];
-        deviation(P, x, d);
-        for (int j = 0; j < NS; j++) { h += P->normal[j] * d[j]; r2 += d[j] * d[j]; }
-        mode[l] = initial_mode(P, h, r2);
-        since[l] = mode[l] == P->K ? 0 : -1;
-        if (l < m) {
-            double *row = out + (i0 + l) * W;
-            row[NS] = NAN;
-            row[NS + 1] = BOUNDED;
-        }
-    }
-    for (long step = 0;; step++) {
-        int live = 0;
-        for (int l = 0; l < m; l++) {
-            if (!act[l]) continue;
-            double *row = out + (i0 + l) * W;
-            double x[NS], d[NS], h = 0.0, r2 = 0.0;
-            for (int j = 0; j < NS; j++) x[j] = X[j][l];
-            int status = classify_state(P, x);
-            if (status >= 0) { row[NS + 1] = status; row[NS + 4] = step; act[l] = 0; continue; }
-            deviation(P, x, d);
-            for (int j = 0; j < NS; j++) { h += P->normal[j] * d[j]; r2 += d[j] * d[j]; }
-            mode[l] = next_mode(P, mode[l], h, r2, &sw[l]);
-            if (mode[l] == P->K) {
-                if (since[l] < 0) since[l] = step;
-                int cap = P->hold_steps < 0 ? r2 < P->capture_r2 : step - since[l] >= P->hold_steps;
-                if (cap) {
-                    row[NS] = (P->hold_steps < 0 ? step : since[l]) * P->dt;
-                    row[NS + 1] = CAPTURED;
-                    row[NS + 4] = step;
-                    act[l] = 0;
-                    continue;
-                }
-            } else {
-                since[l] = -1;
-            }
-            if (step >= P->n_steps) { row[NS + 4] = step; act[l] = 0; continue; }
-            U[l] = control_value(P, mode[l], x, d);
-            live++;
-        }
-        if (!live) break;
-        rk4_lanes(X, U, act, P->params, P->dt);
-    }
-    for (int l = 0; l < m; l++) {
-        double *row = out + (i0 + l) * W;
-        for (int j = 0; j < NS; j++) row[j] = X[j][l];
-        row[NS + 2] = mode[l];
-        row[NS + 3] = sw[l];
-    }
-}
-
-int main(int argc, char **argv) {
-    if (argc < 3) { fprintf(stderr, "usage: %s IN OUT [REPEATS]\n", argv[0]); return 2; }
-    int repeats = argc > 3 ? atoi(argv[3]) : 1;
-    Problem P;
-    read_input(argv[1], &P);
-    const long N = P.N, W = NS + 5, nb = (N + LANES - 1) / LANES;
-    double *out = malloc(sizeof(double) * N * W);
-    int threads = 1;
-#ifdef _OPENMP
-    threads = omp_get_max_threads();
-#endif
-    double *wall = malloc(sizeof(double) * repeats), *cpu = malloc(sizeof(double) * repeats);
-    for (int r = 0; r < repeats; r++) {
-        double t0 = now();
-        clock_t c0 = clock();
-#pragma omp parallel for schedule(static)
-        for (long b = 0; b < nb; b++) {
-            long i0 = b * LANES;
-            int m = (int)(N - i0 < LANES ? N - i0 : LANES);
-            integrate_block(&P, i0, m, out);
-        }
-        wall[r] = now() - t0;
-        cpu[r] = (double)(clock() - c0) / CLOCKS_PER_SEC;
-    }
-    printf("{\"threads\": %d, \"lanes\": %d, \"seconds\": [", threads, LANES);
-    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", wall[r]);
-    printf("], \"cpu\": [");
-    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", cpu[r]);
-    printf("]}\n");
-    FILE *f = fopen(argv[2], "wb");
-    if (!f || fwrite(out, sizeof(double), N * W, f) != (size_t)(N * W)) { perror(argv[2]); return 2; }
-    fclose(f);
-    return 0;
-}
+#define BLOCK_STATE(name) vd name[NS]
+#define BLOCK_CONTROLS(name) vd name
+#define STEP_BLOCK(X, U, act, params, dt) rk4_lanes(X, U, act, params, dt)
+#include "blocks.h"

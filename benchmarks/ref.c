@@ -134,6 +134,21 @@ static inline void kernel_sincos(double x, double *sin_out, double *cos_out) {
 }
 #endif
 
+/* hybridstab/plants/double_pendulum.py: accelerations, same expression order: (p1', p2') from
+ * sin / cos of q1, q2 */
+static inline __attribute__((always_inline)) void accelerations(double s1, double c1, double s2, double c2,
+                                                                double p1, double p2, double alpha, double l1,
+                                                                double l2, double mu, double *a1, double *a2) {
+    double sd = s1 * c2 - c1 * s2;
+    double cd = c1 * c2 + s1 * s2;
+    double den = mu - cd * cd;
+    double pp1 = p1 * p1, pp2 = p2 * p2;
+    double num1 = s2 * cd - mu * s1 - (l2 * pp2 + l1 * pp1 * cd) * sd + alpha * (c2 * cd - mu * c1);
+    double num2 = mu * (s1 * cd - s2) + (mu * l1 * pp1 + l2 * pp2 * cd) * sd + alpha * mu * (c1 * cd - c2);
+    *a1 = num1 / (l1 * den);
+    *a2 = num2 / (l2 * den);
+}
+
 /* hybridstab/plants/double_pendulum.py: double_pendulum_rhs, same expression order */
 static inline void rhs(const double *x, double alpha, const double *params, double *dxdt) {
     double l1 = params[0], l2 = params[1];
@@ -146,16 +161,9 @@ static inline void rhs(const double *x, double alpha, const double *params, doub
 #else
     double s1 = sin(q1), c1 = cos(q1), s2 = sin(q2), c2 = cos(q2);
 #endif
-    double sd = s1 * c2 - c1 * s2;
-    double cd = c1 * c2 + s1 * s2;
-    double den = mu - cd * cd;
-    double pp1 = p1 * p1, pp2 = p2 * p2;
-    double num1 = s2 * cd - mu * s1 - (l2 * pp2 + l1 * pp1 * cd) * sd + alpha * (c2 * cd - mu * c1);
-    double num2 = mu * (s1 * cd - s2) + (mu * l1 * pp1 + l2 * pp2 * cd) * sd + alpha * mu * (c1 * cd - c2);
     dxdt[0] = p1;
     dxdt[1] = p2;
-    dxdt[2] = num1 / (l1 * den);
-    dxdt[3] = num2 / (l2 * den);
+    accelerations(s1, c1, s2, c2, p1, p2, alpha, l1, l2, mu, &dxdt[2], &dxdt[3]);
 }
 
 static inline void rk4_step(double *x, double u, const double *params, double dt) {
@@ -292,6 +300,33 @@ static double now(void) {
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+static int thread_count(void) {
+#ifdef _OPENMP
+    return omp_get_max_threads();
+#else
+    return 1;
+#endif
+}
+
+/* the JSON line every benchmark program prints: threads, lanes (0: none), wall and CPU seconds */
+static void print_timings(int threads, int lanes, int repeats, const double *wall, const double *cpu) {
+    printf("{\"threads\": %d, ", threads);
+    if (lanes > 0) printf("\"lanes\": %d, ", lanes);
+    printf("\"seconds\": [");
+    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", wall[r]);
+    printf("], \"cpu\": [");
+    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", cpu[r]);
+    printf("]}\n");
+}
+
+/* n values of size bytes to path; 0 on success */
+static int write_all(const char *path, const void *data, size_t size, size_t n) {
+    FILE *f = fopen(path, "wb");
+    if (!f || fwrite(data, size, n, f) != n) { perror(path); return 2; }
+    fclose(f);
+    return 0;
+}
+
 #ifndef REF_NO_MAIN
 int main(int argc, char **argv) {
     if (argc < 3) { fprintf(stderr, "usage: %s IN OUT [REPEATS [MODES_OUT]]\n", argv[0]); return 2; }
@@ -305,10 +340,7 @@ int main(int argc, char **argv) {
         rec = malloc(sizeof(int32_t) * N * R);
         for (long i = 0; i < N * R; i++) rec[i] = -9;
     }
-    int threads = 1;
-#ifdef _OPENMP
-    threads = omp_get_max_threads();
-#endif
+    int threads = thread_count();
     double *wall = malloc(sizeof(double) * repeats), *cpu = malloc(sizeof(double) * repeats);
     for (int r = 0; r < repeats; r++) {
         double t0 = now();
@@ -330,19 +362,9 @@ int main(int argc, char **argv) {
         wall[r] = now() - t0;
         cpu[r] = (double)(clock() - c0) / CLOCKS_PER_SEC;
     }
-    printf("{\"threads\": %d, \"seconds\": [", threads);
-    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", wall[r]);
-    printf("], \"cpu\": [");
-    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", cpu[r]);
-    printf("]}\n");
-    FILE *f = fopen(argv[2], "wb");
-    if (!f || fwrite(out, sizeof(double), N * W, f) != (size_t)(N * W)) { perror(argv[2]); return 2; }
-    fclose(f);
-    if (rec) {
-        f = fopen(argv[4], "wb");
-        if (!f || fwrite(rec, sizeof(int32_t), N * R, f) != (size_t)(N * R)) { perror(argv[4]); return 2; }
-        fclose(f);
-    }
+    print_timings(threads, 0, repeats, wall, cpu);
+    if (write_all(argv[2], out, sizeof(double), (size_t)(N * W))) return 2;
+    if (rec && write_all(argv[4], rec, sizeof(int32_t), (size_t)(N * R))) return 2;
     return 0;
 }
 #endif /* REF_NO_MAIN */

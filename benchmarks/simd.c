@@ -17,18 +17,10 @@
 #define REF_NO_MAIN
 #include "ref.c"
 
-/* double_pendulum_rhs on scalars (same expression order as ref.c's rhs) */
+/* double_pendulum_rhs's accelerations on scalars, sin / cos from libm (libmvec in the vector loop) */
 static inline __attribute__((always_inline)) void rhs_s(double q1, double q2, double p1, double p2, double alpha,
                                                         double l1, double l2, double mu, double *f2, double *f3) {
-    double s1 = sin(q1), c1 = cos(q1), s2 = sin(q2), c2 = cos(q2);
-    double sd = s1 * c2 - c1 * s2;
-    double cd = c1 * c2 + s1 * s2;
-    double den = mu - cd * cd;
-    double pp1 = p1 * p1, pp2 = p2 * p2;
-    double num1 = s2 * cd - mu * s1 - (l2 * pp2 + l1 * pp1 * cd) * sd + alpha * (c2 * cd - mu * c1);
-    double num2 = mu * (s1 * cd - s2) + (mu * l1 * pp1 + l2 * pp2 * cd) * sd + alpha * mu * (c1 * cd - c2);
-    *f2 = num1 / (l1 * den);
-    *f3 = num2 / (l2 * den);
+    accelerations(sin(q1), cos(q1), sin(q2), cos(q2), p1, p2, alpha, l1, l2, mu, f2, f3);
 }
 
 /* one RK4 step of every lane of X (SoA: X[j][l] = coordinate j of lane l); a lane whose trajectory
@@ -60,106 +52,7 @@ static void rk4_block(double X[NS][LANES], const double *U, const double *params
     }
 }
 
-/* a trajectory's end: its final state, outcome and number of steps into its output row */
-static void finish(double *row, const double *x, int outcome, long step) {
-    for (int j = 0; j < NS; j++) row[j] = x[j];
-    row[NS + 1] = outcome;
-    row[NS + 4] = step;
-}
-
-/* the block of points i0 .. i0 + m - 1: engine.integrate per lane, RK4 across lanes */
-static void integrate_block(const Problem *P, long i0, int m, double *out) {
-    const long W = NS + 5;
-    double X[NS][LANES], U[LANES];
-    int act[LANES];
-    long mode[LANES], sw[LANES], since[LANES];
-    for (int l = 0; l < LANES; l++) {
-        long src = i0 + (l < m ? l : m - 1);
-        for (int j = 0; j < NS; j++) X[j][l] = P->x0[src * NS + j];
-        U[l] = 0.0;
-        act[l] = l < m;
-        sw[l] = 0;
-        double x[NS], d[NS], h = 0.0, r2 = 0.0;
-        for (int j = 0; j < NS; j++) x[j] = X[j][l];
-        deviation(P, x, d);
-        for (int j = 0; j < NS; j++) { h += P->normal[j] * d[j]; r2 += d[j] * d[j]; }
-        mode[l] = initial_mode(P, h, r2);
-        since[l] = mode[l] == P->K ? 0 : -1;
-        if (l < m) {
-            double *row = out + (i0 + l) * W;
-            row[NS] = NAN;
-            row[NS + 1] = BOUNDED;
-        }
-    }
-    for (long step = 0;; step++) {
-        int live = 0;
-        for (int l = 0; l < m; l++) {
-            if (!act[l]) continue;
-            double *row = out + (i0 + l) * W;
-            double x[NS], d[NS], h = 0.0, r2 = 0.0;
-            for (int j = 0; j < NS; j++) x[j] = X[j][l];
-            int status = classify_state(P, x);
-            if (status >= 0) { finish(row, x, status, step); act[l] = 0; continue; }
-            deviation(P, x, d);
-            for (int j = 0; j < NS; j++) { h += P->normal[j] * d[j]; r2 += d[j] * d[j]; }
-            mode[l] = next_mode(P, mode[l], h, r2, &sw[l]);
-            if (mode[l] == P->K) {
-                if (since[l] < 0) since[l] = step;
-                int cap = P->hold_steps < 0 ? r2 < P->capture_r2 : step - since[l] >= P->hold_steps;
-                if (cap) {
-                    row[NS] = (P->hold_steps < 0 ? step : since[l]) * P->dt;
-                    finish(row, x, CAPTURED, step);
-                    act[l] = 0;
-                    continue;
-                }
-            } else {
-                since[l] = -1;
-            }
-            if (step >= P->n_steps) { finish(row, x, BOUNDED, step); act[l] = 0; continue; }
-            U[l] = control_value(P, mode[l], x, d);
-            live++;
-        }
-        if (!live) break;
-        rk4_block(X, U, P->params, P->dt);
-    }
-    for (int l = 0; l < m; l++) {
-        double *row = out + (i0 + l) * W;
-        row[NS + 2] = mode[l];
-        row[NS + 3] = sw[l];
-    }
-}
-
-int main(int argc, char **argv) {
-    if (argc < 3) { fprintf(stderr, "usage: %s IN OUT [REPEATS]\n", argv[0]); return 2; }
-    int repeats = argc > 3 ? atoi(argv[3]) : 1;
-    Problem P;
-    read_input(argv[1], &P);
-    const long N = P.N, W = NS + 5, nb = (N + LANES - 1) / LANES;
-    double *out = malloc(sizeof(double) * N * W);
-    int threads = 1;
-#ifdef _OPENMP
-    threads = omp_get_max_threads();
-#endif
-    double *wall = malloc(sizeof(double) * repeats), *cpu = malloc(sizeof(double) * repeats);
-    for (int r = 0; r < repeats; r++) {
-        double t0 = now();
-        clock_t c0 = clock();
-#pragma omp parallel for schedule(static)
-        for (long b = 0; b < nb; b++) {
-            long i0 = b * LANES;
-            int m = (int)(N - i0 < LANES ? N - i0 : LANES);
-            integrate_block(&P, i0, m, out);
-        }
-        wall[r] = now() - t0;
-        cpu[r] = (double)(clock() - c0) / CLOCKS_PER_SEC;
-    }
-    printf("{\"threads\": %d, \"lanes\": %d, \"seconds\": [", threads, LANES);
-    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", wall[r]);
-    printf("], \"cpu\": [");
-    for (int r = 0; r < repeats; r++) printf("%s%.6f", r ? ", " : "", cpu[r]);
-    printf("]}\n");
-    FILE *f = fopen(argv[2], "wb");
-    if (!f || fwrite(out, sizeof(double), N * W, f) != (size_t)(N * W)) { perror(argv[2]); return 2; }
-    fclose(f);
-    return 0;
-}
+#define BLOCK_STATE(name) double name[NS][LANES]
+#define BLOCK_CONTROLS(name) double name[LANES]
+#define STEP_BLOCK(X, U, act, params, dt) rk4_block(X, U, params, dt)
+#include "blocks.h"

@@ -164,7 +164,10 @@ def sincos_turn(u):
     polynomials (the plants' ``sincos``'s), the quadrant k mod 4 applied by selects. The only
     roundings are r's product and the kernels', so the error is absolute, < 2e-16 of the exact
     sin / cos of 2 pi u (tests/test_noise.py), and the quadrant points are exact (sin 2 pi u = 0
-    at u = 1/2, where libm's sin of the rounded 2 pi u gives 1.2e-16)."""
+    at u = 1/2, where libm's sin of the rounded 2 pi u gives 1.2e-16). The polynomial and quadrant
+    lines repeat those of the plants' ``sincos`` on purpose: numba's cache watches only a
+    function's own file, so a kernel helper shared from another module could change without the
+    cached kernel noticing (the coefficients, fixed numbers, are imported)."""
     kf = math.floor(4.0 * u + 0.5)
     r = (4.0 * u - kf) * _HALF_PI
     z = r * r
