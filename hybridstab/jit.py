@@ -21,7 +21,7 @@ def prefer_full_width_vectors() -> str | None:
 
     Results do not change: every lane's arithmetic is the same IEEE operations whatever the
     vector width (no reduction runs across lanes, and numba never contracts to FMA), which
-    tests/test_lanes.py checks bitwise against the one-trajectory-at-a-time kernel.
+    tests/test_vector_width.py checks bitwise against a build at the default width.
 
     Sets ``numba.config.CPU_FEATURES`` to the host's features plus ``-prefer-256-bit``, which
     numba reads once, when it sets up its compiler; so this is done at import of
