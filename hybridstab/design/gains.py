@@ -10,6 +10,9 @@ a linear system for ``gamma`` (because det(lambda I - A - v gamma^T) =
 det(lambda I - A) (1 + gamma^T (A - lambda I)^{-1} v)). A conjugate pair ``lambda, conj(lambda)``
 contributes the two real rows Re and Im of ``(A - lambda I)^{-1} v`` with right-hand sides -1 and 0,
 so ``gamma`` is real. ``scipy.signal.place_poles`` returns ``K`` with ``A - B K``: ``gamma = -K``.
+
+Both gains (the §IV formula and LQR) are refined in extended precision and rounded once
+(:mod:`.extended`), so they have the same bits on every CPU.
 """
 
 from __future__ import annotations
@@ -17,9 +20,11 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
+import mpmath
 import numpy as np
 import scipy.linalg
 
+from . import extended
 from ._arrays import control_vector, format_eigenvalues, frozen, square_matrix
 
 
@@ -120,20 +125,19 @@ def place_poles_paper(A, v, poles, *, rtol: float = 1e-10) -> np.ndarray:
             raise ValueError(f"pole {lam:.6g} is (numerically) an eigenvalue of A (eigenvalues "
                              f"{format_eigenvalues(eigs)}): A - lambda I is singular and the paper's "
                              "formula gamma.(A - lambda I)^-1 v = -1 does not apply; move the pole")
-        r = np.linalg.solve(shifted, w.astype(np.complex128))
-        if lam.imag == 0.0:
-            rows.append(r.real)
-            rhs.append(-1.0)
-        else:
-            rows.extend([r.real, r.imag])
-            rhs.extend([-1.0, 0.0])
-    system = np.array(rows)
+        r = extended.solve(extended.shifted(M, lam), w)
+        rows.append([mpmath.re(x) for x in r])
+        rhs.append(-1.0)
+        if lam.imag != 0.0:
+            rows.append([mpmath.im(x) for x in r])
+            rhs.append(0.0)
+    system = mpmath.matrix(rows)
     rank = controllability_rank(M, w)
-    if rank < n or np.linalg.cond(system) > 1e13:
+    if rank < n or np.linalg.cond(extended.to_numpy(system)) > 1e13:
         reason = (f"(A, v) is not controllable (controllability rank {rank} < {n})" if rank < n
                   else "the poles are (nearly) repeated")
         raise ValueError(f"the linear system gamma.(A - lambda_i I)^-1 v = -1 is singular: {reason}")
-    gamma = np.linalg.solve(system, np.array(rhs))
+    gamma = extended.to_numpy(extended.solve(system, np.array(rhs)), vector=True)
     # guard against an ill-conditioned solve: the closed loop must have the requested poles
     achieved = np.linalg.eigvals(M + np.outer(w, gamma))
     scale = max(1.0, float(np.abs(p).max()), float(np.linalg.norm(M, 2)))
@@ -172,7 +176,8 @@ def _weights(Q, R, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def solve_lqr(A, v, Q, R) -> LQRSolution:
-    """LQR gains and Riccati solution via ``scipy.linalg.solve_continuous_are`` (see ``LQRSolution``)."""
+    """LQR gains and Riccati solution (see ``LQRSolution``): ``scipy.linalg.solve_continuous_are``,
+    refined by Newton's method in extended precision (:func:`.extended.riccati`)."""
     M = square_matrix(A)
     n = M.shape[0]
     w = control_vector(v, n)
@@ -183,8 +188,11 @@ def solve_lqr(A, v, Q, R) -> LQRSolution:
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(f"the Riccati equation has no stabilizing solution ((A, v) not stabilizable "
                          f"or (A, Q) not detectable?): {exc}") from None
-    gamma = -(B.T @ P)[0] / Rm[0, 0]
-    return LQRSolution(gamma=frozen(gamma), P=frozen(P))
+    P_exact = extended.riccati(M, B, Qm, Rm, P)
+    with mpmath.workprec(extended.PRECISION):
+        gamma = -(extended.to_mp(B).T * P_exact) / mpmath.mpf(float(Rm[0, 0]))
+        gamma = extended.to_numpy(gamma.T, vector=True)
+    return LQRSolution(gamma=frozen(gamma), P=frozen(extended.to_numpy(P_exact)))
 
 
 def lqr_gains(A, v, Q, R) -> np.ndarray:

@@ -31,9 +31,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mpmath
 import numpy as np
 import scipy.linalg
 
+from . import extended
 from ._arrays import control_vector, frozen, square_matrix
 from .spectrum import unstable_eigenvalues
 
@@ -98,22 +100,29 @@ def _left_eigenvector(A: np.ndarray, lam: float) -> np.ndarray:
 def normal_form(A, v, *, rtol: float = 1e-9) -> NormalForm:
     """Normal-form map of the unstable pair (or the one unstable mode) of ``(A, v)`` (module docstring).
 
-    Raises ValueError when ``A`` is not a saddle with one or two real distinct unstable
+    The eigenvalues and the rows ``r_i`` are refined in extended precision and rounded once
+    (:func:`.extended.left_eigenpair`; ``r_i`` does not depend on the scale of ``l_i``), so they
+    have the same bits on every CPU. Raises ValueError when ``A`` is not a saddle with one or two real distinct unstable
     eigenvalues, or when an unstable mode is uncontrollable (``l_i . v = 0``: the control moves the
     equilibrium along an eigendirection, §II condition 2).
     """
     M = square_matrix(A)
     w = control_vector(v, M.shape[0])
     lams = unstable_eigenvalues(M, rtol=rtol)
-    rows = []
+    rows, exact_lams = [], []
     for lam in lams:
         ell = _left_eigenvector(M, lam)
         lv = float(ell @ w)
         if abs(lv) <= 1e-9 * np.linalg.norm(w):
             raise ValueError(f"the unstable mode with eigenvalue {lam:.6g} is not controllable (l . v = 0): "
                              "no normal form (1) exists")
-        rows.append(-lam * ell / lv)
-    return NormalForm(matrix=frozen(np.array(rows)), lambda1=lams[0], lambda2=lams[1] if len(lams) == 2 else None)
+        mu, l_exact = extended.left_eigenpair(M, lam, ell)
+        with mpmath.workprec(extended.PRECISION):
+            lv_exact = sum(l_exact[i] * float(w[i]) for i in range(len(w)))
+            rows.append(extended.to_numpy(-mu * l_exact / lv_exact, vector=True))
+        exact_lams.append(float(mu))
+    return NormalForm(matrix=frozen(np.array(rows)), lambda1=exact_lams[0],
+                      lambda2=exact_lams[1] if len(exact_lams) == 2 else None)
 
 
 @dataclass(frozen=True)
