@@ -256,10 +256,11 @@ def _disk_grid(tmp_path, name: str, *, dt: float, t_max: float, n: int, fixed_y:
     return write_yaml(tmp_path / f"{name}.yaml", tree)
 
 
-@pytest.mark.parametrize("kernel, n, dt", [("lanes", 25, 5e-5), ("reference", 13, 1e-4)])
+@pytest.mark.parametrize("kernel, n, dt", [("lanes", 25, 1e-5), ("reference", 13, 1e-4)])
 def test_a_stop_request_reaches_into_a_running_tile(tmp_path, kernel, n, dt):
-    """One tile (a few seconds of work); stop once some points are finished: those are kept, the
-    rest are computed on resume, and the result is the uninterrupted one."""
+    """One tile (seconds of work, many times the progress poll even on a fast CPU); stop once some
+    points are finished: those are kept, the rest are computed on resume, and the result is the
+    uninterrupted one."""
     cfg = _disk_grid(tmp_path, "stopdisk", dt=dt, t_max=40.0, n=n)
     loaded = load_experiment(cfg, [f"integrator.kernel={kernel}"])
     finished = []
