@@ -174,7 +174,8 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
         clock = time.perf_counter()
         from hybridstab.workflows.verify import store_verification, verify_result
 
-        report = verify_result(result, inferred=1000 if result.refine is not None else None)
+        report = verify_result(result, inferred=1000 if result.refine is not None else None,
+                               plant_python=loaded.experiment.plant.python)
         store_verification(h5, report)
         timings["verify"] = time.perf_counter() - clock
     timings["total"] = time.perf_counter() - STARTED
@@ -231,12 +232,7 @@ def show_command(file, as_json):
         file = partial_path(file)
     if file.exists() and is_partial_file(file):
         return _show_partial(file, as_json)
-    try:
-        stored = read_result(file)
-    except FileNotFoundError:
-        raise ConfigError(f"{file}: no such file.") from None
-    except (OSError, KeyError, ValueError) as exc:
-        raise ConfigError(f"{file}: not a hybridstab result file ({type(exc).__name__}: {str(exc)[:120]}).") from None
+    stored = read_result(file)
     from hybridstab.workflows.verify import read_verification
 
     summary = stored.summary | {"output": str(file), "created": stored.created,

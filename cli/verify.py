@@ -64,9 +64,12 @@ def _inferred_rows(g: dict) -> list[str]:
 @click.option("--max-flip", type=float, default=0.01, show_default=True,
               help="The largest share of changed outcomes that passes (exit 1 beyond it).")
 @click.option("--no-store", is_flag=True, help="Do not write the report into FILE's /verify group.")
+@click.option("--plant-python", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="The Python plant file to recompute with, for a result of a plant: {python: ...} config (a "
+                   "result file never makes hybridstab import code on its own word: name a file you trust).")
 @json_option
 @user_errors
-def verify_command(file, dt_factor, sample, boundary, inferred, seed, max_flip, no_store, as_json):
+def verify_command(file, dt_factor, sample, boundary, inferred, seed, max_flip, no_store, plant_python, as_json):
     """Recompute points of a stored result FILE.h5 at a smaller step and report how many outcomes
     change, with a 95% interval; exit 1 when the share exceeds --max-flip. With --inferred (a
     refined grid), check inferred points at the stored step (exit 1 when more than --max-flip of
@@ -79,7 +82,7 @@ def verify_command(file, dt_factor, sample, boundary, inferred, seed, max_flip, 
     if sample is None and not boundary and inferred is None:
         sample = 1000
     report = verify_result(result, dt_factor=dt_factor, sample=sample, boundary=boundary, inferred=inferred,
-                           seed=seed, max_flip=max_flip)
+                           seed=seed, max_flip=max_flip, plant_python=plant_python)
     if not no_store:
         store_verification(file, report)
     doc = report.as_dict() | {"input": str(file), "stored": not no_store}

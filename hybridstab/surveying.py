@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numba
 import numpy as np
@@ -29,6 +29,7 @@ from .result import RefineRun, SampleRun, SurveyResult, category_fractions
 from .sampling import SampleDesign, round_sizes
 
 if TYPE_CHECKING:
+    from .config import GridConfig, SampleConfig
     from .refine import Refined
 
 #: Points per tile of a survey (the unit of progress, partial-file writes, resume and Ctrl-C).
@@ -105,46 +106,70 @@ class Grid:
 def make_grid(exp: Experiment) -> Grid:
     """The grid of ``exp``: ``n`` evenly spaced values per axis from min to max inclusive."""
     plant = exp.plant_model
-    base = dict(state_defaults(exp))
-    base.update(exp.grid.fixed)
-    names = tuple(exp.grid.axes)
-    values = tuple(np.linspace(a.min, a.max, a.n) for a in exp.grid.axes.values())
+    return grid_of(exp.grid, plant.state_names, plant.state_units, state_defaults(exp))
+
+
+def grid_of(cfg: "GridConfig", state_names: Sequence[str], state_units: Sequence[str],
+            defaults: Mapping[str, float]) -> Grid:
+    """The grid of a ``grid:`` config over the states ``state_names`` (with ``state_units``);
+    coordinates neither swept nor fixed take ``defaults`` (the target). Plain data only: a stored
+    result's grid is rebuilt with this, without its plant. ValueError naming the axis when one
+    is not a state coordinate."""
+    names_of_states = list(state_names)
+    base = {k: float(v) for k, v in defaults.items()}
+    base.update(cfg.fixed)
+    names = tuple(cfg.axes)
+    values = tuple(np.linspace(a.min, a.max, a.n) for a in cfg.axes.values())
     index, directions, units = [], [], []
-    for name, a in exp.grid.axes.items():
-        u = np.zeros(plant.n_states)
+    for name, a in cfg.axes.items():
+        u = np.zeros(len(names_of_states))
         if a.along is None:
-            j = plant.state_names.index(name)
+            j = _state_index(names_of_states, name, f"grid.axes.{name}")
             u[j] = 1.0
             index.append(j)
-            units.append(plant.state_units[j])
+            units.append(state_units[j])
         else:
             for k, w in a.along.items():
-                u[plant.state_names.index(k)] = w
+                u[_state_index(names_of_states, k, f"grid.axes.{name}.along.{k}")] = w
             u /= np.linalg.norm(u)
             index.append(-1)
-            involved = {plant.state_units[j] for j in np.flatnonzero(u)}
+            involved = {state_units[j] for j in np.flatnonzero(u)}
             units.append(involved.pop() if len(involved) == 1 else "")
         directions.append(u)
-    return Grid(names, values, np.array([base[s] for s in plant.state_names], dtype=float),
+    return Grid(names, values, np.array([base[s] for s in names_of_states], dtype=float),
                 tuple(index), tuple(directions), tuple(units))
+
+
+def _state_index(state_names: list[str], name: str, key: str) -> int:
+    if name not in state_names:
+        raise ValueError(f"key {key}: {name[:40]!r} is not one of the states ({', '.join(state_names)[:200]})")
+    return state_names.index(name)
 
 
 def make_design(exp: Experiment, n_points: int | None = None) -> SampleDesign:
     """The sample design of ``exp`` (its ``sample:``), sized ``n_points`` (default: the first
     round, ``n`` rounded up to whole replicates; see :func:`hybridstab.sampling.round_sizes`)."""
-    cfg = exp.sample
     plant = exp.plant_model
-    base = dict(state_defaults(exp))
+    if n_points is None:
+        n_points = sample_rounds(exp)[0]
+    return sample_design_of(exp.sample, plant.state_names, plant.state_units, state_defaults(exp), n_points)
+
+
+def sample_design_of(cfg: "SampleConfig", state_names: Sequence[str], state_units: Sequence[str],
+                     defaults: Mapping[str, float], n_points: int) -> SampleDesign:
+    """The design of a ``sample:`` config of ``n_points`` points over the states ``state_names``
+    (plain data only, like :func:`grid_of`)."""
+    names_of_states = list(state_names)
+    base = {k: float(v) for k, v in defaults.items()}
     base.update(cfg.fixed)
     names = tuple(cfg.region)
+    index = tuple(_state_index(names_of_states, k, f"sample.region.{k}") for k in names)
     law = tuple("normal" if spec.normal is not None else "uniform" for spec in cfg.region.values())
     a = np.array([spec.normal.mean if spec.normal is not None else spec.min for spec in cfg.region.values()])
     b = np.array([spec.normal.std if spec.normal is not None else spec.max for spec in cfg.region.values()])
-    if n_points is None:
-        n_points = sample_rounds(exp)[0]
-    return SampleDesign(cfg.method, cfg.seed, names, tuple(plant.state_names.index(k) for k in names), law, a, b,
-                        np.array([base[s] for s in plant.state_names], dtype=float), cfg.scramblings,
-                        int(n_points), tuple(plant.state_units[plant.state_names.index(k)] for k in names))
+    return SampleDesign(cfg.method, cfg.seed, names, index, law, a, b,
+                        np.array([base[s] for s in names_of_states], dtype=float), cfg.scramblings,
+                        int(n_points), tuple(state_units[j] for j in index))
 
 
 #: points of precision mode when ``n_max`` is not given

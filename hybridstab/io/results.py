@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,10 +39,11 @@ from ..points import FIELD_NAMES, PointResults
 from ..result import fraction_table
 from ..surveying import SurveyResult
 from .atomic import ResultExistsError, atomic_path, atomic_write_text
+from .stored import StoredFile, StoredResultError, inspect_open, inspect_result, open_hdf5
 from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, udunits
 
-__all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "open_survey", "read_result", "read_stored_identity",
-           "write_result"]
+__all__ = ["ResultExistsError", "StoredResult", "StoredResultError", "atomic_write_text", "open_survey", "read_result",
+           "read_stored_identity", "write_result"]
 
 
 #: the result file's layout version (root attribute ``format``); files without it are version 1
@@ -233,106 +235,185 @@ class StoredResult:
 
 
 def read_result(path: str | Path) -> StoredResult:
-    """Read a result file written by :func:`write_result` (OSError / KeyError if it is not one)."""
-    path = Path(path)
-    with h5py.File(path, "r") as f:
-        group = "samples" if "samples" in f else "basin"
-        labels = [d.label for d in f["basin/outcome"].dims] if group == "basin" else []
-        axes = {name: f["axes"][name][()] for name in labels}
+    """Read a result file written by :func:`write_result` (StoredResultError, exit 2, when it is
+    not a valid one: :func:`hybridstab.io.stored.inspect_result`)."""
+    path = Path(path) if isinstance(path, (str, os.PathLike)) else path
+    with open_hdf5(path) as f:
+        stored = inspect_open(f, path)
+        group = f[stored.group]
+        labels = _axis_names(f, stored)
         return StoredResult(
             path=path,
-            summary=json.loads(f.attrs["summary"]),
-            config_yaml=str(f.attrs["config"]),
-            config_sha256=str(f.attrs["config_sha256"]),
-            version=str(f.attrs["hybridstab_version"]),
-            created=str(f.attrs["created"]),
-            axes=axes,
-            outcome=f[group]["outcome"][()],
-            time_to_capture=f[group]["time_to_capture"][()],
-            attrs={k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in f.attrs.items()},
+            summary=stored.summary,
+            config_yaml=stored.attrs["config"],
+            config_sha256=stored.attrs["config_sha256"],
+            version=stored.attrs["hybridstab_version"],
+            created=str(stored.attrs.get("created", "")),
+            axes={name: f["axes"][name][()] for name in labels} if "axes" in f else {},
+            outcome=group["outcome"][()],
+            time_to_capture=group["time_to_capture"][()] if "time_to_capture" in group else
+            np.full(stored.shape, np.nan),
+            attrs=stored.attrs,
         )
+
+
+def _axis_names(f, stored: StoredFile) -> list[str]:
+    """The swept axes of a stored grid, in order (the dimension labels of /basin/outcome)."""
+    if stored.sampled:
+        return []
+    labels = [str(d.label) for d in f["basin/outcome"].dims]
+    axes = f.get("axes")
+    if not all(labels) or axes is None or any(name not in axes or axes[name].shape != (n,)
+                                               for name, n in zip(labels, stored.shape)):
+        raise StoredResultError(f"{stored.path}: not a valid hybridstab result file: its grid axes (/axes and the "
+                                "dimension labels of /basin/outcome) do not match /basin/outcome.")
+    return labels
 
 
 def read_sample_points(path: str | Path) -> tuple[PointResults, dict]:
     """The flat per-point results of a finished sampled result and its root attributes
-    (OSError / KeyError if it is not one)."""
-    with h5py.File(path, "r") as f:
+    (StoredResultError when it is not a valid sampled result)."""
+    with open_hdf5(path) as f:
+        stored = inspect_open(f, path)
+        if not stored.sampled:
+            raise StoredResultError(f"{path}: a grid result, not a sampled one.")
         group = f["samples"]
         points = PointResults.from_mapping({k: group[k][()] for k in FIELD_NAMES if k in group})
-        return points, {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in f.attrs.items()}
+        return points, stored.attrs
+
+
+def _stored_design(stored: StoredFile, config_yaml: str, n_points: int):
+    """The grid or sample design of a stored result, from the plain data of its stored config
+    (``grid:`` or ``sample:``) and its state names, units and target: no plant is built, nothing
+    named in the config is imported."""
+    from pydantic import ValidationError
+
+    import yaml
+
+    from ..config import ConfigError, GridConfig, SampleConfig, safe_load_unique
+    from ..surveying import grid_of, sample_design_of
+
+    try:
+        tree = safe_load_unique(config_yaml)
+    except (yaml.YAMLError, ConfigError, RecursionError, ValueError):
+        raise StoredResultError(f"{stored.path}: not a valid hybridstab result file: its stored config is not "
+                                "valid YAML.") from None
+    key = "sample" if stored.sampled else "grid"
+    spec = tree.get(key) if isinstance(tree, dict) else None
+    defaults = dict(zip(stored.state_names, map(float, stored.attrs["target"])))
+    try:
+        if stored.sampled:
+            return sample_design_of(SampleConfig.model_validate(spec), stored.state_names, stored.state_units,
+                                    defaults, n_points)
+        grid = grid_of(GridConfig.model_validate(spec), stored.state_names, stored.state_units, defaults)
+    except (ValidationError, ValueError, TypeError) as exc:
+        first = exc.errors()[0]["msg"] if isinstance(exc, ValidationError) else str(exc)
+        raise StoredResultError(f"{stored.path}: not a valid hybridstab result file: its stored config's {key}: "
+                                f"{first[:160]}.") from None
+    if grid.shape != stored.shape:
+        raise StoredResultError(f"{stored.path}: not a valid hybridstab result file: its stored config's grid has "
+                                f"shape {grid.shape}, /basin/outcome {stored.shape}.")
+    return grid
+
+
+def _refine_levels(config_yaml: str) -> int:
+    from ..config import safe_load_unique
+
+    levels = safe_load_unique(config_yaml)["grid"]["refine"]["levels"]
+    if not isinstance(levels, int) or isinstance(levels, bool) or not 0 < levels <= 30:
+        raise ValueError("grid.refine.levels")
+    return levels
 
 
 def open_survey(path: str | Path) -> SurveyResult:
     """The :class:`SurveyResult` of a result file, as the run that wrote it returned it: the
-    stored config (validated again) gives the grid or the sample, the file the per-point results,
-    targets, modes, controller values and timings. ConfigError when the file is not a result or
-    its config cannot be rebuilt here (e.g. a Python plant file that moved)."""
-    from ..config import ConfigError, experiment_from_yaml_text
+    grid or the sample from the plain data of the stored config, the per-point results, targets,
+    modes, controller values and timings from the file. Reading never builds the plant and never
+    imports or runs anything the file names. StoredResultError (exit 2) when the file is not a
+    valid result (:func:`hybridstab.io.stored.inspect_result`)."""
     from ..result import SampleRun
-    from ..surveying import make_design, make_grid
 
-    path = Path(path)
-    try:
-        f = h5py.File(path, "r")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file.") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: not a readable HDF5 file ({exc}).") from None
-    with f:
-        group = f["samples"] if "samples" in f else f["basin"] if "basin" in f else None
-        if group is None or "config" not in f.attrs or "summary" not in f.attrs:
-            raise ConfigError(f"{path}: not a hybridstab result file (no /basin or /samples and summary).")
-        attrs = dict(f.attrs)
-        summary = json.loads(attrs["summary"])
-        exp = experiment_from_yaml_text(str(attrs["config"]), origin=f"{path} (its stored config)")
-        n_states = len(attrs["state_names"])
-        flat = {k: group[k][()].reshape((-1, n_states) if group[k].ndim > 1 and k == "final_state" else (-1,))
+    path = Path(path) if isinstance(path, (str, os.PathLike)) else path
+    with open_hdf5(path) as f:
+        stored = inspect_open(f, path)
+        attrs, summary = stored.attrs, stored.summary
+        group = f[stored.group]
+        n_states = len(stored.state_names)
+        flat = {k: group[k][()].reshape((-1, n_states) if k == "final_state" else (-1,))
                 for k in FIELD_NAMES if k in group}
         points = PointResults.from_mapping(flat)
-        target_names = tuple(str(t) for t in group["target"].attrs.get("names", ["target"])) \
+        target_names = tuple(str(t) for t in _plain_list(group["target"].attrs.get("names", ["target"]))) \
             if "target" in group else ("target",)
         targets = group["target_state"][()] if "target_state" in group else None
+        if targets is not None and (targets.ndim != 2 or targets.shape != (len(target_names), n_states)):
+            raise StoredResultError(f"{path}: not a valid hybridstab result file: /{stored.group}/target_state does "
+                                    "not have one row per target and one column per state.")
         meanings = [m for m in str(group["final_mode"].attrs.get("flag_meanings", "open_loop")).split()
-                    if m != "inferred"]
+                    if m != "inferred"] if "final_mode" in group else ["open_loop"]
         computed = group["computed"][()].astype(bool) if "computed" in group else None
+        if computed is not None and computed.shape != stored.shape:
+            raise StoredResultError(f"{path}: not a valid hybridstab result file: /basin/computed does not have the "
+                                    "grid's shape.")
         ctrl = f.get("controller")
-        gains = ctrl["gains"][()] if ctrl is not None and "gains" in ctrl else None
-        normal = ctrl["normal"][()] if ctrl is not None and "normal" in ctrl else None
+        gains = _state_vector(ctrl, "gains", n_states, path)
+        normal = _state_vector(ctrl, "normal", n_states, path)
+    design = _stored_design(stored, attrs["config"], points.size)
     sample_run = None
-    if "sample" in summary:
+    if stored.sampled:
         spec = summary["sample"]
-        design = make_design(exp, points.size)
         sample_run = SampleRun(n_requested=spec["n_requested"], rounds=tuple(spec["rounds"]),
-                               confidence=spec["confidence"], precision=spec["precision"],
-                               precision_met=spec["precision_met"], n_max=spec["n_max"])
+                               confidence=spec["confidence"], precision=spec.get("precision"),
+                               precision_met=spec.get("precision_met"), n_max=spec.get("n_max"))
     else:
-        design = make_grid(exp)
         points = points.reshaped(design.shape)
     refine = None
     if computed is not None:
         from ..result import RefineRun
 
-        refine = RefineRun(levels=exp.grid.refine.levels, computed=computed,
-                           by_level=tuple(summary.get("refine", {}).get("computed_by_level", ())))
+        try:
+            levels = _refine_levels(attrs["config"])
+        except (KeyError, TypeError, ValueError):
+            raise StoredResultError(f"{path}: not a valid hybridstab result file: it has /basin/computed but its "
+                                    "stored config has no grid.refine.levels.") from None
+        refine = RefineRun(levels=levels, computed=computed,
+                           by_level=tuple((summary.get("refine") or {}).get("computed_by_level", ())))
 
     def text(key: str) -> str:
         return str(attrs.get(key, ""))
 
     return SurveyResult(
         name=text("name"), config_yaml=text("config"), config_sha256=text("config_sha256"), design=design,
-        state_names=tuple(str(s) for s in attrs["state_names"]), state_units=tuple(str(s) for s in attrs["state_units"]),
+        state_names=stored.state_names, state_units=stored.state_units,
         target=np.asarray(attrs["target"], dtype=np.float64), gains=gains, normal=normal, points=points,
-        wall_seconds=float(attrs.get("wall_seconds", 0.0)), threads=int(attrs.get("threads", 0)),
+        wall_seconds=_number(attrs.get("wall_seconds", 0.0)), threads=int(_number(attrs.get("threads", 0))),
         target_names=target_names, targets=targets, mode_names=tuple(meanings[1:]),
         sample_run=sample_run, points_sha256=text("points_sha256"), refine=refine)
 
 
-def read_stored_identity(path: str | Path) -> tuple[str, str] | None:
-    """``(config_sha256, hybridstab_version)`` of a finished result, or None if it is not one."""
-    try:
-        with h5py.File(path, "r") as f:
-            if "summary" not in f.attrs or ("basin" not in f and "samples" not in f):
-                return None
-            return str(f.attrs["config_sha256"]), str(f.attrs["hybridstab_version"])
-    except (OSError, KeyError):
+def _plain_list(value) -> list:
+    return value.tolist() if isinstance(value, np.ndarray) else list(value) if isinstance(value, (list, tuple)) \
+        else [value]
+
+
+def _number(value) -> float:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else 0.0
+
+
+def _state_vector(ctrl, key: str, n_states: int, path) -> np.ndarray | None:
+    """``/controller/<key>`` (one number per state), None when absent."""
+    if ctrl is None or key not in ctrl:
         return None
+    value = ctrl[key]
+    if not isinstance(value, h5py.Dataset) or value.shape != (n_states,) or value.dtype.kind != "f":
+        raise StoredResultError(f"{path}: not a valid hybridstab result file: /controller/{key} must hold "
+                                f"{n_states} numbers.")
+    return value[()]
+
+
+def read_stored_identity(path: str | Path) -> tuple[str, str] | None:
+    """``(config_sha256, hybridstab_version)`` of a finished result, or None if it is not a valid one."""
+    try:
+        stored = inspect_result(path)
+    except StoredResultError:
+        return None
+    return stored.attrs["config_sha256"], stored.attrs["hybridstab_version"]

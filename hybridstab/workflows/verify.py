@@ -32,7 +32,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..config import ConfigError, experiment_from_mapping, safe_load_unique
+from ..config import ConfigError, excerpt, experiment_from_mapping, safe_load_unique
 from ..io.atomic import atomic_path
 from ..kernel import OUTCOME_NAMES, run_batch
 from ..problem import build_problem
@@ -82,10 +82,31 @@ def _stored_dt(result: SurveyResult) -> float:
     return float(safe_load_unique(result.config_yaml)["integrator"]["dt"])
 
 
-def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float):
-    """(dt, x0, outcome, time to capture, target) of the points ``indices`` integrated at
-    dt x ``dt_factor`` (factor 1: the stored step, the stored config unchanged)."""
+def _stored_tree(result: SurveyResult, plant_python: str | Path | None) -> dict:
+    """The stored config of ``result`` as a mapping, ready to be validated and run.
+
+    A result file is data: a ``plant: {python: FILE}`` in its stored config is never imported on
+    the file's word. Recomputing such a result needs ``plant_python``, the Python plant file the
+    user names (``verify --plant-python FILE``): that file replaces the stored path. Without it,
+    ConfigError (exit 2)."""
     tree = safe_load_unique(result.config_yaml)
+    plant = tree.get("plant") if isinstance(tree, dict) else None
+    if isinstance(plant, dict) and "python" in plant:
+        if plant_python is None:
+            raise ConfigError(f"{result.name}: the stored config's plant is the Python file "
+                              f"{excerpt(plant['python'])}; recomputing points would import and run it, and a result "
+                              "file never makes hybridstab run code. If you trust that plant file, name it: "
+                              "hybridstab verify FILE.h5 --plant-python PLANT.py.")
+        plant["python"] = str(Path(plant_python).resolve())
+    return tree
+
+
+def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float,
+               plant_python: str | Path | None = None):
+    """(dt, x0, outcome, time to capture, target) of the points ``indices`` integrated at
+    dt x ``dt_factor`` (factor 1: the stored step, the stored config unchanged); a Python plant
+    only from ``plant_python`` (:func:`_stored_tree`)."""
+    tree = _stored_tree(result, plant_python)
     dt = float(tree["integrator"]["dt"])
     overrides = [] if dt_factor == 1.0 else [f"integrator.dt={dt * dt_factor!r}"]
     loaded = experiment_from_mapping(tree, overrides=overrides, origin=f"{result.name} (its stored config)")
@@ -109,7 +130,7 @@ def _label_name(result: SurveyResult, outcome: int, target: int) -> str:
     return f"{name} by {result.target_names[int(target)]}" if name == "captured" and len(result.target_names) > 1 else name
 
 
-def verify_inferred(result: SurveyResult, n: int, seed: int = 0) -> dict:
+def verify_inferred(result: SurveyResult, n: int, seed: int = 0, plant_python: str | Path | None = None) -> dict:
     """Integrate a seeded random sample of ``n`` inferred points of a refined ``result`` at its own
     dt and count those whose outcome or capturing target differs from the inferred one: the group
     ``inferred`` of a report (``n``, ``flips`` = wrong, ``share``, ``low``, ``high``: Wilson 95%;
@@ -129,7 +150,7 @@ def verify_inferred(result: SurveyResult, n: int, seed: int = 0) -> dict:
         return group
     rng = np.random.default_rng((seed, 1))         # a stream of its own: independent of --sample's
     idx = np.sort(rng.choice(inferred, size=min(n, inferred.size), replace=False))
-    _, x0, new_outcome, _, new_target = _recompute(result, idx, 1.0)
+    _, x0, new_outcome, _, new_target = _recompute(result, idx, 1.0, plant_python)
     old_outcome = np.asarray(result.outcome).reshape(-1)[idx]
     old_target = np.asarray(result.target_index).reshape(-1)[idx]
     wrong = np.flatnonzero((new_outcome != old_outcome) | (new_target != old_target))
@@ -145,10 +166,11 @@ def verify_inferred(result: SurveyResult, n: int, seed: int = 0) -> dict:
 
 def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int | None = 1000,
                   boundary: bool = False, inferred: int | None = None, seed: int = 0,
-                  max_flip: float = DEFAULT_MAX_FLIP) -> Verification:
+                  max_flip: float = DEFAULT_MAX_FLIP, plant_python: str | Path | None = None) -> Verification:
     """Recompute a seeded random ``sample`` of points and/or the ``boundary`` points of a grid at
     ``dt x dt_factor`` and count the changed outcomes, and/or check ``inferred`` random inferred
-    points of a refined grid at its own dt (see the module doc)."""
+    points of a refined grid at its own dt (see the module doc). A result of a Python plant is
+    recomputed only with ``plant_python``, the plant file the user names (:func:`_stored_tree`)."""
     if not 0 < dt_factor < 1:
         raise ConfigError(f"--dt-factor: expected a factor in (0, 1) that makes the step smaller, got {dt_factor!r}.")
     if not 0 <= max_flip < 1:
@@ -157,7 +179,7 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
         raise ConfigError("verify: give --sample N, --boundary, --inferred N (a refined grid), or several.")
     if boundary and result.sampled:
         raise ConfigError("--boundary: a sampled result has no grid neighbours; use --sample N.")
-    checked = verify_inferred(result, inferred, seed) if inferred is not None else None
+    checked = verify_inferred(result, inferred, seed, plant_python) if inferred is not None else None
     if sample is None and not boundary:
         share = checked["share"] or 0.0
         return Verification(dt=_stored_dt(result), dt_factor=dt_factor,
@@ -177,7 +199,7 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
     every = np.unique(np.concatenate(list(chosen.values()))) if chosen else np.zeros(0, np.int64)
     if every.size == 0:
         raise ConfigError("verify: no points to recompute (the map has no boundary points).")
-    dt, x0, new_outcome, new_ttc, _ = _recompute(result, every, dt_factor)
+    dt, x0, new_outcome, new_ttc, _ = _recompute(result, every, dt_factor, plant_python)
     where = {int(i): k for k, i in enumerate(every)}
     groups = {}
     for name, idx in chosen.items():
@@ -226,6 +248,18 @@ def store_verification(path: str | Path, report: Verification) -> Path:
 
 
 def read_verification(path: str | Path) -> dict | None:
-    """The stored ``/verify`` report of a result file, or None."""
-    with h5py.File(path, "r") as f:
-        return json.loads(f["verify"].attrs["report"]) if "verify" in f else None
+    """The stored ``/verify`` report of a result file, or None (StoredResultError when the
+    group is there but holds no readable report)."""
+    from ..io.stored import StoredResultError, open_hdf5
+
+    with open_hdf5(path) as f:
+        if "verify" not in f:
+            return None
+        text = f["verify"].attrs.get("report")
+    try:
+        report = json.loads(text) if isinstance(text, str) and len(text) <= (1 << 20) else None
+    except ValueError:
+        report = None
+    if not isinstance(report, dict) or not isinstance(report.get("groups"), dict):
+        raise StoredResultError(f"{path}: its /verify group holds no readable verification report.")
+    return report
