@@ -618,7 +618,15 @@ def main(argv=None) -> int:
         say("no C compiler found: the C reference cannot be built")
         return 2
     exe = {}
+    say(f"  CPU: {W.cpu_model()}, {W.vector_bits()}-bit vectors; the vectorized C bar built with "
+        f"{' '.join(W.simd_flags())}")
+    LOG["cpu"] = {"model": W.cpu_model(), "vector_bits": W.vector_bits()}
     for name in W.C_BUILDS:
+        reason = W.unsupported(name)
+        if reason:
+            say(f"  skipped {name}: {reason} (its rows are left out)")
+            LOG.setdefault("skipped_builds", {})[name] = reason
+            continue
         try:
             exe.update(W.build_c([name]))
         except subprocess.CalledProcessError as e:
@@ -776,8 +784,8 @@ def main(argv=None) -> int:
     if (SIMD_ROW, 1) in best:
         rs1 = best[(SIMD_ROW, 1)]
         target(k1 <= rs1.seconds,
-               f"kernel at or below the vectorized C (OpenMP SIMD, libmvec, -ffast-math; issue 13) on one thread: "
-               f"{k1 / rs1.seconds:.2f}x ({k1 / steps_total * 1e9:.1f} vs {rs1.seconds / steps_total * 1e9:.1f} "
+               f"kernel at or below the vectorized C (OpenMP SIMD, libmvec, -ffast-math) on one thread, "
+               f"{W.cpu_model()}, {W.vector_bits()}-bit vectors: {k1 / rs1.seconds:.2f}x ({k1 / steps_total * 1e9:.1f} vs {rs1.seconds / steps_total * 1e9:.1f} "
                f"ns/step; in CPU time {rk1.cpu / rs1.cpu:.2f}x)" + busy((rk1, 1), (rs1, 1)))
     r1 = full[("hybridstab reference kernel", 1)]
     say(f"info: the reference kernel (integrator.kernel: reference, one trajectory at a time, same results) "

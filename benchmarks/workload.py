@@ -101,10 +101,48 @@ def cc() -> str | None:
     return None
 
 
-#: the vectorized C bar: -fno-builtin-sin/cos keeps GCC from fusing sin and cos into a sincos call,
-#: which has no vector variant and would stop the loop from vectorizing
-SIMD_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fno-builtin-sin", "-fno-builtin-cos", "-fopenmp-simd",
-              "-mprefer-vector-width=512", "-DLANES=8"]
+def cpu_flags() -> set[str]:
+    """The instruction-set flags of this CPU (``/proc/cpuinfo``; empty where there is none)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("flags"):
+                    return set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return set()
+
+
+def cpu_model() -> str:
+    """This CPU's model name (``/proc/cpuinfo``), and numba's name for it."""
+    name = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            name = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), name)
+    except OSError:
+        pass
+    try:
+        import llvmlite.binding as ll
+
+        return f"{name} ({ll.get_host_cpu_name()})"
+    except Exception:          # llvmlite's CPU probe is informative only
+        return name
+
+
+def vector_bits(flags: set[str] | None = None) -> int:
+    """The widest double-precision vectors of this CPU: 512 (AVX-512F), 256 (AVX) or 128 (SSE2)."""
+    flags = cpu_flags() if flags is None else flags
+    return 512 if "avx512f" in flags else 256 if "avx" in flags else 128
+
+
+def simd_flags(flags: set[str] | None = None) -> list[str]:
+    """The vectorized C bar's flags, at this CPU's widest vectors: -fno-builtin-sin/cos keeps GCC
+    from fusing sin and cos into a sincos call, which has no vector variant and would stop the loop
+    from vectorizing; -march=native gives GCC only the libmvec variants this CPU can run."""
+    bits = vector_bits(flags)
+    return ["-O3", "-march=native", "-ffast-math", "-fno-builtin-sin", "-fno-builtin-cos", "-fopenmp-simd",
+            f"-mprefer-vector-width={max(bits, 256)}", f"-DLANES={max(bits, 256) // 64}"]
+
 
 C_BUILDS = {
     # name: (source, flags)
@@ -116,20 +154,34 @@ C_BUILDS = {
     "c_lanes4": ("lanes.c", ["-O3", "-march=native", "-DLANES=4"]),
     "c_lanes8": ("lanes.c", ["-O3", "-march=native", "-DLANES=8"]),
     "c_lanes8_omp": ("lanes.c", ["-O3", "-march=native", "-DLANES=8", "-fopenmp"]),
-    # issue 13's bar: OpenMP SIMD + libmvec + fast math (simd.c; the widest vectors the CPU has)
-    "c_simd": ("simd.c", SIMD_FLAGS),
-    "c_simd_omp": ("simd.c", [*SIMD_FLAGS, "-fopenmp"]),
+    # the vectorized C bar: OpenMP SIMD + libmvec + fast math (simd.c; the widest vectors the CPU has)
+    "c_simd": ("simd.c", simd_flags()),
+    "c_simd_omp": ("simd.c", [*simd_flags(), "-fopenmp"]),
 }
+
+#: what a build needs of the CPU: lanes.c calls libmvec's variants by name (_ZGVdN4v_sin needs
+#: AVX2, _ZGVeN8v_sin AVX-512), and an AVX-512 variant on an AVX2 CPU dies with SIGILL
+C_REQUIRES = {"c_lanes4": ("avx2",), "c_lanes8": ("avx512f",), "c_lanes8_omp": ("avx512f",)}
+
+
+def unsupported(name: str, flags: set[str] | None = None) -> str | None:
+    """Why this CPU cannot run the build ``name`` (None when it can)."""
+    flags = cpu_flags() if flags is None else flags
+    missing = [f for f in C_REQUIRES.get(name, ()) if f not in flags]
+    return f"needs {', '.join(missing)}, which this CPU lacks" if missing else None
 
 
 def build_c(names=None, quiet=True) -> dict[str, Path]:
-    """Compile the C programs into benchmarks/build/ (always rebuilt: it takes < 1 s)."""
+    """Compile the C programs into benchmarks/build/ (always rebuilt: it takes < 1 s); a build
+    this CPU cannot run (:func:`unsupported`) is left out."""
     compiler = cc()
     if compiler is None:
         raise RuntimeError("no C compiler found")
     BUILD.mkdir(exist_ok=True)
     out = {}
     for name in names or C_BUILDS:
+        if unsupported(name):
+            continue
         src, flags = C_BUILDS[name]
         exe = BUILD / name
         libs = ["-lm"] + (["-lmvec"] if src in ("lanes.c", "simd.c") else [])

@@ -39,6 +39,33 @@ def test_benchmark_runs_on_a_tiny_workload(tmp_path):
         assert a["mode_eq"] == a["n"] and a["switch_eq"] == a["n"] and a["max_abs"] < 1e-9, a["name"]
     assert log["reference"]["early_exits"] == 0 and log["reference"]["nonfinite"] == 0
     assert all(line.startswith(("PASS", "FAIL")) for line in log["targets"])
+    W = _workload()
+    skipped = {name: W.unsupported(name) for name in W.C_BUILDS if W.unsupported(name)}
+    assert log.get("skipped_builds", {}) == skipped                      # what this CPU cannot run, said
+    for name, reason in skipped.items():
+        assert f"skipped {name}: {reason}" in proc.stdout
+    assert log["cpu"]["vector_bits"] in (128, 256, 512) and "vectorized C" in " ".join(log["targets"])
+    assert any(log["cpu"]["model"] in line for line in log["targets"])
+
+
+def _workload():
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    import workload
+
+    return workload
+
+
+def test_c_builds_follow_the_cpu():
+    """An AVX2-only CPU gets no AVX-512 libmvec build (it would die with SIGILL) and a vectorized
+    C bar at 256 bits; an AVX-512 CPU gets both at 512 bits."""
+    W = _workload()
+    avx2 = {"sse2", "avx", "avx2", "fma"}
+    assert W.unsupported("c_lanes8", avx2) and W.unsupported("c_lanes8_omp", avx2)
+    assert W.unsupported("c_lanes4", avx2) is None and W.unsupported("c_simd", avx2) is None
+    assert {"-mprefer-vector-width=256", "-DLANES=4"} <= set(W.simd_flags(avx2))
+    avx512 = avx2 | {"avx512f"}
+    assert W.unsupported("c_lanes8", avx512) is None
+    assert {"-mprefer-vector-width=512", "-DLANES=8"} <= set(W.simd_flags(avx512))
 
 
 def test_noise_overhead_benchmark_runs(tmp_path):
