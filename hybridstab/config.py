@@ -296,7 +296,21 @@ class AxisConfig(_Model):
     def _nondegenerate(self) -> "AxisConfig":
         if not self.max > self.min:
             raise ValueError(f"expected max > min, got min={self.min}, max={self.max}")
+        width = _finite_width(self.min, self.max)
+        spacing = width / (self.n - 1)
+        if not spacing >= 2.0 * math.ulp(max(abs(self.min), abs(self.max))):
+            raise ValueError(f"the {self.n} values from min={self.min!r} to max={self.max!r} are {spacing:.3g} apart, "
+                             "closer than double precision tells apart; widen the axis or lower n")
         return self
+
+
+def _finite_width(low: float, high: float) -> float:
+    """``high - low``, or ValueError when that difference overflows (both near the largest double)."""
+    width = high - low
+    if not math.isfinite(width):
+        raise ValueError(f"the width max - min = {high!r} - ({low!r}) overflows double precision (at most "
+                         "1.8e308); choose bounds whose difference is a finite number")
+    return width
 
 
 #: the most refinement levels (``grid.refine.levels``): 2^12 + 1 points per axis at the least
@@ -350,6 +364,11 @@ SAMPLE_METHODS = ("uniform", "sobol", "halton", "latin")
 MAX_SAMPLES = 100_000_000
 
 
+#: the most standard deviations a Gaussian coordinate reaches: the unit points are clipped to
+#: [2^-54, 1 - 2^-53] (hybridstab.sampling.design), and -ndtri(2^-54) = 8.29
+NORMAL_REACH = 8.3
+
+
 class NormalSpec(_Model):
     """``normal: {mean, std}``: a Gaussian coordinate."""
 
@@ -373,6 +392,11 @@ class RegionSpec(_Model):
             raise ValueError("expected {min: A, max: B} (uniform on [A, B)) or {normal: {mean: M, std: S}}")
         elif not self.max > self.min:
             raise ValueError(f"expected max > min, got min={self.min}, max={self.max}")
+        else:
+            _finite_width(self.min, self.max)
+        if self.normal is not None and not math.isfinite(abs(self.normal.mean) + NORMAL_REACH * self.normal.std):
+            raise ValueError(f"normal: mean {self.normal.mean!r} and std {self.normal.std!r} draw values beyond double "
+                             f"precision (a draw reaches mean +- {NORMAL_REACH:g} std)")
         return self
 
 
@@ -507,15 +531,22 @@ def _resolve_plant_json(text: str) -> Plant:
         return load_plant_file(cfg.python)
     if cfg.model != EQUATIONS:
         return get_plant(cfg.model)
-    from .plants.equations.plant import EquationSpec, SolveSpec, build_equation_plant
+    from .plants.equations.plant import build_equation_plant
+
+    return build_equation_plant(equation_spec(cfg))
+
+
+def equation_spec(cfg: PlantConfig):
+    """The :class:`~hybridstab.plants.equations.plant.EquationSpec` of a ``model: equations`` config."""
+    from .plants.equations.plant import EquationSpec, SolveSpec
 
     eq = cfg.equilibrium
-    return build_equation_plant(EquationSpec(
+    return EquationSpec(
         states=tuple(cfg.states), equations=dict(cfg.equations), angles=tuple(cfg.angles), control=cfg.control,
         params=dict(cfg.params),
         equilibrium=SolveSpec(tuple(eq.solve)) if isinstance(eq, EquilibriumSolve) else
         (tuple(eq) if eq is not None else None),
-        units=dict(cfg.units), name=cfg.name or EQUATIONS, description=cfg.description))
+        units=dict(cfg.units), name=cfg.name or EQUATIONS, description=cfg.description)
 
 
 def resolve_plant(cfg: PlantConfig) -> Plant:
@@ -762,10 +793,16 @@ def apply_overrides(tree: dict, overrides: Sequence[str], sources: _Sources | No
     return tree
 
 
-def _format_validation(err: ValidationError, sources: _Sources) -> str:
-    lines = []
+def _format_validation(err: ValidationError, sources: _Sources,
+                       first: Sequence[tuple[str, str]] = ()) -> str:
+    """The errors of ``err`` as one paragraph; ``first``: (key, message) pairs said before them,
+    whose keys' own schema errors (e.g. the missing min of an axis that is no coordinate) are left out."""
+    lines = [f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}." for k, m in first]
+    covered = [tuple(k.split(".")) for k, _ in first]
     for e in err.errors():
         loc = [p for p in e["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "dict[")))]
+        if any(tuple(map(str, loc[:len(c)])) == c for c in covered):
+            continue
         key = ".".join(str(p) for p in loc) or "(top level)"
         if not key.isprintable() or len(key) > 120:       # a key of the user's text: one short line
             key = excerpt(key, 120)
@@ -797,10 +834,7 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
         errors.append((key, f"plant {plant.name} has no control input, so it takes no controller; remove "
                             "controller.linear and controller.barriers (an uncontrolled survey classifies the "
                             "flow's own basins)"))
-    for k in exp.plant.params:
-        if k not in plant.param_names:
-            errors.append((f"plant.params.{k}", f"unknown parameter of {plant.name}; expected one of "
-                                                  f"{', '.join(plant.param_names)}"))
+    errors += _param_problems(exp, plant)
     if not errors:
         merged = {**plant.default_params, **exp.plant.params}
         errors += [("plant.params", m) for m in plant.check_params(merged)]
@@ -808,50 +842,33 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
         errors.append(("target", f"expected {plant.n_states} values ({known}), got {len(exp.target)}"))
     from .points import FIELD_NAMES
 
+    errors += unknown_coordinates(exp.model_dump(), plant)
     if exp.grid is not None:
         for axis, spec in exp.grid.axes.items():
             if axis in FIELD_NAMES or axis == "state":
                 errors.append((f"grid.axes.{axis}", f"{axis!r} names a dataset of the result file (/basin/{axis}); "
                                                     "an axis needs another name (rename the state or the line axis)"))
                 continue
-            if spec.along is None and axis not in names:
-                errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known} "
-                                                    "(or give the axis a direction with along: {...})"))
-            elif spec.along is not None:
+            if spec.along is not None:
                 if axis in names:
                     errors.append((f"grid.axes.{axis}", "an axis with along: needs a name that is not a state coordinate"))
                 for k in spec.along:
-                    if k not in names:
-                        errors.append((f"grid.axes.{axis}.along.{k}", f"not a state coordinate; expected one of {known}"))
-                    elif k in exp.grid.axes and exp.grid.axes[k].along is None:
+                    if k in names and k in exp.grid.axes and exp.grid.axes[k].along is None:
                         errors.append((f"grid.axes.{axis}.along.{k}", "is also a swept coordinate axis"))
                 if not any(v != 0 for v in spec.along.values()):
                     errors.append((f"grid.axes.{axis}.along", "expected a nonzero direction"))
         for k in exp.grid.fixed:
-            if k not in names:
-                errors.append((f"grid.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
-            elif k in exp.grid.axes:
+            if k in names and k in exp.grid.axes:
                 errors.append((f"grid.fixed.{k}", "is also a swept axis; a coordinate is either swept or fixed"))
         errors += _check_refine(exp)
     if exp.sample is not None:
-        for k in exp.sample.region:
-            if k not in names:
-                errors.append((f"sample.region.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
         for k in exp.sample.fixed:
-            if k not in names:
-                errors.append((f"sample.fixed.{k}", f"not a state coordinate of {plant.name}; expected one of {known}"))
-            elif k in exp.sample.region:
+            if k in names and k in exp.sample.region:
                 errors.append((f"sample.fixed.{k}", "is also sampled (in sample.region); a coordinate is either "
                                                     "sampled or fixed"))
     for k, (lo, hi) in exp.classify.bounds.items():
-        if k not in names:
-            errors.append((f"classify.bounds.{k}", f"not a state coordinate; expected one of {known}"))
-        elif not hi > lo:
+        if k in names and not hi > lo:
             errors.append((f"classify.bounds.{k}", f"expected [low, high] with high > low, got [{lo}, {hi}]"))
-    if isinstance(exp.noise.sigma, dict):
-        for k in exp.noise.sigma:
-            if k not in names:
-                errors.append((f"noise.sigma.{k}", f"not a state coordinate; expected one of {known}"))
     if exp.noise.active and exp.classify.hold_time is None and exp.controller.linear is not None:
         errors.append(("classify.hold_time", "with noise, exact capture cannot happen: set hold_time, the time a "
                                              "trajectory must stay in the linear patch to count as captured"))
@@ -868,6 +885,96 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
             errors.append((f"classify.targets.{name}", f"expected {plant.n_states} values ({known}), "
                                                         f"got {len(values)}"))
     return errors
+
+
+def unknown_coordinates(tree: Mapping, plant: Plant) -> list[tuple[str, str]]:
+    """(key path, message) for each name in ``tree`` (the config's keys, validated or not) that must
+    be a state coordinate of ``plant`` and is not: the axes of ``grid.axes`` (but those with an
+    ``along:`` direction, and dataset names, which have their own message), their ``along`` keys,
+    ``grid.fixed``, ``sample.region``, ``sample.fixed``, ``classify.bounds`` and ``noise.sigma``."""
+    from .names import unknown_name_hint
+    from .points import FIELD_NAMES
+
+    names = plant.state_names
+
+    def section(*path: str) -> Mapping:
+        node = _get(tree, path) if isinstance(tree, dict) else None
+        return node if isinstance(node, dict) else {}
+
+    checked: list[tuple[str, Any, str]] = []          # (key, name, what else the name could be)
+    for axis, spec in section("grid", "axes").items():
+        along = spec.get("along") if isinstance(spec, dict) else None
+        if along is None and axis not in FIELD_NAMES and axis != "state":
+            checked.append((f"grid.axes.{axis}", axis, "; an axis named otherwise needs a direction (along: {...})"))
+        elif isinstance(along, dict):
+            checked += [(f"grid.axes.{axis}.along.{k}", k, "") for k in along]
+    for path in (("grid", "fixed"), ("sample", "region"), ("sample", "fixed"), ("classify", "bounds"),
+                 ("noise", "sigma")):
+        checked += [(".".join((*path, str(k))), k, "") for k in section(*path)]
+    return [(key, f"{excerpt(name, 60)} is not a state coordinate of {plant.name} "
+                  f"({unknown_name_hint(str(name), names)}){alternative}")
+            for key, name, alternative in checked if name not in names]
+
+
+def _huge_integer_keys(tree: Any) -> list[tuple[tuple, int]]:
+    """(key path, bit length) of every integer in ``tree`` beyond the range of doubles: no config
+    value can be one, and text conversions of a 5000-digit integer fail (Python limits them)."""
+    found = []
+    stack: list[tuple[tuple, Any]] = [((), tree)]
+    while stack:
+        path, node = stack.pop()
+        if isinstance(node, dict):
+            stack.extend(((*path, k), v) for k, v in node.items())
+        elif isinstance(node, (list, tuple)):
+            stack.extend(((*path, i), v) for i, v in enumerate(node))
+        elif isinstance(node, int) and not isinstance(node, bool) and node.bit_length() > 1024:
+            found.append((path, node.bit_length()))
+    return sorted(found, key=lambda item: tuple(map(str, item[0])))
+
+
+def _unknown_coordinates_of_tree(tree: dict) -> list[tuple[str, str]]:
+    """:func:`unknown_coordinates` of a tree that failed validation, when its plant can be built
+    (else none: the plant's own errors come first)."""
+    try:
+        plant = resolve_plant(PlantConfig.model_validate(tree.get("plant")))
+    except (ValidationError, ValueError):
+        return []
+    return unknown_coordinates(tree, plant)
+
+
+def _param_problems(exp: Experiment, plant: Plant) -> list[tuple[str, str]]:
+    """Parameters set in ``plant.params`` that the plant has not (a built-in plant), or that nothing
+    uses (an equation plant: its ``params`` declare and set them at once, so a misspelt name would
+    declare a new parameter that no equation reads), with a did-you-mean."""
+    from .names import unknown_name_hint
+
+    known = plant.param_names
+    what = "unknown parameter of {plant}"
+    if exp.plant.model == EQUATIONS:
+        from .plants.equations.plant import PlantSpecError, used_params
+
+        try:
+            known = sorted(used_params(equation_spec(exp.plant)) | _target_params(exp))
+        except PlantSpecError:
+            return []                 # the plant's own error is reported when it is built
+        what = "no equation, equilibrium or classify.targets value of the plant uses a parameter {name!r}"
+    return [(f"plant.params.{k}", f"{what.format(plant=plant.name, name=k)} ({unknown_name_hint(k, known)})")
+            for k in exp.plant.params if k not in known]
+
+
+def _target_params(exp: Experiment) -> set[str]:
+    """The parameters the expressions of ``classify.targets`` use (refused ones are skipped here:
+    :func:`target_table` reports them)."""
+    from .plants.equations.expressions import ExpressionError, parse_expression
+
+    used: set[str] = set()
+    for values in exp.classify.targets.values():
+        for v in values:
+            try:
+                used |= parse_expression(v, list(exp.plant.params)).names
+            except ExpressionError:
+                pass
+    return used
 
 
 def _check_refine(exp: Experiment) -> list[tuple[str, str]]:
@@ -905,10 +1012,15 @@ def canonical_yaml(exp: Experiment) -> str:
 def validate_tree(tree: Any, sources: _Sources) -> Experiment:
     if not isinstance(tree, dict):
         raise ConfigError(f"{sources.main}: expected a YAML mapping at the top level, got {type(tree).__name__}.")
+    huge = _huge_integer_keys(tree)
+    if huge:
+        raise ConfigError(" ".join(f"{sources.origin(path)}: key {'.'.join(map(str, path))}: number is too large "
+                                   f"(an integer of {bits} bits, beyond double precision: at most 1.8e308)."
+                                   for path, bits in huge[:3]))
     try:
         exp = Experiment.model_validate(tree)
     except ValidationError as err:
-        raise ConfigError(_format_validation(err, sources)) from None
+        raise ConfigError(_format_validation(err, sources, _unknown_coordinates_of_tree(tree))) from None
     from .plants.equations.plant import PlantSpecError
 
     try:

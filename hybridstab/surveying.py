@@ -14,6 +14,7 @@ boundaries, in tiles of gathered points (arrays of flat indices), and infers the
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
@@ -120,7 +121,7 @@ def make_grid(exp: Experiment) -> Grid:
         else:
             for k, w in a.along.items():
                 u[plant.state_names.index(k)] = w
-            u /= np.linalg.norm(u)
+            u /= math.hypot(*u)           # |u| without overflow or underflow of the squares
             index.append(-1)
             involved = {plant.state_units[j] for j in np.flatnonzero(u)}
             units.append(involved.pop() if len(involved) == 1 else "")

@@ -53,6 +53,31 @@ _MATH_FUNCTIONS = {
 }
 
 
+class NumberRangeError(ValueError):
+    """A number of the right-hand side of state ``row`` (or of its derivatives) that no double
+    holds; the message names it in a few characters, never its digits."""
+
+    def __init__(self, row: int, message: str):
+        super().__init__(message)
+        self.row = row
+
+
+def _check_number_range(F, jac, variables) -> None:
+    """Raise NumberRangeError for the first right-hand side, or derivative d F_j / d v_k, holding
+    a number beyond double precision (printed, it would read ``math.inf``)."""
+    from .expressions import overflowing_number
+
+    for j, (f, row) in enumerate(zip(F, jac)):
+        big = overflowing_number(f)
+        if big is not None:
+            raise NumberRangeError(j, f"the equation holds the constant {big}, beyond double precision")
+        for v, derivative in zip(variables, row):
+            big = overflowing_number(derivative)
+            if big is not None:
+                raise NumberRangeError(j, f"its derivative d/d{v} holds the constant {big}, beyond double "
+                                          "precision (at most 1.8e308)")
+
+
 def _clean(text: str) -> str:
     """``text`` on one line of printable characters (it goes into a comment of the generated file)."""
     return " ".join("".join(ch if ch.isprintable() else " " for ch in str(text)).split())
@@ -400,6 +425,7 @@ def generate_source(states: Sequence["sympy.Symbol"], control: "sympy.Symbol | N
     variables = X + ([U] if U is not None else [])
     jac = [[sympy.diff(f, v) for v in variables] for f in F]
     jac = [[e.replace(sympy.DiracDelta, lambda *a: sympy.S.Zero) for e in row] for row in jac]
+    _check_number_range(F, jac, [*states, *([control] if control is not None else [])])
     entries = [(j, k) for j, row in enumerate(jac) for k, e in enumerate(row) if e != 0]
     j_repl, j_red = sympy.cse([jac[j][k] for j, k in entries],
                               symbols=sympy.numbered_symbols("w_", real=True), order="canonical", list=True)

@@ -16,12 +16,14 @@ gives the paragraph shown to the user, with a caret line under that part.
 from __future__ import annotations
 
 import ast
-import difflib
 import keyword
 import math
+import sys
 import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
+
+from ...names import close_names, did_you_mean as _did_you_mean
 
 if TYPE_CHECKING:  # pragma: no cover
     import sympy
@@ -35,8 +37,11 @@ MAX_SHOWN = 200
 #: Largest total numeric exponent (product of nested ones) of a non-constant base in
 #: :func:`to_sympy` (sympy expands ``(3*x)**n`` into ``3**n * x**n`` exactly).
 MAX_EXPONENT = 1000
-#: Largest size, in bits, of a constant raised to that total exponent (``|log2 c| * n``).
-MAX_EXACT_BITS = 20000
+#: Largest size, in bits, of a constant raised to that total exponent (``|log2 c| * n``): past
+#: 2^1024 no double holds the result, so sympy is never asked to build it exactly.
+MAX_EXACT_BITS = 1100
+#: Base-2 logarithm of the largest double (``sys.float_info.max`` is just below 2^1024).
+_MAX_DOUBLE_LOG2 = math.log2(sys.float_info.max)
 
 #: Function name -> (least, most) number of positional arguments (``None``: no upper bound).
 FUNCTIONS: dict[str, tuple[int, int | None]] = {
@@ -228,16 +233,7 @@ def _list_names(known: Iterable[str], limit: int = 12) -> str:
 
 
 def _suggest(word: str, candidates: Iterable[str]) -> list[str]:
-    candidates = sorted(set(candidates))
-    lower = [c for c in candidates if c.lower() == word.lower()]
-    return lower or difflib.get_close_matches(word, candidates, n=3, cutoff=0.6)
-
-
-def _did_you_mean(matches: list[str]) -> str:
-    quoted = [repr(m) for m in matches]
-    if len(quoted) == 1:
-        return f"did you mean {quoted[0]}?"
-    return f"did you mean {', '.join(quoted[:-1])} or {quoted[-1]}?"
+    return close_names(word, candidates)
 
 
 def _operator_span(src: _Source, node: ast.BinOp) -> tuple[int | None, int | None]:
@@ -726,8 +722,8 @@ def _check_powers(evaluator: _Evaluator, tree: ast.AST, constant: set[int]) -> N
                 value = abs(evaluator.number(node))
                 bits = abs(math.log2(value)) if value > 0.0 else 0.0
                 if bits * scale > MAX_EXACT_BITS:
-                    raise evaluator.src.error(f"constant too large for exact arithmetic: {value:.3g} raised "
-                                              f"to the total power {scale:.3g}", node)
+                    raise evaluator.src.error(f"constant beyond double precision: {value:.3g} raised to the "
+                                              f"total power {scale:.3g} is about 2**{bits * scale:.0f}", node)
         elif isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
             if id(node.right) in constant:
                 scale *= max(1.0, abs(evaluator.number(node.right)))
@@ -768,6 +764,36 @@ def _float_power(src: _Source, node: ast.AST, base: Any, exponent: Any) -> Any:
     return sympy.Float(value, precision=53)
 
 
+def _log2_magnitude(number: Any) -> float:
+    """log2 |number| of a sympy number (any size; 0 for zero, whose folding cannot overflow)."""
+    if number.is_zero or not number.is_finite:
+        return 0.0
+    if number.is_Rational:
+        return math.log2(abs(int(number.p))) - math.log2(int(number.q))
+    if number.is_Float:
+        _, mantissa, exponent, _ = number._mpf_
+        return math.log2(mantissa) + exponent
+    return math.log2(abs(float(number)))
+
+
+def _power_of_ten(log2: float) -> str:
+    """``2**log2`` as a short decimal (``1e+600``), never its digits."""
+    exponent10 = log2 * math.log10(2.0)
+    whole = math.floor(exponent10)
+    return f"{10 ** (exponent10 - whole):.3g}e+{whole}"
+
+
+def overflowing_number(result: Any) -> str | None:
+    """A short text of the first number in ``result`` that no double holds (None when all fit)."""
+    import sympy
+
+    for number in result.atoms(sympy.Number):
+        log2 = _log2_magnitude(number)
+        if log2 > _MAX_DOUBLE_LOG2:
+            return _power_of_ten(log2)
+    return None
+
+
 class _SympyBuilder:
     """Builds the sympy expression of a validated tree, node by node."""
 
@@ -799,6 +825,17 @@ class _SympyBuilder:
             raise self.src.error(f"cannot build this expression in sympy: {exc}", node) from None
         except (ValueError, ArithmeticError, RecursionError) as exc:
             raise self.src.error(f"cannot build this expression in sympy: {exc}", node) from None
+
+    def _check_folded_factor(self, node: ast.BinOp, links: list[ast.BinOp], operands: list[Any]) -> None:
+        """Refuse a product whose numeric factors (``1e300*x*1e300``: sympy folds them into one
+        coefficient) multiply beyond double precision, before sympy builds that number."""
+        total = _log2_magnitude(operands[0].as_coeff_Mul()[0])
+        for link, b in zip(links, operands[1:]):
+            log2 = _log2_magnitude(b.as_coeff_Mul()[0])
+            total += -log2 if isinstance(link.op, ast.Div) else log2
+        if total > _MAX_DOUBLE_LOG2:
+            raise self.src.error(f"constant overflows: the numbers of this product fold into about "
+                                 f"{_power_of_ten(total)}, beyond double precision (at most 1.8e308)", node)
 
     def _build(self, node: ast.AST) -> Any:
         sp = self.sp
@@ -832,6 +869,7 @@ class _SympyBuilder:
                 return sp.Add(operands[0], *(-b if isinstance(link.op, ast.Sub) else b
                                              for link, b in zip(links, operands[1:])))
             if isinstance(node.op, _MULTIPLICATIVE):
+                self._check_folded_factor(node, links, operands)
                 return sp.Mul(operands[0], *(1 / b if isinstance(link.op, ast.Div) else b
                                              for link, b in zip(links, operands[1:])))
             a, b = operands
@@ -879,6 +917,10 @@ def to_sympy(expr: Expression, symbols: Mapping[str, "sympy.Basic"]) -> "sympy.E
             for sub in sympy.preorder_traversal(result)):
         raise ExpressionError("the expression holds a non-real or infinite constant "
                               "(e.g. log(0), sqrt(-1) or a division by zero)", expr.text, *whole)
+    overflow = overflowing_number(result)
+    if overflow is not None:
+        raise ExpressionError(f"constant overflows: the numbers of this expression fold into about {overflow}, "
+                              "beyond double precision (at most 1.8e308)", expr.text, *whole)
     return result
 
 

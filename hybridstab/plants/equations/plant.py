@@ -23,6 +23,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ...names import unknown_name_hint
 from ..base import Plant
 from .expressions import Expression, ExpressionError, check_identifier, evaluate, parse_expression
 
@@ -69,10 +70,7 @@ class EquationSpec:
 
 
 def _did_you_mean(name: str, known: Sequence[str]) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(name, list(known), n=1)
-    return f"; did you mean {close[0]!r}?" if close else f"; expected one of {', '.join(known)}"
+    return f"; {unknown_name_hint(name, known)}"
 
 
 def _check_names(spec: EquationSpec) -> None:
@@ -124,6 +122,18 @@ def parse_equations(spec: EquationSpec) -> list[Expression]:
     return exprs
 
 
+def used_params(spec: EquationSpec) -> frozenset[str]:
+    """The parameters that some equation, equilibrium value or solve guess of ``spec`` uses
+    (PlantSpecError when an expression is refused)."""
+    used = set().union(*(e.names for e in parse_equations(spec)))
+    eq = spec.equilibrium
+    values = eq.guess if isinstance(eq, SolveSpec) else (eq or ())
+    key = "equilibrium.solve" if isinstance(eq, SolveSpec) else "equilibrium"
+    for j, value in enumerate(values):
+        used |= _parse(value, list(spec.params), f"{key}.{j}").names
+    return frozenset(used & set(spec.params))
+
+
 def code_text(spec: EquationSpec, exprs: Sequence[Expression]) -> str:
     """What the generated code depends on: names and equations, not parameter values."""
     return json.dumps({"name": spec.name, "states": list(spec.states), "control": spec.control,
@@ -140,7 +150,7 @@ def _generated_module(spec: EquationSpec, exprs: Sequence[Expression]):
         return module
     import sympy
 
-    from .codegen import generate_source
+    from .codegen import NumberRangeError, generate_source
     from .expressions import to_sympy
 
     symbols = {n: sympy.Symbol(n, real=True) for n in (*spec.states, *spec.params)}
@@ -154,8 +164,11 @@ def _generated_module(spec: EquationSpec, exprs: Sequence[Expression]):
             rhs.append(to_sympy(e, symbols))
         except ExpressionError as exc:
             raise PlantSpecError(f"equations.{name}", exc.reason, exc) from None
-    source = generate_source([symbols[s] for s in spec.states], control, [symbols[p] for p in spec.params],
-                             time, rhs, title=spec.name)
+    try:
+        source = generate_source([symbols[s] for s in spec.states], control, [symbols[p] for p in spec.params],
+                                 time, rhs, title=spec.name)
+    except NumberRangeError as exc:
+        raise PlantSpecError(f"equations.{spec.states[exc.row]}", str(exc)) from None
     return cache.store_and_import(key, source)
 
 
