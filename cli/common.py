@@ -66,6 +66,22 @@ def user_errors(fn):
     return wrapper
 
 
+def show_library_warnings_on_one_line() -> None:
+    """Print the library's own warnings (a category defined in a ``hybridstab`` module) as one
+    ``warning: ...`` line on stderr, without the file and source line Python adds; others as usual."""
+    import warnings
+
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__module__.startswith("hybridstab"):
+            click.echo(f"warning: {message}", err=True)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+
+
 def echo_json(obj) -> None:
     """Exactly one JSON object on stdout."""
     click.echo(json.dumps(obj, indent=2, allow_nan=False, default=_jsonable))

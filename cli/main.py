@@ -14,6 +14,7 @@ from hybridstab import __version__  # noqa: E402
 from .batch import batch_command  # noqa: E402
 from .catalog import examples_command, plants_command  # noqa: E402
 from .check import check_command  # noqa: E402
+from .common import show_library_warnings_on_one_line  # noqa: E402
 from .design import bound_command, design_command  # noqa: E402
 from .reproduce import reproduce_command  # noqa: E402
 from .results import export_command, plot_command  # noqa: E402
@@ -21,6 +22,9 @@ from .run import run_command, show_command  # noqa: E402
 from .sweep import sweep_command  # noqa: E402
 from .trajectory import phase_command, trajectory_command  # noqa: E402
 from .verify import verify_command  # noqa: E402
+
+
+show_library_warnings_on_one_line()
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})

@@ -22,6 +22,7 @@ import hashlib
 import json
 import math
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, Mapping, Sequence, Union
@@ -1035,9 +1036,17 @@ def validate_tree(tree: Any, sources: _Sources) -> Experiment:
         raise ConfigError(" ".join(f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}."
                                    for k, m in problems))
     try:
-        target_table(exp)
+        table = target_table(exp)
     except TargetError as exc:
         raise ConfigError(f"{sources.origin(tuple(exc.key.split('.')))}: {exc.text}") from None
+    from .equilibria import TargetWarning, target_problems
+
+    problems = [(f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}.", refused)
+                for k, m, refused in target_problems(exp, table)]
+    if any(refused for _, refused in problems):
+        raise ConfigError(" ".join(text for text, refused in problems if refused))
+    for text, _ in problems:
+        warnings.warn(text, TargetWarning, stacklevel=2)
     return exp
 
 

@@ -78,12 +78,25 @@ def _f(values) -> np.ndarray:
 
 def linearization(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
     """(A, v): Jacobians of the plant at the target with zero control."""
-    from .design.linearize import linearize
+    from .design.linearize import SingularLinearization, linearize
 
     plant = exp.plant_model
     target = target_table(exp).states[0]
-    A, B = linearize(plant, target, np.zeros(plant.n_controls), plant.param_array(exp.plant.params))
+    try:
+        A, B = linearize(plant, target, np.zeros(plant.n_controls), plant.param_array(exp.plant.params))
+    except SingularLinearization as exc:
+        raise ConfigError(singular_message(exp, exc)) from None
     return np.asarray(A, dtype=float), np.asarray(B, dtype=float).reshape(plant.n_states, -1)[:, 0]
+
+
+def singular_message(exp: Experiment, exc) -> str:
+    """The ConfigError text of a plant with no linearization at the target (``exc`` a
+    SingularLinearization): the linear law and ``normal: auto`` are designed from it."""
+    key = "plant.equations" if exp.plant.model == "equations" else "plant"
+    where = "target" if exp.target is not None else "plant.equilibrium"
+    return (f"key {key}: the equations are singular at the target {exc.point} (from {where}): {exc.reason}; "
+            "poles, lqr and normal: auto are designed from the linearization there, so choose a target where "
+            "the equations are smooth, or give controller.linear.gains and controller.barriers.normal.")
 
 
 def resolve_gains(exp: Experiment) -> np.ndarray | None:

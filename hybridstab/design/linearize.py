@@ -70,10 +70,15 @@ def linearize(plant, x, u, params=None, *, method: str = "auto", t: float = 0.0)
     if method == "analytic" and plant.jacobian is None:
         raise ValueError(f"plant {plant.name!r} has no analytic jacobian; use method='fd' or 'auto'")
     if method in ("auto", "analytic") and plant.jacobian is not None:
-        A, B = plant.jacobian(x, u, p)
+        try:
+            A, B = plant.jacobian(x, u, p)
+        except (ZeroDivisionError, OverflowError, ValueError) as exc:
+            why = "division by zero" if isinstance(exc, ZeroDivisionError) else f"{type(exc).__name__}: {exc}"
+            raise SingularLinearization(_point(plant, x), f"their Jacobian dF/dx cannot be evaluated there ({why})") \
+                from None
         A = np.array(A, dtype=np.float64).reshape(plant.n_states, plant.n_states)
         B = np.array(B, dtype=np.float64).reshape(plant.n_states, plant.n_controls)
-        return A, B
+        return _finite(plant, x, A, B)
 
     def rhs(xx, uu):
         out = np.empty(plant.n_states)
@@ -82,6 +87,31 @@ def linearize(plant, x, u, params=None, *, method: str = "auto", t: float = 0.0)
 
     A = fd_jacobian(lambda xx: rhs(xx, u), x)
     B = fd_jacobian(lambda uu: rhs(x, uu), u)
+    return _finite(plant, x, A, B)
+
+
+class SingularLinearization(ValueError):
+    """The plant has no linearization at the point: its Jacobian cannot be evaluated there (e.g.
+    1/x or sqrt(x) at x = 0), or is not finite. ``point`` names the state, ``reason`` says why."""
+
+    def __init__(self, point: str, reason: str):
+        super().__init__(f"the equations are singular at {point}: {reason}")
+        self.point, self.reason = point, reason
+
+
+def _point(plant, x) -> str:
+    return "(" + ", ".join(f"{name} = {v:.6g}" for name, v in zip(plant.state_names, x)) + ")"
+
+
+def _finite(plant, x, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)``, or SingularLinearization naming the entries d f_i / d z_j that are not finite."""
+    names = [*plant.state_names, *plant.control_names]
+    bad = [f"d {plant.state_names[i]}'/d {names[j]} = {M[i, k]:g}"
+           for M, offset in ((A, 0), (B, plant.n_states))
+           for i, k in zip(*np.nonzero(~np.isfinite(M))) for j in [k + offset]]
+    if bad:
+        raise SingularLinearization(_point(plant, x), f"their Jacobian is not finite there ({', '.join(bad[:4])}"
+                                                      f"{', ...' if len(bad) > 4 else ''})")
     return A, B
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from ..config import ConfigError, Experiment, state_defaults
 from ..design import design_report
+from ..design.linearize import SingularLinearization
+from ..problem import singular_message
 
 
 def design_from_experiment(exp: Experiment) -> dict:
@@ -27,5 +29,7 @@ def design_from_experiment(exp: Experiment) -> dict:
         kwargs.update(normal=list(resolve_normal(exp)), levels=bar.levels, controls=bar.controls)
     try:
         return design_report(plant, dict(exp.plant.params), target=list(state_defaults(exp).values()), **kwargs)
+    except SingularLinearization as exc:
+        raise ConfigError(singular_message(exp, exc)) from None
     except ValueError as exc:
         raise ConfigError(f"design of {exp.name}: {exc}.") from None

@@ -129,8 +129,8 @@ def test_case_13_derivative_constant_beyond_double_refused():
 
 def test_case_13_largest_double_factor_still_accepted():
     """A folded factor that a double holds (1e154 * 1e154 = 1e308) is accepted and compiled."""
-    exp = experiment_from_mapping(_pendulum(), overrides=["plant.equations.theta=1e154*theta*1e154"]).experiment
-    value = exp.plant_model.evaluate([1.0, 0.0], [0.0])[0]
+    exp = experiment_from_mapping(_pendulum(), overrides=["plant.equations.theta=1e154*omega*1e154"]).experiment
+    value = exp.plant_model.evaluate([0.0, 1.0], [0.0])[0]
     assert value == pytest.approx(1e308, rel=1e-12)
 
 
@@ -226,3 +226,134 @@ def test_case_14_sample_region_width_overflow_refused():
     assert "key sample.region.theta:" in _refused(tree)
     tree["sample"]["region"]["theta"] = {"normal": {"mean": 0.0, "std": 1e308}}
     assert "key sample.region.theta:" in _refused(tree)
+
+
+# ---------------------------------------------------------------------------------------------- 15
+
+
+def _oscillator(**plant) -> dict:
+    """x' = v, v' = -x (circles around the origin, its only equilibrium), open loop, 5 x 5 grid."""
+    return {"name": "osc",
+            "plant": {"model": "equations", "states": ["x", "v"], "equations": {"x": "v", "v": "-x"}, **plant},
+            "integrator": {"dt": 0.05, "t_max": 10.0}, "classify": {"capture_radius2": 0.01},
+            "grid": {"axes": {"x": {"min": -2.0, "max": 2.0, "n": 5}, "v": {"min": -2.0, "max": 2.0, "n": 5}}}}
+
+
+def test_case_15_equilibrium_that_is_not_one_refused_with_residual():
+    """equilibrium: [1, 0] of x' = v, v' = -x (F = (0, -1) there) is refused naming plant.equilibrium and the residual."""
+    message = _refused(_oscillator(equilibrium=[1, 0]))
+    assert "key plant.equilibrium:" in message and "v' = -1" in message
+
+
+def test_case_15_open_loop_target_that_is_not_an_equilibrium_refused():
+    """An uncontrolled survey's target: that is not an equilibrium (F = (1, 0) at (0, 1)) is refused, naming it."""
+    tree = _oscillator()
+    tree["target"] = [0.0, 1.0]
+    message = _refused(tree)
+    assert "key target:" in message and "x' = 1" in message
+
+
+def test_case_15_open_loop_listed_target_that_is_not_an_equilibrium_warned(tmp_path):
+    """A classify.targets entry of an uncontrolled survey that is not an equilibrium gives one warning line."""
+    import yaml
+
+    from hybridstab.equilibria import TargetWarning
+
+    tree = _oscillator(equilibrium=[0, 0])
+    tree["classify"]["targets"] = {"a": [1, 0]}
+    with pytest.warns(TargetWarning, match=r"key classify\.targets\.a: \(1, 0\) is not an equilibrium"):
+        experiment_from_mapping(tree)
+    config = tmp_path / "osc.yaml"
+    config.write_text(yaml.safe_dump(tree))
+    out = _cli("run", str(config), "--no-plot", "-q", "-o", str(tmp_path / "out"))
+    assert out.returncode == 0, out.stderr
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("warning: ") and "classify.targets.a" in lines[0]
+
+
+def test_case_15_closed_loop_target_that_is_not_an_equilibrium_refused():
+    """With a linear law, a target where F(x, 0) != 0 is refused: u vanishes there and cannot hold the state."""
+    tree = _pendulum()
+    tree["controller"] = {"linear": {"gains": [-5.0, -2.0]}}
+    tree["target"] = [0.0, 0.0]                      # F = (0, T) = (0, 0.5)
+    message = _refused(tree)
+    assert "key target:" in message and "omega' = 0.5" in message
+
+
+def test_case_15_equilibria_printed_to_seven_digits_accepted():
+    """A target that rounds the exact equilibrium asin(1/2) to 7 digits is accepted (residual ~1e-8 of the terms)."""
+    tree = _pendulum(equilibrium=[0.5235988, 0])
+    assert abs(0.5 - math.sin(0.5235988)) < 1e-7           # the reference: nearly an equilibrium
+    assert experiment_from_mapping(tree).experiment.plant.equilibrium == [0.5235988, 0]
+
+
+def test_case_15_singular_equation_at_the_equilibrium_refused():
+    """An equation that divides by zero at the equilibrium (1/theta at theta = 0) is refused at load, naming the equation."""
+    message = _refused(_pendulum(equilibrium=[0, 0]),
+                       ["plant.equations.omega=-alpha*omega + T - K*sin(theta) + u + 1/theta"])
+    assert "key plant.equilibrium:" in message and "division by zero" in message and "omega'" in message
+
+
+def test_case_15_every_shipped_config_loads():
+    """Every shipped experiment config passes the equilibrium checks (their targets are exact equilibria)."""
+    from hybridstab.config import load_experiment
+
+    configs = sorted((REPO / "configs").glob("*/*.yaml"))
+    experiments = [c for c in configs if "integrator:" in c.read_text()]
+    assert len(experiments) >= 10
+    for config in experiments:
+        load_experiment(config)
+
+
+# ---------------------------------------------------------------------------------------------- 17
+
+
+def _singular(**tree) -> dict:
+    """x' = v, v' = -a x + sqrt(x) + u at its equilibrium (0, 0): F is finite there, d(v')/dx = -a + 1/(2 sqrt x) is not."""
+    return {"name": "sing",
+            "plant": {"model": "equations", "states": ["x", "v"], "control": "u", "params": {"a": 1.0},
+                      "equations": {"x": "v", "v": "-a*x + sqrt(x) + u"}, "equilibrium": [0, 0]},
+            "controller": {"linear": {"poles": [-1.0, -2.0]}},
+            "integrator": {"dt": 0.05, "t_max": 1.0},
+            "grid": {"axes": {"x": {"min": 0.1, "max": 1.0, "n": 3}, "v": {"min": -1.0, "max": 1.0, "n": 3}}},
+            **tree}
+
+
+def test_case_17_singular_jacobian_at_the_target_refused_by_run():
+    """Pole placement at a target where the Jacobian divides by zero: ConfigError naming plant.equations."""
+    from hybridstab.problem import build_problem
+
+    exp = experiment_from_mapping(_singular()).experiment        # F(0, 0) = 0: an equilibrium
+    with pytest.raises(ConfigError) as info:
+        build_problem(exp)
+    message = str(info.value)
+    assert "key plant.equations:" in message and "singular at the target (x = 0, v = 0)" in message
+    assert "division by zero" in message
+
+
+def test_case_17_design_and_run_exit_2_without_traceback(tmp_path):
+    """hybridstab design and run on the singular target exit 2 with one paragraph on stderr."""
+    import yaml
+
+    config = tmp_path / "sing.yaml"
+    config.write_text(yaml.safe_dump(_singular()))
+    for args in (("design", str(config)), ("run", str(config), "--no-plot", "-q", "-o", str(tmp_path / "out"))):
+        out = _cli(*args)
+        assert out.returncode == 2, (args, out.stderr)
+        assert "Traceback" not in out.stderr and "singular at the target" in out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_case_17_non_finite_jacobian_entries_named():
+    """A finite-difference Jacobian with non-finite entries is refused naming them: v' = 1/x**2 at x = 0 is inf
+    on the whole v column of the stencil (inf - inf), while every x' entry is finite."""
+    from hybridstab.design.linearize import SingularLinearization, linearize
+    from hybridstab.plants.equations.plant import EquationSpec, build_equation_plant
+
+    plant = build_equation_plant(EquationSpec(states=("x", "v"), equations={"x": "v", "v": "1/x**2"},
+                                              name="inverse_square"))
+    with np.errstate(all="ignore"), pytest.raises(SingularLinearization) as info:
+        linearize(plant, [0.0, 0.0], [], method="fd")
+    assert math.isinf(plant.evaluate([0.0, 1e-3], [])[1])
+    message = str(info.value)
+    assert "d v'/d v = nan" in message and "d x'" not in message
