@@ -14,6 +14,7 @@ boundaries, in tiles of gathered points (arrays of flat indices), and infers the
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Mapping, Sequence
@@ -131,7 +132,7 @@ def grid_of(cfg: "GridConfig", state_names: Sequence[str], state_units: Sequence
         else:
             for k, w in a.along.items():
                 u[_state_index(names_of_states, k, f"grid.axes.{name}.along.{k}")] = w
-            u /= np.linalg.norm(u)
+            u /= math.hypot(*u)           # |u| without overflow or underflow of the squares
             index.append(-1)
             involved = {state_units[j] for j in np.flatnonzero(u)}
             units.append(involved.pop() if len(involved) == 1 else "")
