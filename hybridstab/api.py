@@ -13,27 +13,15 @@ Configs are validated exactly as ``hybridstab run`` validates them: bad input ra
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from .arguments import override_strings, path_argument, positive_int_argument, real_argument
 from .config import ConfigError, LoadedConfig, experiment_from_mapping, load_experiment
 from .result import SurveyResult
 
 ConfigLike = LoadedConfig | str | Path | Mapping[str, Any]
-
-
-def _overrides(set: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
-    """``--set`` overrides from a mapping of dotted keys to values, or from KEY=VALUE strings."""
-    if not set:
-        return []
-    if isinstance(set, Mapping):
-        from .workflows.sweep import override_text
-
-        return [override_text(k, v) for k, v in set.items()]
-    if isinstance(set, str):
-        raise ConfigError("set: expected a mapping of dotted keys to values or a list of 'KEY=VALUE' strings, "
-                          "got one string")
-    return list(set)
 
 
 def load_config(source: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None,
@@ -42,7 +30,7 @@ def load_config(source: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | 
     include paths then resolve from ``base_dir``, default the working folder); ``set`` overrides
     keys by dotted path like ``--set`` (``{"grid.axes.q1.n": 81}``). A :class:`LoadedConfig` given
     with ``set`` is reloaded from its own resolved text with the overrides."""
-    overrides = _overrides(set)
+    overrides = override_strings(set)
     if isinstance(source, LoadedConfig):
         if not overrides:
             return source
@@ -51,11 +39,12 @@ def load_config(source: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | 
         return experiment_from_mapping(safe_load_unique(source.yaml_text), overrides=overrides,
                                        base_dir=source.path.parent, origin=str(source.path))
     if isinstance(source, Mapping):
-        return experiment_from_mapping(source, base_dir=base_dir or ".", overrides=overrides)
-    if not isinstance(source, (str, Path)):
+        base = "." if base_dir is None else path_argument(base_dir, "load_config: base_dir", "a folder")
+        return experiment_from_mapping(source, base_dir=base, overrides=overrides)
+    if not isinstance(source, (str, os.PathLike)):
         raise ConfigError(f"load_config: expected a path to a YAML config or a mapping (the config's keys), "
                           f"got {type(source).__name__}.")
-    return load_experiment(source, overrides)
+    return load_experiment(path_argument(source, "load_config", "a YAML config"), overrides)
 
 
 def survey(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None,
@@ -69,6 +58,7 @@ def survey(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None 
     from .execution.options import execution_for
     from .surveying import run_survey
 
+    threads = positive_int_argument(threads, "survey: threads")
     loaded = load_config(config, set=set)
     with open_backend(execution_for(loaded.execution, scheduler, cluster), threads) as backend:
         return run_survey(loaded, threads=threads, backend=backend)
@@ -78,7 +68,7 @@ def open_result(path: str | Path) -> SurveyResult:
     """The :class:`SurveyResult` stored in a result file (``hybridstab run``'s ``.h5``)."""
     from .io.results import open_survey
 
-    return open_survey(path)
+    return open_survey(path_argument(path, "open_result", "a result file"))
 
 
 def design_for(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None) -> dict:
@@ -96,4 +86,7 @@ def bound(eigenvalue_ratio: float) -> float:
     """Table I of the paper: the least c/e > 1 of Theorem 2.1 for lambda = lambda1 / lambda2 > 1."""
     from .design.table1 import table1_bound
 
-    return table1_bound(eigenvalue_ratio)
+    lam = real_argument(eigenvalue_ratio, "bound: eigenvalue_ratio")
+    if lam <= 1.0:
+        raise ConfigError(f"bound: eigenvalue_ratio: expected lambda = lambda1/lambda2 > 1, got {lam!r}.")
+    return table1_bound(lam)

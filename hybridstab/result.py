@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .arguments import figure_path_argument, flag_argument, path_argument
 from .kernel.engine import OUTCOME_NAMES
 from .points import PointResults
 from .sampling import Fraction, SampleDesign, fraction_of
@@ -222,6 +223,8 @@ class SurveyResult:
         from .plots.basin import result_figure
         from .plots.output import save_figure
 
+        if path is not None:
+            path = figure_path_argument(path, "SurveyResult.plot: path")
         fig = result_figure(self)
         if path is not None:
             save_figure(fig, path)
@@ -231,4 +234,5 @@ class SurveyResult:
         """Write the result file (netCDF-4 layout, atomically); refuses to overwrite unless ``force``."""
         from .io.results import write_result
 
-        return write_result(path, self, force=force)
+        return write_result(path_argument(path, "SurveyResult.save", "a result file"), self,
+                            force=flag_argument(force, "SurveyResult.save: force"))
