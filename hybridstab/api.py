@@ -14,10 +14,12 @@ Configs are validated exactly as ``hybridstab run`` validates them: bad input ra
 from __future__ import annotations
 
 import os
+import sys
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
-from .arguments import override_strings, path_argument, positive_int_argument, real_argument
+from .arguments import flag_argument, override_strings, path_argument, positive_int_argument, real_argument
 from .config import ConfigError, LoadedConfig, experiment_from_mapping, load_experiment
 from .result import SurveyResult
 
@@ -48,20 +50,65 @@ def load_config(source: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | 
 
 
 def survey(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None,
-           threads: int | None = None, scheduler: str | None = None, cluster: str | None = None) -> SurveyResult:
+           threads: int | None = None, scheduler: str | None = None, cluster: str | None = None,
+           progress: bool | None = None) -> SurveyResult:
     """Run the survey of ``config`` (a path, a mapping or a :func:`load_config` result) in memory:
     every grid point, or the sample (in rounds with ``precision``), on ``threads`` threads (default
     all). Same config and seed, same numbers as ``hybridstab run``. ``scheduler`` (a dask
     scheduler's address) or ``cluster`` (``"local:N"``) run the tiles on dask.distributed, as the
-    command's flags do (the config's ``execution:`` block otherwise)."""
+    command's flags do (the config's ``execution:`` block otherwise).
+
+    ``progress``: a progress bar of the points finished (``tqdm.auto``: a widget in a notebook, text
+    on stderr elsewhere). ``None`` (the default) shows it in a notebook (:func:`in_notebook`) or
+    when stderr is a terminal; ``True`` always, ``False`` never (nothing is printed)."""
     from .execution.cluster import open_backend
     from .execution.options import execution_for
     from .surveying import run_survey
 
     threads = positive_int_argument(threads, "survey: threads")
+    progress = flag_argument(progress, "survey: progress")
     loaded = load_config(config, set=set)
-    with open_backend(execution_for(loaded.execution, scheduler, cluster), threads) as backend:
-        return run_survey(loaded, threads=threads, backend=backend)
+    with open_backend(execution_for(loaded.execution, scheduler, cluster), threads) as backend, \
+            progress_bar(loaded, show_progress(progress)) as advance:
+        return run_survey(loaded, threads=threads, backend=backend, progress=advance)
+
+
+def in_notebook() -> bool:
+    """Whether this runs in a Jupyter kernel (notebook, JupyterLab, VS Code, Colab, JupyterLite):
+    the test ``tqdm.auto`` makes to choose its notebook widget."""
+    return "ipykernel.zmqshell" in sys.modules or "IPython.utils._process_emscripten" in sys.modules
+
+
+def show_progress(progress: bool | None) -> bool:
+    """``progress``, or for None: in a notebook or when stderr is a terminal."""
+    if progress is not None:
+        return progress
+    return in_notebook() or bool(getattr(sys.stderr, "isatty", lambda: False)())
+
+
+def progress_total(loaded: LoadedConfig) -> int | None:
+    """The points a survey of ``loaded`` computes, when known before it runs: a grid's, or a fixed
+    sample's (None for a refined grid or a sample run in rounds to a precision)."""
+    from .surveying import make_grid, sample_rounds
+
+    exp = loaded.experiment
+    if exp.sampled:
+        rounds = sample_rounds(exp)
+        return rounds[0] if len(rounds) == 1 else None
+    return None if exp.grid.refine is not None else make_grid(exp).n_points
+
+
+@contextmanager
+def progress_bar(loaded: LoadedConfig, show: bool) -> Iterator[Callable[[int], None] | None]:
+    """A ``tqdm.auto`` bar over the points of ``loaded`` while the block runs, its ``update`` the
+    progress callback (None, and no bar, when not ``show``)."""
+    if not show:
+        yield None
+        return
+    from tqdm.auto import tqdm
+
+    with tqdm(total=progress_total(loaded), desc=loaded.experiment.name[:40], unit="pt") as bar:
+        yield bar.update
 
 
 def open_result(path: str | Path) -> SurveyResult:

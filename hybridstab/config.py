@@ -539,6 +539,18 @@ class LoadedConfig:
     #: the config's ``execution:`` block (where tiles run; not part of the experiment or its hash)
     execution: ExecutionOptions | None = None
 
+    def __repr__(self) -> str:
+        """One short line: name, plant, points, path and hash (``.yaml_text`` holds the config)."""
+        from .display import config_fields, one_line
+
+        return one_line("LoadedConfig", config_fields(self))
+
+    def _repr_html_(self) -> str:
+        """A notebook's table of the fields of :meth:`__repr__`."""
+        from .display import config_fields, html_table
+
+        return html_table("LoadedConfig", config_fields(self).items())
+
 
 class _ExecutionBlock(BaseModel):
     model_config = ConfigDict(extra="forbid")

@@ -202,6 +202,51 @@ class SurveyResult:
 
     # -- the Python API's conveniences (hybridstab.open_result gives the same object from a file)
 
+    def _points_text(self) -> str:
+        """How many points and how they were chosen: ``"1681 (grid q1 x q2 = 41 x 41)"``."""
+        from .display import grid_text, sample_text
+
+        if self.sampled:
+            where = sample_text(self.design.method, self.design.names)
+        else:
+            where = grid_text(self.grid.names, self.grid.shape)
+            if self.refine is not None:
+                where += f", refined: {self.refine.computed_points} computed"
+        return f"{self.outcome.size} ({where})"
+
+    def _outcome_texts(self) -> dict[str, str]:
+        """Each outcome's share: the count and percentage of a grid, the fraction and its
+        interval of a sample."""
+        from .display import interval, percent
+
+        if self.sampled:
+            return {k: interval(f) for k, f in self.fractions.items()}
+        return {k: percent(v, self.outcome.size) for k, v in self.counts.items()}
+
+    def __repr__(self) -> str:
+        """One short line: name, plant, points and each outcome's share (not the config)."""
+        from .display import clip, one_line, plant_label
+
+        return one_line("SurveyResult", {"name": clip(self.name), "plant": plant_label(self.config_yaml),
+                                         "points": self._points_text(), **self._outcome_texts()})
+
+    def _repr_html_(self) -> str:
+        """A notebook's table: name, plant, points, each outcome's share, the targets."""
+        from .display import TARGETS_LISTED, clip, html_table, percent, plant_label
+
+        rows = [("name", clip(self.name)), ("plant", plant_label(self.config_yaml)), ("points", self._points_text()),
+                *self._outcome_texts().items()]
+        if len(self.target_names) > 1:
+            counts = list(self.captured_by_target.values())
+            rows += [(f"captured by {clip(t, 24)}", percent(c, self.outcome.size))
+                     for t, c in zip(self.target_names[:TARGETS_LISTED], counts)]
+            if len(counts) > TARGETS_LISTED:
+                rows.append((f"captured by the {len(counts) - TARGETS_LISTED} other targets",
+                             percent(sum(counts[TARGETS_LISTED:]), self.outcome.size)))
+        rows.append(("config_sha256", self.config_sha256[:16]))
+        return html_table("SurveyResult", rows)
+
+
     def to_xarray(self):
         """The result as an :class:`xarray.Dataset` laid out like the file's ``/basin`` (or
         ``/samples``) group: coordinates, CF flag attributes, per-point variables (needs xarray)."""

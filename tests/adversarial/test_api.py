@@ -3,7 +3,10 @@ progress, the netCDF layout as xarray reads it, and the figures."""
 
 from __future__ import annotations
 
+import io
 import re
+import sys
+import types
 
 import pytest
 
@@ -77,3 +80,65 @@ def test_case_23_numpy_values_and_threads_are_accepted():
     axis = loaded.experiment.grid.axes["q1"]
     assert (axis.n, axis.min) == (4, -0.25)
     assert hs.survey(HYBRID, set=TINY, threads=np.int64(1)).threads == 1
+
+
+class _Terminal(io.StringIO):
+    """A stderr that says it is a terminal."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+LONG = {**TINY, "description": "a long description " * 2000}
+
+
+@pytest.fixture(scope="module")
+def long_config():
+    return hs.load_config(HYBRID, set=LONG)
+
+
+def test_case_27_reprs_are_short_for_a_long_config(long_config):
+    """repr() of a LoadedConfig and of its SurveyResult is one line under 400 characters naming name, plant, points, counts."""
+    assert len(long_config.yaml_text) > 20_000
+    result = hs.survey(long_config, threads=1, progress=False)
+    for obj in (long_config, result):
+        text = repr(obj)
+        assert len(text) < 400 and "\n" not in text, text
+        assert "double_pendulum_hybrid" in text and "double_pendulum_cart" in text and "9 (grid q1 x q2 = 3 x 3)" in text
+    counts = result.counts
+    assert all(f"{k}={v} (" in repr(result) for k, v in counts.items()), repr(result)
+
+
+def test_case_27_html_reprs_are_short_tables(long_config):
+    """_repr_html_ of a LoadedConfig and a SurveyResult is a small table of the same facts, without the config."""
+    result = hs.survey(long_config, threads=1, progress=False)
+    for obj in (long_config, result):
+        table = obj._repr_html_()
+        assert table.startswith("<table>") and table.endswith("</table>") and len(table) < 3000
+        assert "a long description" not in table and "<td style='text-align:left'>double_pendulum_cart</td>" in table
+    assert all(f"<th style='text-align:left'>{k}</th><td style='text-align:left'>{v} (" in result._repr_html_()
+               for k, v in result.counts.items())
+
+
+def test_case_27_survey_progress_false_is_silent_true_shows_a_bar(monkeypatch):
+    """hs.survey(progress=False) prints nothing even on a terminal; the default shows a bar on a terminal; True always."""
+    monkeypatch.setattr(sys, "stderr", _Terminal())
+    hs.survey(HYBRID, set=TINY, threads=1, progress=False)
+    assert sys.stderr.getvalue() == ""
+    hs.survey(HYBRID, set=TINY, threads=1)
+    assert "9/9" in sys.stderr.getvalue()
+    monkeypatch.setattr(sys, "stderr", io.StringIO())          # not a terminal, not a notebook: quiet by default
+    hs.survey(HYBRID, set=TINY, threads=1)
+    assert sys.stderr.getvalue() == ""
+    hs.survey(HYBRID, set=TINY, threads=1, progress=True)
+    assert "9/9" in sys.stderr.getvalue()
+
+
+def test_case_27_progress_defaults_on_in_a_jupyter_kernel(monkeypatch):
+    """In a Jupyter kernel (ipykernel's shell loaded) the default progress is on, even when stderr is no terminal."""
+    from hybridstab.api import show_progress
+
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert show_progress(None) is False
+    monkeypatch.setitem(sys.modules, "ipykernel.zmqshell", types.ModuleType("ipykernel.zmqshell"))
+    assert show_progress(None) is True and show_progress(False) is False
