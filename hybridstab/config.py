@@ -135,10 +135,29 @@ class PlantConfig(_Model):
 
 
 class LQRConfig(_Model):
-    """``controller.linear.lqr``: weights of the cost integral of x'Qx + u'Ru."""
+    """``controller.linear.lqr``: weights of the cost integral of x'Qx + u'Ru. ``Q`` is the n x n
+    matrix (n rows of n numbers) or its diagonal (a list of n numbers, read as the matrix with
+    those numbers on its diagonal); ``R`` a positive number (or the 1 x 1 matrix ``[[r]]``)."""
 
     Q: list[list[Real]]
     R: list[list[Real]] | Real
+
+    @field_validator("Q", mode="before")
+    @classmethod
+    def _diagonal(cls, q: Any) -> Any:
+        """A list without rows, ``[q1, ..., qn]``, is the diagonal matrix diag(q1, ..., qn)."""
+        if isinstance(q, list) and q and not any(isinstance(x, list) for x in q):
+            return [[x if i == j else 0.0 for j in range(len(q))] for i, x in enumerate(q)]
+        return q
+
+    @field_validator("Q")
+    @classmethod
+    def _square(cls, q: list[list[float]]) -> list[list[float]]:
+        if not q or any(len(row) != len(q) for row in q):
+            got = (f"{len(q)} rows of lengths {excerpt(sorted({len(r) for r in q}))}" if q else "an empty list")
+            raise ValueError(f"expected a square matrix (n rows of n numbers) or its diagonal (a list of n "
+                             f"numbers), got {got}")
+        return q
 
 
 class LinearConfig(_Model):

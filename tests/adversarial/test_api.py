@@ -142,3 +142,29 @@ def test_case_27_progress_defaults_on_in_a_jupyter_kernel(monkeypatch):
     assert show_progress(None) is False
     monkeypatch.setitem(sys.modules, "ipykernel.zmqshell", types.ModuleType("ipykernel.zmqshell"))
     assert show_progress(None) is True and show_progress(False) is False
+
+
+LINEAR = PAPER_CONFIGS / "double_pendulum_linear.yaml"
+
+
+def _lqr_config(q, r):
+    return hs.load_config(LINEAR, set={"controller.linear": {"lqr": {"Q": q, "R": r}, "features": "sine"},
+                                       "grid.axes.q1.n": 2, "grid.axes.q2.n": 2})
+
+
+def test_case_29h_lqr_q_accepts_a_diagonal():
+    """lqr Q as a flat list of n numbers (R a number) gives the gains of scipy's LQR with the full diagonal matrix."""
+    import numpy as np
+    import scipy.linalg
+
+    from hybridstab.problem import build_problem, linearization
+
+    diagonal = [1.0, 2.0, 0.5, 3.0]
+    flat = build_problem(_lqr_config(diagonal, 2.0).experiment)
+    full = build_problem(_lqr_config(np.diag(diagonal).tolist(), [[2.0]]).experiment)
+    np.testing.assert_array_equal(flat.gains, full.gains)
+    A, v = linearization(_lqr_config(diagonal, 2.0).experiment)
+    P = scipy.linalg.solve_continuous_are(A, v[:, None], np.diag(diagonal), np.array([[2.0]]))
+    np.testing.assert_allclose(flat.gains, -(v @ P) / 2.0, rtol=1e-8, atol=1e-10)
+    with pytest.raises(hs.ConfigError, match=r"lqr\.Q: expected a square matrix .* got 2 rows"):
+        _lqr_config([[1.0, 0.0], [0.0]], 1.0)
