@@ -26,14 +26,9 @@ def clip(text: str, limit: int = FIELD_LIMIT) -> str:
 def plant_label(config_yaml: str) -> str:
     """What the plant of a resolved config is called: its ``name``, its ``model``, or the Python
     file it comes from (``"?"`` when the text has no plant)."""
-    import yaml
+    from .result import stored_plant
 
-    try:
-        plant = (yaml.safe_load(config_yaml) or {}).get("plant") or {}
-    except (yaml.YAMLError, AttributeError):
-        return "?"
-    if not isinstance(plant, dict):
-        return "?"
+    plant = stored_plant(config_yaml)
     label = plant.get("name") or plant.get("model") or (f"python {plant['python']}" if plant.get("python") else "?")
     return clip(label)
 

@@ -11,8 +11,8 @@ import numpy as np
 
 from ..kernel.engine import OUTCOME_NAMES
 from ..points import POINT_FIELDS
-from ..result import fraction_table
-from .netcdf import COMPUTED_ATTRS, CONVENTIONS, flag_attrs, mode_flags, udunits
+from ..result import fraction_table, time_unit
+from .netcdf import COMPUTED_ATTRS, CONVENTIONS, flag_attrs, mode_flags, time_attrs, udunits
 
 
 def _require(module: str):
@@ -26,8 +26,8 @@ def _require(module: str):
 
 def to_dataset(result):
     """The result as an xarray Dataset: the variables of the file's ``/basin`` (grid dimensions
-    and ``state``) or ``/samples`` (``sample``, ``state``, and ``x0``, ``replicate``, the
-    fractions over ``category``), with the same CF attributes, and the summary as attributes."""
+    and ``state``) or ``/samples`` (``sample``, ``state``, the coordinate ``x0``, and ``replicate``,
+    the fractions over ``category``), with the same CF attributes, and the summary as attributes."""
     xr = _require("xarray")
     state = list(result.state_names)
     if result.sampled:
@@ -46,6 +46,7 @@ def to_dataset(result):
     for fld, array in result.points.items():
         attrs = {"long_name": fld.long_name}
         data[fld.name] = (dims + (("state",) if fld.per_state else ()), np.asarray(array, dtype=fld.dtype), attrs)
+    data["time_to_capture"][2].update(time_attrs(time_unit(result.config_yaml)))
     data["outcome"][2].update(flag_attrs(range(len(OUTCOME_NAMES)), OUTCOME_NAMES, np.int8))
     data["final_mode"][2].update(flag_attrs(*mode_flags(result), np.int32))
     if not result.sampled and result.refine is not None:
@@ -58,7 +59,7 @@ def to_dataset(result):
                                 {"long_name": "state of each target (row 0: the controller's target)"})
     summary = result.summary()
     if result.sampled:
-        data["x0"] = (("sample", "state"), design.points(0, n), {"long_name": "initial state"})
+        coords["x0"] = (("sample", "state"), design.points(0, n), {"long_name": "initial state"})
         if design.replicated:
             data["replicate"] = (("sample",), design.replicate(0, n), {"long_name": "replicate of the point"})
         cats, values = fraction_table(summary)

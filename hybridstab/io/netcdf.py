@@ -36,6 +36,15 @@ def coordinate(group, name: str, values, **attrs):
     return ds
 
 
+def time_attrs(unit: str) -> dict:
+    """``units`` and ``long_name`` of ``time_to_capture``: the plant's time unit when it names one
+    (``units: {t: s}``), else ``1``, the plant's own (nondimensional) time unit, as the long name says."""
+    if unit:
+        return {"units": unit, "long_name": "time to capture; NaN where not captured"}
+    return {"units": "1", "long_name": "time to capture, in the plant's time unit (g = 1 for the pendulum); NaN "
+                                       "where not captured"}
+
+
 #: attributes of ``/basin/computed`` (a refined grid's), besides its flags
 COMPUTED_ATTRS = {"long_name": "1 where the trajectory was integrated, 0 where the outcome was inferred from the "
                                "corners of a cell of one outcome (grid.refine)"}

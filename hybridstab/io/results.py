@@ -36,11 +36,11 @@ import numpy as np
 from .. import __version__
 from ..kernel import OUTCOME_NAMES
 from ..points import FIELD_NAMES, PointResults
-from ..result import fraction_table
+from ..result import fraction_table, time_unit
 from ..surveying import SurveyResult
 from .atomic import ResultExistsError, atomic_path, atomic_write_text
 from .stored import StoredFile, StoredResultError, inspect_open, inspect_result, open_hdf5
-from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, udunits
+from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, time_attrs, udunits
 
 __all__ = ["ResultExistsError", "StoredResult", "StoredResultError", "atomic_write_text", "open_survey", "read_result",
            "read_stored_identity", "write_result"]
@@ -96,8 +96,10 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
 
 def _write_points(group, result: SurveyResult, scales, state, labels) -> None:
     """The per-point variables of :data:`POINT_FIELDS` in ``group``, their dimensions the
-    coordinate variables ``scales`` (with ``labels``) and ``state``, with CF attributes; and the
-    targets (``target_name``, ``target_state``)."""
+    coordinate variables ``scales`` and ``state``, with CF attributes; and the targets
+    (``target_name``, ``target_state``). Only ``outcome`` labels its dimensions (``labels``, HDF5's
+    ``DIMENSION_LABELS``, which :func:`read_result` reads the axis names from): netCDF readers show
+    the labels as a stray attribute."""
     for fld, array in result.points.items():
         compression = "gzip" if fld.name == "outcome" else None
         fill = {"fillvalue": np.nan} if fld.name in ("time_to_capture", "final_state") else {}
@@ -106,17 +108,15 @@ def _write_points(group, result: SurveyResult, scales, state, labels) -> None:
         for k, sc in enumerate(scales):
             for scale in sc:
                 ds.dims[k].attach_scale(scale)
-            ds.dims[k].label = labels[k]
         if fld.per_state:
             ds.dims[len(scales)].attach_scale(state)
-            ds.dims[len(scales)].label = "state"
+    for k, label in enumerate(labels):
+        group["outcome"].dims[k].label = label
     out = group["outcome"]
     out.attrs["names"] = list(OUTCOME_NAMES)
     out.attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
     flags(out, range(len(OUTCOME_NAMES)), OUTCOME_NAMES)
-    group["time_to_capture"].attrs["units"] = "1"
-    group["time_to_capture"].attrs["long_name"] = ("time to capture, in the plant's time unit (g = 1 for "
-                                                   "the pendulum); NaN where not captured")
+    group["time_to_capture"].attrs.update(time_attrs(time_unit(result.config_yaml)))
     group["final_state"].attrs["state_names"] = list(result.state_names)
     for key in ("switches", "steps"):
         group[key].attrs["units"] = "1"
@@ -164,7 +164,6 @@ def _write_basin(f, result: SurveyResult) -> None:
         for k, (old_scale, scale) in enumerate(zip(old_scales, scales)):
             ds.dims[k].attach_scale(old_scale)
             ds.dims[k].attach_scale(scale)
-            ds.dims[k].label = names[k]
 
 
 def _write_samples(f, result: SurveyResult, summary: dict) -> None:
@@ -194,6 +193,7 @@ def _write_samples(f, result: SurveyResult, summary: dict) -> None:
         rep.attrs["units"] = "1"
         rep.dims[0].attach_scale(sample)
     _write_points(group, result, [(sample,)], state, ("sample",))
+    group["final_state"].attrs["coordinates"] = "x0"    # CF: an auxiliary coordinate (its dims a subset)
     categories, values = fraction_table(summary)
     cat = coordinate(group, "category", np.array(categories, dtype=h5py.string_dtype()),
                      long_name="outcome, or capture by a target")

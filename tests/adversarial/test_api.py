@@ -12,10 +12,11 @@ import pytest
 
 import hybridstab as hs
 
-from ..conftest import PAPER_CONFIGS
+from ..conftest import PAPER_CONFIGS, REPO
 
 HYBRID = PAPER_CONFIGS / "double_pendulum_hybrid.yaml"
 TINY = {"grid.axes.q1.n": 3, "grid.axes.q2.n": 3, "integrator.t_max": 2.0}
+DUFFING_TINY = {"grid.axes.x.n": 5, "grid.axes.v.n": 5, "integrator.t_max": 20.0}
 
 
 @pytest.fixture(scope="module")
@@ -168,3 +169,75 @@ def test_case_29h_lqr_q_accepts_a_diagonal():
     np.testing.assert_allclose(flat.gains, -(v @ P) / 2.0, rtol=1e-8, atol=1e-10)
     with pytest.raises(hs.ConfigError, match=r"lqr\.Q: expected a square matrix .* got 2 rows"):
         _lqr_config([[1.0, 0.0], [0.0]], 1.0)
+
+
+DUFFING = PAPER_CONFIGS.parent / "examples" / "duffing_basins.yaml"
+DISK = PAPER_CONFIGS.parent / "examples" / "unit_disk_sample.yaml"
+
+
+def _open_group(path, group):
+    import xarray as xr
+
+    return xr.open_dataset(path, engine="h5netcdf", group=group)
+
+
+def test_case_29b_only_outcome_labels_its_dimensions(tmp_path, tiny_result):
+    """xarray sees no DIMENSION_LABELS attribute on any variable but outcome (which read_result reads the axis names from)."""
+    from hybridstab.io.results import read_result
+
+    path = tiny_result.save(tmp_path / "g.h5")
+    with _open_group(path, "basin") as ds:
+        labelled = sorted(v for v in ds.variables if "DIMENSION_LABELS" in ds[v].attrs)
+    assert labelled == ["outcome"]
+    assert list(read_result(path).axes) == ["q1", "q2"]
+
+
+def test_case_29c_x0_is_a_coordinate_of_samples(tmp_path):
+    """x0 of /samples is a coordinate (CF coordinates attribute) as xarray reads the file, and in to_xarray()."""
+    import numpy as np
+
+    result = hs.survey(DISK, set={"sample.method": "sobol", "sample.n": 32}, threads=1, progress=False)
+    path = result.save(tmp_path / "s.h5")
+    with _open_group(path, "samples") as ds:
+        assert "x0" in ds.coords and "x0" not in ds.data_vars
+        np.testing.assert_array_equal(ds["x0"].values, result.design.points(0, 32))
+    mine = result.to_xarray()
+    assert "x0" in mine.coords and "x0" not in mine.data_vars
+
+
+def test_case_29d_time_to_capture_has_the_plant_time_unit(tmp_path):
+    """time_to_capture's units are the plant's units: {t: ...} (file and to_xarray), else 1 with a long_name saying so."""
+    given = hs.survey(DUFFING, set={**DUFFING_TINY, "plant.units": {"t": "s", "x": "m"}}, threads=1, progress=False)
+    plain = hs.survey(DUFFING, set=DUFFING_TINY, threads=1, progress=False)
+    for result, unit in ((given, "s"), (plain, "1")):
+        path = result.save(tmp_path / f"{unit}.h5")
+        with _open_group(path, "basin") as ds:
+            stored = ds["time_to_capture"].attrs
+        for attrs in (stored, result.to_xarray()["time_to_capture"].attrs):
+            assert attrs["units"] == unit
+            assert ("plant's time unit" in attrs["long_name"]) == (unit == "1")
+    assert given.state_units == ("m", "")
+
+
+def test_case_29a_documented_xarray_plot_has_the_basin_figure_orientation(tmp_path, monkeypatch):
+    """docs/python-api.md's xarray block runs as a doctest and its plot puts the first grid axis across, as result.plot() does."""
+    import doctest
+    import shutil
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot
+
+    text = (REPO / "docs" / "python-api.md").read_text()
+    block = re.search(r"## xarray: dimensions, coordinates, units\n.*?```python\n(.*?)```", text, re.S)
+    assert block, "docs/python-api.md has no xarray example"
+    shutil.copytree(REPO / "configs", tmp_path / "configs")
+    monkeypatch.chdir(tmp_path)
+    test = doctest.DocTestParser().get_doctest(block.group(1), {}, "python-api", "docs/python-api.md", 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner.run(test)
+    pyplot.close("all")
+    assert runner.failures == 0 and runner.tries >= 8
+    figure = hs.open_result(tmp_path / "results" / "api_doc_example.h5").plot()
+    assert figure.axes[0].get_xlabel().startswith("q1") and figure.axes[0].get_ylabel().startswith("q2")

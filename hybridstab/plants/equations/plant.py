@@ -24,7 +24,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..base import Plant
-from .expressions import Expression, ExpressionError, check_identifier, evaluate, parse_expression
+from .expressions import TIME, Expression, ExpressionError, check_identifier, evaluate, parse_expression
 
 
 class PlantSpecError(ValueError):
@@ -96,8 +96,8 @@ def _check_names(spec: EquationSpec) -> None:
         if a not in spec.states:
             raise PlantSpecError("angles", f"{a!r} is not a state{_did_you_mean(a, spec.states)}")
     for s in spec.units:
-        if s not in spec.states:
-            raise PlantSpecError(f"units.{s}", f"not a state{_did_you_mean(s, spec.states)}")
+        if s not in spec.states and s != TIME:
+            raise PlantSpecError(f"units.{s}", f"not a state or the time {TIME}{_did_you_mean(s, spec.states)}")
 
 
 def _parse(value, allowed, key: str) -> Expression:
