@@ -56,6 +56,12 @@ _TARGET_STYLE = dict(marker="*", markersize=15, markerfacecolor="black", markere
 # the target's projection, when it does not lie in the plotted plane (or slice)
 _PROJECTION_STYLE = dict(marker="*", markersize=15, markerfacecolor="none", markeredgecolor="black",
                          markeredgewidth=1.3, linestyle="none", zorder=5)
+#: the marker of each target, in target order (the controller's first): the star, then shapes
+#: that stay apart from it and from each other
+TARGET_MARKERS = ("*", "P", "X", "D", "^", "v", "s", "p", "h", "<", ">")
+#: inferred points of a refined grid (``computed`` False) are drawn under a white veil this opaque
+INFERRED_VEIL_ALPHA = 0.5
+INFERRED_GID = "inferred"
 _DPI = 150
 _MAX_SLICES = 4
 
@@ -186,49 +192,93 @@ def _target_in_plane(target, plotted, sliced, fixed) -> bool:
     return True
 
 
-def _draw_target(ax, x, y, in_plane):
-    style = _TARGET_STYLE if in_plane else _PROJECTION_STYLE
-    ax.plot([x], [y], label="target" if in_plane else "target (projection)", **style)
-    return "in" if in_plane else "projection"
+def target_marks(target: Mapping[str, float] | None = None,
+                 targets: Mapping[str, Mapping[str, float]] | None = None) -> list[tuple[str, str, Mapping]]:
+    """(label, marker, coordinates) of each target to mark: every one of ``targets`` (name ->
+    coordinates, the controller's first), labelled ``target: <name>`` with the markers of
+    :data:`TARGET_MARKERS` in turn; without ``targets`` the one ``target``, labelled ``target``."""
+    if targets:
+        return [(f"target: {name}", TARGET_MARKERS[k % len(TARGET_MARKERS)], coords)
+                for k, (name, coords) in enumerate(targets.items()) if coords]
+    return [("target", TARGET_MARKERS[0], target)] if target else []
 
 
-def _map_panel(ax, data2d, xname, yname, xv, yv, cmap, norm, units, target, sliced, fixed):
-    """One 2-D map: ``data2d[i, j]`` at (x = xv[i], y = yv[j]).
+def _target_style(marker: str, in_plane: bool) -> dict:
+    """:data:`_TARGET_STYLE` (in the plane) or :data:`_PROJECTION_STYLE` with ``marker``."""
+    style = dict(_TARGET_STYLE if in_plane else _PROJECTION_STYLE, marker=marker)
+    if marker != "*":            # the star is thin: the other shapes look as large a size smaller
+        style["markersize"] = 10
+    return style
 
-    Returns which target marker was drawn: ``None``, ``"in"`` or ``"projection"``.
-    """
+
+def _draw_target(ax, x, y, in_plane, order: int, label: str, marker: str) -> tuple:
+    """One target marker; returns its legend key ``(order, in_plane, label, marker)``."""
+    ax.plot([x], [y], label=label if in_plane else f"{label} (projection)", **_target_style(marker, in_plane))
+    return (order, not in_plane, label, marker)
+
+
+def _draw_targets(ax, marks, plotted, edges, sliced, fixed, y_strip: float | None = None) -> set:
+    """Mark every target of ``marks`` (:func:`target_marks`) that has the ``plotted`` coordinates
+    inside the panel's ``edges``; on a 1-D strip at height ``y_strip``. Returns the legend keys."""
+    drawn = set()
+    for order, (label, marker, coords) in enumerate(marks):
+        if not all(name in coords for name in plotted):
+            continue
+        point = [float(coords[name]) for name in plotted]
+        if not all(_in_range(v, e) for v, e in zip(point, edges)):
+            continue
+        x, y = (point[0], y_strip) if y_strip is not None else point
+        drawn.add(_draw_target(ax, x, y, _target_in_plane(coords, plotted, sliced, fixed), order, label, marker))
+    return drawn
+
+
+def _veil_inferred(ax, xe, ye, computed2d) -> None:
+    """A white veil (:data:`INFERRED_VEIL_ALPHA`) over the cells whose outcome was inferred."""
+    veil = np.ma.masked_where(np.asarray(computed2d, dtype=bool).T, np.ones(np.shape(computed2d)[::-1]))
+    ax.pcolormesh(xe, ye, veil, cmap=ListedColormap(["white"]), vmin=0.0, vmax=1.0, alpha=INFERRED_VEIL_ALPHA,
+                  shading="flat", rasterized=True, gid=INFERRED_GID)
+
+
+def _map_panel(ax, data2d, xname, yname, xv, yv, cmap, norm, units, marks, sliced, fixed, computed2d=None) -> set:
+    """One 2-D map: ``data2d[i, j]`` at (x = xv[i], y = yv[j]); the inferred cells (``computed2d``
+    False) veiled, the targets of ``marks`` (:func:`target_marks`) marked. Returns the legend
+    keys of the target markers drawn."""
     xe, ye = cell_edges(xv), cell_edges(yv)
     ax.pcolormesh(xe, ye, data2d.T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
+    if computed2d is not None:
+        _veil_inferred(ax, xe, ye, computed2d)
     ax.set_xlim(xe[0], xe[-1])
     ax.set_ylim(ye[0], ye[-1])
     ax.set_xlabel(_label(xname, units))
     ax.set_ylabel(_label(yname, units))
     if _equal_aspect(xname, yname, xv, yv, units):
         ax.set_aspect("equal")
-    if target and xname in target and yname in target:
-        tx, ty = float(target[xname]), float(target[yname])
-        if _in_range(tx, xe) and _in_range(ty, ye):
-            return _draw_target(ax, tx, ty, _target_in_plane(target, (xname, yname), sliced, fixed))
-    return None
+    return _draw_targets(ax, marks, (xname, yname), (xe, ye), sliced, fixed)
 
 
-def _legend_handles(arr, outcome_names, colors, target_kinds):
+def _legend_handles(arr, outcome_names, colors, drawn, computed=None):
+    """The legend: each outcome with its count, the inferred points (``computed`` False) of a
+    refined grid, then each target marker drawn (``drawn``: keys of :func:`_draw_target`)."""
     counts = np.bincount(arr.ravel(), minlength=len(outcome_names))
     handles = [Patch(facecolor=c, edgecolor="0.3", linewidth=0.5, label=f"{n} ({int(k)})")
                for n, c, k in zip(outcome_names, colors, counts)]
-    if "in" in target_kinds:
-        handles.append(Line2D([], [], label="target", **_TARGET_STYLE))
-    if "projection" in target_kinds:
-        handles.append(Line2D([], [], label="target (projection)", **_PROJECTION_STYLE))
+    if computed is not None:
+        inferred = int(np.size(computed) - np.count_nonzero(computed))
+        veiled_grey = 1.0 - INFERRED_VEIL_ALPHA * (1.0 - 0.55)          # a mid grey (0.55) under the veil
+        handles.append(Patch(facecolor=str(veiled_grey), edgecolor="0.3", linewidth=0.5,
+                             label=f"inferred, drawn lighter ({inferred})"))
+    for _, projection, label, marker in sorted(k for k in drawn if k):
+        handles.append(Line2D([], [], label=f"{label} (projection)" if projection else label,
+                              **_target_style(marker, not projection)))
     return handles
 
 
-def _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn) -> Figure:
+def _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn, computed=None) -> Figure:
     """Subtitle, title and legend of a one-panel (1-D strip or 2-D map) figure."""
     if sub:
         ax.set_title(sub, fontsize="small")
     fig.suptitle(main, fontsize="medium")
-    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
+    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn, computed),
                loc="outside right center", fontsize="small", frameon=False)
     return fig
 
@@ -247,7 +297,9 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
                  target: Mapping[str, float] | None = None,
                  title: str | None = None,
                  captured_fraction: float | None = None,
-                 fixed: Mapping[str, float] | None = None) -> Figure:
+                 fixed: Mapping[str, float] | None = None,
+                 targets: Mapping[str, Mapping[str, float]] | None = None,
+                 computed=None) -> Figure:
     """Build the basin map of ``outcome`` as a matplotlib Figure (on an Agg canvas).
 
     Parameters
@@ -265,8 +317,19 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
     title : first part of the title (e.g. the experiment name).
     captured_fraction : fraction in [0, 1]; appended as "captured 3.2% of 1681 points".
     fixed : the non-swept coordinates and their values, shown as a subtitle.
+    targets : name -> coordinates of several targets (the controller's first), instead of
+        ``target``: each marked as ``target`` is, labelled "target: <name>", with its own marker
+        (:data:`TARGET_MARKERS`).
+    computed : bool array of ``outcome``'s shape (a refined grid): the cells where it is False,
+        whose outcome was inferred, are drawn lighter (under a white veil), with a legend entry
+        counting them.
     """
     arr, names, values = _validate(outcome, axes, outcome_names)
+    marks = target_marks(target, targets)
+    if computed is not None:
+        computed = np.asarray(computed, dtype=bool)
+        if computed.shape != arr.shape:
+            raise ValueError(f"computed has shape {computed.shape}, the outcome {arr.shape}")
     outcome_names = tuple(outcome_names)
     colors = _colors_for(outcome_names)
     k = len(outcome_names)
@@ -289,21 +352,21 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
         xe = cell_edges(values[0])
         ax.pcolormesh(xe, [0.0, 1.0], arr[None, :], cmap=cmap, norm=norm, shading="flat",
                       rasterized=True)
+        if computed is not None:
+            _veil_inferred(ax, xe, [0.0, 1.0], computed[:, None])
         ax.set_xlim(xe[0], xe[-1])
         ax.set_ylim(0.0, 1.0)
         ax.set_yticks([])
         ax.set_xlabel(_label(names[0], units))
-        if target and names[0] in target and _in_range(float(target[names[0]]), xe):
-            drawn.add(_draw_target(ax, float(target[names[0]]), 0.5,
-                                   _target_in_plane(target, (names[0],), {}, fixed)))
-        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn)
+        drawn |= _draw_targets(ax, marks, (names[0],), (xe,), {}, fixed, y_strip=0.5)
+        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn, computed)
 
     if arr.ndim == 2:
         fig.set_size_inches(6.6, 5.2)
         ax = fig.add_subplot()
-        drawn.add(_map_panel(ax, arr, names[0], names[1], values[0], values[1],
-                             cmap, norm, units, target, {}, fixed))
-        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn)
+        drawn |= _map_panel(ax, arr, names[0], names[1], values[0], values[1],
+                            cmap, norm, units, marks, {}, fixed, computed)
+        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn, computed)
 
     # 3-D / 4-D: small multiples over the first two axes
     idx3 = _slice_indices(arr.shape[2])
@@ -317,21 +380,19 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
     for ax, i3 in zip(panels, idx3):
         sliced = {names[2]: (e3[i3], e3[i3 + 1])}
         label = _value_text(names[2], values[2][i3], units, np.ptp(e3))
-        if idx4 is None:
-            data = arr[:, :, i3]
-        else:
-            data = arr[:, :, i3, idx4]
+        where = (slice(None), slice(None), i3) + (() if idx4 is None else (idx4,))
+        if idx4 is not None:
             sliced[names[3]] = (e4[idx4], e4[idx4 + 1])
             label += ", " + _value_text(names[3], values[3][idx4], units, np.ptp(e4))
-        drawn.add(_map_panel(ax, data, names[0], names[1], values[0], values[1],
-                             cmap, norm, units, target, sliced, fixed))
+        drawn |= _map_panel(ax, arr[where], names[0], names[1], values[0], values[1], cmap, norm, units, marks,
+                            sliced, fixed, None if computed is None else computed[where])
         ax.set_title(label, fontsize="small")
         ax.label_outer()
     slice_note = f"slices over {names[2]}" + (f" at the middle {names[3]}" if idx4 is not None else "")
     counts_note = "legend counts over the whole grid"
     second = "; ".join(s for s in (sub, slice_note, counts_note) if s)
     fig.suptitle(f"{main}\n{second}", fontsize="medium")
-    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn),
+    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn, computed),
                loc="outside right center", fontsize="small", frameon=False)
     return fig
 
@@ -372,8 +433,30 @@ def result_figure(result) -> Figure:
     if len(result.target_names) > 1:
         codes, outcome_names = outcomes_by_target(result.outcome, result.target_index, result.target_names)
     return basin_figure(codes, dict(zip(grid.names, grid.values)), outcome_names=outcome_names,
-                        units=dict(zip(grid.names, grid.units)), target=grid.target_on_axes(result.target),
-                        title=title, captured_fraction=result.captured_fraction, fixed=fixed)
+                        units=dict(zip(grid.names, grid.units)), target=target_coordinates(result, result.target),
+                        targets=result_targets(result), title=title, captured_fraction=result.captured_fraction,
+                        fixed=fixed, computed=None if result.refine is None else result.refine.computed)
+
+
+def target_coordinates(result, state) -> dict[str, float]:
+    """A target ``state`` as :func:`basin_figure` marks it: its coordinates on the grid's axes
+    (:meth:`Grid.target_on_axes`) and its values of the state coordinates not swept (which decide
+    whether it lies in the plotted plane or only projects onto it; a grid with a line axis moves
+    those coordinates too, so there the axes' coordinates alone)."""
+    grid = result.grid
+    if any(j < 0 for j in grid.axis_index):
+        return grid.target_on_axes(state)
+    swept = set(grid.axis_index)
+    rest = {n: float(state[j]) for j, n in enumerate(result.state_names) if j not in swept and n not in grid.names}
+    return rest | grid.target_on_axes(state)
+
+
+def result_targets(result) -> dict[str, dict[str, float]] | None:
+    """Name -> :func:`target_coordinates` of every target of a grid survey with several (the
+    controller's first); None with one, the controller's."""
+    if result.targets is None or len(result.target_names) < 2:
+        return None
+    return {name: target_coordinates(result, state) for name, state in zip(result.target_names, result.targets)}
 
 
 def plot_result(path, result) -> pathlib.Path:

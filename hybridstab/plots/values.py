@@ -4,7 +4,9 @@ mode switches, over the grid or the sampled points.
 A 1-D grid gives a curve; a 2-D grid a map; a 3-D or 4-D grid the map over its first two axes at
 the middle value of the others (said in the title). A sample gives its points on the first two
 sampled coordinates, coloured by the value. Points without a value (time to capture of a point
-never captured, any value of a point a refined grid inferred) are drawn in light grey.
+never captured, or captured at t = 0 where the log scale has no colour; any value of a point a
+refined grid inferred) are drawn in light grey, and the title counts each kind of grey point
+among the points shown (:func:`grey_counts`).
 """
 
 from __future__ import annotations
@@ -46,16 +48,38 @@ def _values(result, what: str) -> tuple[np.ndarray, str, bool]:
     if what not in QUANTITIES:
         raise ValueError(f"expected one of {', '.join(QUANTITIES)}, got {what!r}")
     field, label, log = QUANTITIES[what]
+    if what == "time":
+        from ..result import time_unit
+
+        label = _label(label, time_unit(result.config_yaml))
     values = np.asarray(getattr(result.points, field), dtype=np.float64)
     if getattr(result, "refine", None) is not None:       # an inferred point has no value
         values = np.where(result.refine.computed, values, np.nan)
     return (np.where(values > 0, values, np.nan) if log else values), label, log
 
 
-def _grey(result, log: bool) -> str:
-    """What a grey point means."""
-    what = "not captured" if log else "no value"
-    return what + (" or inferred" if getattr(result, "refine", None) is not None else "")
+def grey_counts(result, log: bool, where=...) -> list[tuple[str, int]]:
+    """What the grey points among the points ``where`` (an index into the per-point arrays; all
+    by default) are, each kind with its count (kinds without points left out): on the log scale
+    of the time to capture the points ``not captured`` and those ``captured at t = 0`` (starting
+    on a target, a time the log scale cannot show); of a refined grid the points ``inferred``."""
+    refine = getattr(result, "refine", None)
+    computed = np.ones(np.shape(result.outcome), dtype=bool) if refine is None else np.asarray(refine.computed)
+    computed = computed[where]
+    kinds = []
+    if log:
+        outcome = np.asarray(result.outcome)[where]
+        time = np.asarray(result.points.time_to_capture)[where]
+        kinds += [("not captured", computed & (outcome != 0)),
+                  ("captured at t = 0 (on a target)", computed & (outcome == 0) & ~(time > 0))]
+    kinds.append(("inferred", ~computed))
+    return [(what, int(np.count_nonzero(mask))) for what, mask in kinds if mask.any()]
+
+
+def grey_note(result, log: bool, where=...) -> str:
+    """``"grey: 12 not captured, 2 captured at t = 0 (on a target)"`` (:func:`grey_counts`), or ""."""
+    counts = grey_counts(result, log, where)
+    return ("grey: " + ", ".join(f"{n} {what}" for what, n in counts)) if counts else ""
 
 
 def _plane_map(fig, ax, grid, plane: np.ndarray, label: str, log: bool, scale: np.ndarray | None = None) -> None:
@@ -80,7 +104,7 @@ def value_figure(result, what: str = "time") -> Figure:
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     design = result.design
-    note = ""
+    note, shown = "", ...
     if result.sampled:
         n = values.size
         x0 = design.points(0, n)
@@ -108,7 +132,7 @@ def value_figure(result, what: str = "time") -> Figure:
             mappable = None
         else:
             index = tuple(slice(None) if k < 2 else len(v) // 2 for k, v in enumerate(grid.values))
-            plane = values[index]
+            plane, shown = values[index], index
             if len(grid.names) > 2:
                 note = "at " + ", ".join(f"{name} = {grid.values[k][len(grid.values[k]) // 2]:.4g}"
                                          for k, name in enumerate(grid.names) if k >= 2)
@@ -116,9 +140,8 @@ def value_figure(result, what: str = "time") -> Figure:
             mappable = None
     if mappable is not None:
         fig.colorbar(mappable, ax=ax, label=label + (" (log scale)" if log else ""))
-    missing = int(np.sum(~np.isfinite(values)))
-    if missing and (log or getattr(result, "refine", None) is not None):
-        note += ("; " if note else "") + f"grey: {_grey(result, log)} ({missing} points)"
+    grey = grey_note(result, log, shown)
+    note += ("; " if note and grey else "") + grey
     ax.set_title(note, fontsize="small")
     fig.suptitle(f"{result.name}: {label}", fontsize="medium")
     return fig
@@ -129,7 +152,8 @@ def outcome_and_time_figure(result) -> Figure:
     ``hybridstab plot`` for a 2-D survey in which anything was captured."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
-    from .basin import OUTCOME_NAMES, _colors_for, _legend_handles, _map_panel, _percent, outcomes_by_target
+    from .basin import (OUTCOME_NAMES, _colors_for, _legend_handles, _map_panel, _percent, outcomes_by_target,
+                        result_targets, target_coordinates, target_marks)
 
     grid = result.grid
     if len(grid.names) != 2:
@@ -145,15 +169,16 @@ def outcome_and_time_figure(result) -> Figure:
     ax_o, ax_t = fig.subplots(1, 2)
     swept = {result.state_names[j] for j in grid.axis_index if j >= 0}
     fixed = {n: float(v) for n, v in zip(result.state_names, grid.base_state) if n not in swept}
-    drawn = {_map_panel(ax_o, codes, grid.names[0], grid.names[1], grid.values[0], grid.values[1],
-                        ListedColormap(colors), norm_o, units, grid.target_on_axes(result.target), {}, fixed)}
-    ax_o.legend(handles=_legend_handles(codes, names, colors, drawn), fontsize="small", loc="upper left",
+    computed = None if result.refine is None else result.refine.computed
+    marks = target_marks(target_coordinates(result, result.target), result_targets(result))
+    drawn = _map_panel(ax_o, codes, grid.names[0], grid.names[1], grid.values[0], grid.values[1],
+                       ListedColormap(colors), norm_o, units, marks, {}, fixed, computed)
+    ax_o.legend(handles=_legend_handles(codes, names, colors, drawn, computed), fontsize="small", loc="upper left",
                 bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax_o.set_title(f"outcome: captured {_percent(result.captured_fraction)} of {codes.size} points", fontsize="medium")
     values, label, log = _values(result, "time")
     _plane_map(fig, ax_t, grid, values, label, log)
-    missing = int(np.sum(~np.isfinite(values)))
-    ax_t.set_title("time to capture" + (f" (grey: {_grey(result, log)}, {missing} points)" if missing else ""),
-                   fontsize="medium")
+    grey = grey_note(result, log)
+    ax_t.set_title("time to capture" + (f" ({grey})" if grey else ""), fontsize="medium")
     fig.suptitle(result.name, fontsize="large")
     return fig

@@ -8,6 +8,7 @@ import re
 import sys
 import types
 
+import numpy as np
 import pytest
 
 import hybridstab as hs
@@ -241,3 +242,61 @@ def test_case_29a_documented_xarray_plot_has_the_basin_figure_orientation(tmp_pa
     assert runner.failures == 0 and runner.tries >= 8
     figure = hs.open_result(tmp_path / "results" / "api_doc_example.h5").plot()
     assert figure.axes[0].get_xlabel().startswith("q1") and figure.axes[0].get_ylabel().startswith("q2")
+
+
+@pytest.fixture(scope="module")
+def wells():
+    """The two Duffing wells on a 5 x 5 grid: (+-1, 0) are grid points, each captured at t = 0."""
+    return hs.survey(DUFFING, set=DUFFING_TINY, threads=1, progress=False)
+
+
+def _grey_cells(ax) -> int:
+    """Cells the value map draws grey: the masked cells of its colour mesh."""
+    from matplotlib.collections import QuadMesh
+
+    mesh = next(c for c in ax.collections if isinstance(c, QuadMesh))
+    return int(np.ma.count_masked(mesh.get_array()))
+
+
+def test_case_29e_time_map_counts_its_grey_points_exactly(wells):
+    """The time map's title counts exactly the grey cells drawn: not captured, captured at t = 0 (on a target), per plane."""
+    from hybridstab.plots.values import outcome_and_time_figure, value_figure
+
+    outcome, time = wells.outcome, wells.time_to_capture
+    not_captured, at_zero = int((outcome != 0).sum()), int(((outcome == 0) & (time == 0)).sum())
+    assert at_zero == 2
+    expected = f"grey: {not_captured} not captured, {at_zero} captured at t = 0 (on a target)"
+    ax = value_figure(wells).axes[0]
+    assert ax.get_title() == expected and _grey_cells(ax) == not_captured + at_zero
+    assert outcome_and_time_figure(wells).axes[1].get_title() == f"time to capture ({expected})"
+    cube = hs.survey(HYBRID, set={**TINY, "grid.fixed": {"p2": 0.0}, "grid.axes.p1": {"min": -0.1, "max": 0.1, "n": 3}},
+                     threads=1, progress=False)
+    ax = value_figure(cube).axes[0]                 # the plane at the middle p1: 9 of the 27 points
+    shown = cube.outcome[:, :, 1]
+    assert _grey_cells(ax) == int((shown != 0).sum()) + int(((shown == 0) & ~(cube.time_to_capture[:, :, 1] > 0)).sum())
+    assert re.search(rf"grey: {int((shown != 0).sum())} not captured", ax.get_title()), ax.get_title()
+
+
+def test_case_29f_every_target_is_marked_on_the_basin_figure(wells):
+    """Each target (the controller's and classify.targets) has its own marker where it lies, and a legend entry."""
+    ax = wells.plot().axes[0]
+    marks = {line.get_label(): (list(line.get_xdata()), list(line.get_ydata())) for line in ax.get_lines()}
+    assert marks == {"target: right": ([1.0], [0.0]), "target: left": ([-1.0], [0.0])}
+    assert len({line.get_marker() for line in ax.get_lines()}) == 2
+    legend = [h.get_label() for h in wells.plot().legends[0].legend_handles]
+    assert legend[-2:] == ["target: right", "target: left"]
+
+
+def test_case_29g_refined_map_shows_the_inferred_points(tmp_path):
+    """A refined grid's basin figure veils exactly the inferred cells and counts them in the legend."""
+    refined = hs.survey(DUFFING, set={"grid.axes.x.n": 9, "grid.axes.v.n": 9, "integrator.t_max": 20.0,
+                                      "grid.refine": {"levels": 2}}, threads=1, progress=False)
+    inferred = ~refined.refine.computed
+    assert 0 < inferred.sum() < inferred.size
+    for fig in (refined.plot(), hs.open_result(refined.save(tmp_path / "r.h5")).plot()):
+        veil = [c for c in fig.axes[0].collections if c.get_gid() == "inferred"]
+        assert len(veil) == 1
+        np.testing.assert_array_equal(~np.ma.getmaskarray(veil[0].get_array()).reshape(9, 9), inferred.T)
+        assert f"inferred, drawn lighter ({int(inferred.sum())})" in [h.get_label() for h in fig.legends[0].legend_handles]
+    assert not [c for c in hs.survey(DUFFING, set=DUFFING_TINY, threads=1, progress=False).plot().axes[0].collections
+                if c.get_gid() == "inferred"]
