@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .arguments import figure_path_argument, flag_argument, path_argument
 from .kernel.engine import OUTCOME_NAMES
 from .points import PointResults
 from .sampling import Fraction, SampleDesign, fraction_of
@@ -34,6 +35,24 @@ def fraction_table(summary: dict) -> tuple[list[str], list[dict]]:
     and datasets."""
     categories = [*summary["fractions"], *(f"captured_by_{t}" for t in summary["fractions_by_target"])]
     return categories, [*summary["fractions"].values(), *summary["fractions_by_target"].values()]
+
+
+def stored_plant(config_yaml: str) -> dict:
+    """The ``plant`` mapping of a resolved config's text ({} when it has none or is not YAML)."""
+    import yaml
+
+    try:
+        plant = (yaml.safe_load(config_yaml) or {}).get("plant")
+    except (yaml.YAMLError, AttributeError):
+        return {}
+    return plant if isinstance(plant, dict) else {}
+
+
+def time_unit(config_yaml: str) -> str:
+    """The time unit a resolved config's plant names (``units: {t: ...}``), "" when it names none."""
+    units = stored_plant(config_yaml).get("units")
+    unit = units.get("t") if isinstance(units, dict) else None
+    return unit if isinstance(unit, str) else ""
 
 
 @dataclass(frozen=True)
@@ -201,6 +220,51 @@ class SurveyResult:
 
     # -- the Python API's conveniences (hybridstab.open_result gives the same object from a file)
 
+    def _points_text(self) -> str:
+        """How many points and how they were chosen: ``"1681 (grid q1 x q2 = 41 x 41)"``."""
+        from .display import grid_text, sample_text
+
+        if self.sampled:
+            where = sample_text(self.design.method, self.design.names)
+        else:
+            where = grid_text(self.grid.names, self.grid.shape)
+            if self.refine is not None:
+                where += f", refined: {self.refine.computed_points} computed"
+        return f"{self.outcome.size} ({where})"
+
+    def _outcome_texts(self) -> dict[str, str]:
+        """Each outcome's share: the count and percentage of a grid, the fraction and its
+        interval of a sample."""
+        from .display import interval, percent
+
+        if self.sampled:
+            return {k: interval(f) for k, f in self.fractions.items()}
+        return {k: percent(v, self.outcome.size) for k, v in self.counts.items()}
+
+    def __repr__(self) -> str:
+        """One short line: name, plant, points and each outcome's share (not the config)."""
+        from .display import clip, one_line, plant_label
+
+        return one_line("SurveyResult", {"name": clip(self.name), "plant": plant_label(self.config_yaml),
+                                         "points": self._points_text(), **self._outcome_texts()})
+
+    def _repr_html_(self) -> str:
+        """A notebook's table: name, plant, points, each outcome's share, the targets."""
+        from .display import TARGETS_LISTED, clip, html_table, percent, plant_label
+
+        rows = [("name", clip(self.name)), ("plant", plant_label(self.config_yaml)), ("points", self._points_text()),
+                *self._outcome_texts().items()]
+        if len(self.target_names) > 1:
+            counts = list(self.captured_by_target.values())
+            rows += [(f"captured by {clip(t, 24)}", percent(c, self.outcome.size))
+                     for t, c in zip(self.target_names[:TARGETS_LISTED], counts)]
+            if len(counts) > TARGETS_LISTED:
+                rows.append((f"captured by the {len(counts) - TARGETS_LISTED} other targets",
+                             percent(sum(counts[TARGETS_LISTED:]), self.outcome.size)))
+        rows.append(("config_sha256", self.config_sha256[:16]))
+        return html_table("SurveyResult", rows)
+
+
     def to_xarray(self):
         """The result as an :class:`xarray.Dataset` laid out like the file's ``/basin`` (or
         ``/samples``) group: coordinates, CF flag attributes, per-point variables (needs xarray)."""
@@ -222,6 +286,8 @@ class SurveyResult:
         from .plots.basin import result_figure
         from .plots.output import save_figure
 
+        if path is not None:
+            path = figure_path_argument(path, "SurveyResult.plot: path")
         fig = result_figure(self)
         if path is not None:
             save_figure(fig, path)
@@ -231,4 +297,5 @@ class SurveyResult:
         """Write the result file (netCDF-4 layout, atomically); refuses to overwrite unless ``force``."""
         from .io.results import write_result
 
-        return write_result(path, self, force=force)
+        return write_result(path_argument(path, "SurveyResult.save", "a result file"), self,
+                            force=flag_argument(force, "SurveyResult.save: force"))
