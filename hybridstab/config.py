@@ -35,8 +35,37 @@ from .plants import EQUATIONS, Plant, PlantLoadError, get_plant, is_registered, 
 from .execution.options import ExecutionOptions
 
 
+#: the longest message a ConfigError carries: whatever the input, an error stays a short paragraph
+MAX_MESSAGE_CHARS = 1000
+
+
 class ConfigError(ValueError):
-    """Invalid user input: the message is one paragraph meant for the user, not a traceback."""
+    """Invalid user input: the message is one paragraph meant for the user, not a traceback, of at
+    most :data:`MAX_MESSAGE_CHARS` characters (a longer one is cut after its last whole sentence
+    that fits)."""
+
+    def __init__(self, message: str):
+        super().__init__(shorten_message(str(message)))
+
+
+def shorten_message(message: str, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """``message`` when it has at most ``limit`` characters, else its longest prefix of whole
+    sentences (or characters) that fits with a note saying that the rest is left out."""
+    if len(message) <= limit:
+        return message
+    note = " ... (message shortened)"
+    head = message[: limit - len(note)]
+    cut = head.rfind(". ")
+    return (head[: cut + 1] if cut > limit // 4 else head.rstrip()) + note
+
+
+class _ValueProblem(ValueError):
+    """A validator's message that shows excerpts of the user's values, and ``problem``, the same
+    without them (what is shown for values read from an included file)."""
+
+    def __init__(self, message: str, problem: str):
+        super().__init__(message)
+        self.problem = problem
 
 
 # ----------------------------------------------------------------------------- models
@@ -109,8 +138,9 @@ class PlantConfig(_Model):
     @classmethod
     def _known(cls, v: str | None) -> str | None:
         if v is not None and v != EQUATIONS and not is_registered(v):
-            raise ValueError(f"unknown plant {v[:80]!r}; expected one of: {', '.join(plant_names())}, "
-                             f"{EQUATIONS} (a plant written as equations) or a path to a plant YAML file")
+            expected = (f"expected one of: {', '.join(plant_names())}, {EQUATIONS} (a plant written as "
+                        "equations) or a path to a plant YAML file")
+            raise _ValueProblem(f"unknown plant {excerpt(v)}; {expected}", f"unknown plant; {expected}")
         return v
 
     @model_serializer(mode="wrap")
@@ -130,7 +160,8 @@ class PlantConfig(_Model):
     def _finite(cls, v: dict[str, float]) -> dict[str, float]:
         for k, x in v.items():
             if not math.isfinite(x):
-                raise ValueError(f"parameter {k} must be finite, got {x}")
+                raise _ValueProblem(f"parameter {excerpt(k, 40)} must be finite, got {x}",
+                                    f"parameter {excerpt(k, 40)} must be finite")
         return v
 
 
@@ -174,8 +205,8 @@ class LinearConfig(_Model):
             k = k[0]
         if not isinstance(k, list) or not k or not all(
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in k):
-            raise ValueError("K: expected a list of finite numbers (or a 1 x n matrix [[...]]), the feedback "
-                             f"u = -K x, got {excerpt(data['K'])}")
+            expected = "K: expected a list of finite numbers (or a 1 x n matrix [[...]]), the feedback u = -K x"
+            raise _ValueProblem(f"{expected}, got {excerpt(data['K'])}", expected)
         return {key: v for key, v in data.items() if key != "K"} | {"gains": [-float(x) for x in k]}
 
     @model_validator(mode="after")
@@ -187,8 +218,9 @@ class LinearConfig(_Model):
         if (self.enter_radius2 is None) != (self.exit_radius2 is None):
             raise ValueError("enter_radius2 and exit_radius2 must be given together")
         if self.enter_radius2 is not None and self.exit_radius2 < self.enter_radius2:
-            raise ValueError(f"expected exit_radius2 >= enter_radius2 (hysteresis), got "
-                             f"enter_radius2={self.enter_radius2}, exit_radius2={self.exit_radius2}")
+            expected = "expected exit_radius2 >= enter_radius2 (hysteresis)"
+            raise _ValueProblem(f"{expected}, got enter_radius2={self.enter_radius2}, "
+                                f"exit_radius2={self.exit_radius2}", expected)
         return self
 
 
@@ -211,11 +243,13 @@ class BarrierConfig(_Model):
     @field_validator("levels")
     @classmethod
     def _increasing(cls, v: list[float]) -> list[float]:
-        for a, b in zip(v, v[1:]):
+        for i, (a, b) in enumerate(zip(v, v[1:])):
             if not b > a:
-                raise ValueError(f"levels must be strictly increasing, got {v}")
-        if not all(math.isfinite(x) for x in v):
-            raise ValueError(f"levels must be finite, got {v}")
+                problem = f"levels must be strictly increasing; level {i + 1} is not above level {i}"
+                raise _ValueProblem(f"{problem}, got {b:g} after {a:g}", problem)
+        for i, x in enumerate(v):
+            if not math.isfinite(x):
+                raise ValueError(f"levels must be finite; level {i} is not")
         return v
 
     @model_validator(mode="after")
@@ -450,7 +484,7 @@ class NoiseConfig(_Model):
     def _nonnegative(cls, v):
         values = v.values() if isinstance(v, dict) else [v]
         if not all(math.isfinite(x) and x >= 0 for x in values):
-            raise ValueError(f"expected sigma >= 0 (a number or a mapping of state names to numbers), got {v}")
+            raise ValueError(f"expected sigma >= 0 (a number or a mapping of state names to numbers), got {excerpt(v)}")
         return v
 
     @property
@@ -559,6 +593,10 @@ def _pop_execution(tree: Any, sources: _Sources) -> ExecutionOptions | None:
 
 
 _INCLUDABLE = (("plant",), ("controller", "linear"), ("controller", "barriers"))
+#: what an included file at each includable key is, and the keys of which it needs at least one
+_INCLUDE_KINDS = {("plant",): ("plant", ("model", "python")),
+                  ("controller", "linear"): ("gains", ("gains", "poles", "lqr", "K")),
+                  ("controller", "barriers"): ("barrier", ("normal", "levels", "controls"))}
 
 
 class _Sources:
@@ -665,6 +703,20 @@ def _read_mapping(path: Path, what: str) -> dict:
     return data
 
 
+def _read_include(file: Path, path: tuple, what: str) -> dict:
+    """The mapping of the file included at key ``path``; a ConfigError naming only the file when
+    it has none of the keys that file kind needs (a file included by mistake, whose contents,
+    keys included, are never shown)."""
+    data = _read_mapping(file, what)
+    kind, needed = _INCLUDE_KINDS[path]
+    if not any(isinstance(k, str) and k in needed for k in data):
+        model = {"plant": PlantConfig, "gains": LinearConfig, "barrier": BarrierConfig}[kind]
+        others = [k for k in model.model_fields if k not in needed]
+        raise ConfigError(f"{what}: {file} is not a {kind} file (expected a mapping with the key "
+                          f"{' or '.join(needed)}, and keys among {', '.join(others)}); its contents are not shown.")
+    return data
+
+
 def _get(tree: dict, path: tuple):
     node = tree
     for key in path:
@@ -691,14 +743,14 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
             continue
         if isinstance(value, str):
             file = (base_dir / value).resolve()
-            _set(tree, path, _read_mapping(file, f"{origin}: key {key}"))
+            _set(tree, path, _read_include(file, path, f"{origin}: key {key}"))
             sources.add(path, str(file))
         if path == ("plant",):
             plant = _get(tree, path)
             model = plant.get("model") if isinstance(plant, dict) else None
             if isinstance(model, str) and not is_registered(model) and model.endswith((".yaml", ".yml")):
                 file = (base_dir / model).resolve()
-                included = _read_mapping(file, f"{origin}: key plant.model")
+                included = _read_include(file, ("plant",), f"{origin}: key plant.model")
                 merged = dict(included)
                 merged["params"] = {**(included.get("params") or {}), **(plant.get("params") or {})}
                 _set(tree, path, merged)
@@ -721,6 +773,12 @@ def excerpt(value: Any, limit: int = 80) -> str:
     """``repr(value)`` in at most ``limit`` characters (one line: control characters escaped)."""
     shown = repr(value)
     return shown if len(shown) <= limit else shown[: limit - 3] + "..."
+
+
+def _dotted(path: Sequence, limit: int = 120) -> str:
+    """The dotted key ``path`` in at most ``limit`` characters."""
+    text = ".".join(str(p) for p in path)
+    return text if len(text) <= limit and text.isprintable() else excerpt(text, limit)
 
 
 def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
@@ -749,16 +807,16 @@ def apply_overrides(tree: dict, overrides: Sequence[str], sources: _Sources | No
                 created = created or path[: i + 1]
                 nxt = node[key] = {}
             if not isinstance(nxt, dict):
-                raise ConfigError(f"--set {text!r}: key {'.'.join(path[: i + 1])} holds "
-                                  f"{type(nxt).__name__}, not a mapping, so it has no key {path[i + 1]!r}.")
+                raise ConfigError(f"--set {excerpt(text)}: key {_dotted(path[: i + 1])} holds "
+                                  f"{type(nxt).__name__}, not a mapping, so it has no key {excerpt(path[i + 1], 40)}.")
             node = nxt
         if path[-1] not in node:
             created = created or path
         node[path[-1]] = value
         if sources is not None:
-            sources.add(path, f"--set {'.'.join(path)}")
+            sources.add(path, f"--set {_dotted(path)}")
             if created is not None and created != path:
-                sources.add(created, f"--set {'.'.join(path)}")
+                sources.add(created, f"--set {_dotted(path)}")
     return tree
 
 
@@ -766,23 +824,35 @@ def _format_validation(err: ValidationError, sources: _Sources) -> str:
     lines = []
     for e in err.errors():
         loc = [p for p in e["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "dict[")))]
-        key = ".".join(str(p) for p in loc) or "(top level)"
-        if not key.isprintable() or len(key) > 120:       # a key of the user's text: one short line
-            key = excerpt(key, 120)
+        origin = sources.origin(loc)
+        # an included file's values are never echoed (a file included by mistake may hold secrets)
+        included = origin != sources.main and not origin.startswith("--set")
+        key = _shown_key(loc, included)
         msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
             msg = "unknown key (not part of the config schema; check its spelling and nesting)"
         elif e["type"] == "missing":
             msg = "required key is missing"
+        elif included and isinstance((e.get("ctx") or {}).get("error"), _ValueProblem):
+            msg = e["ctx"]["error"].problem
         got = e.get("input")
-        origin = sources.origin(loc)
-        # an included file's values are never echoed (a file included by mistake may hold secrets)
-        included = origin != sources.main and not origin.startswith("--set")
         quiet = e["type"] == "missing" or isinstance(got, dict) or "got " in msg or included
         got_text = "" if quiet else f" (got {excerpt(got)})"
         lines.append(f"{origin}: key {key}: {msg}{got_text}.")
     uniq = list(dict.fromkeys(lines))
     return " ".join(uniq[:6]) + (f" ... and {len(uniq) - 6} more." if len(uniq) > 6 else "")
+
+
+#: a key an error message names as written: a name, not arbitrary text
+_KEY_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}")
+
+
+def _shown_key(loc: Sequence, included: bool) -> str:
+    """The dotted key of ``loc`` as an error names it, in one short line; in an included file,
+    a key that is not a name (e.g. a line of a file included by mistake) is shown as ``<key>``."""
+    parts = [str(p) if not included or isinstance(p, int) or _KEY_NAME.fullmatch(str(p)) else "<key>"
+             for p in loc]
+    return _dotted(parts) if parts else "(top level)"
 
 
 def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:

@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .config import ConfigError, LoadedConfig
+from .config import ConfigError, LoadedConfig, excerpt
 from .kernel import OUTCOME_NAMES, run_trajectory
 from .problem import Problem, build_problem
 
@@ -217,13 +217,13 @@ def parse_x0(text: str, state_names) -> np.ndarray:
     expect = f"expected {len(names)} comma-separated numbers, one per state coordinate ({', '.join(names)})"
     parts = [p.strip() for p in str(text).split(",")]
     if len(parts) != len(names) or any(p == "" for p in parts):
-        raise ConfigError(f"--x0 {text!r}: {expect}, got {len([p for p in parts if p])} value(s).")
+        raise ConfigError(f"--x0 {excerpt(text)}: {expect}, got {len([p for p in parts if p])} value(s).")
     try:
         values = np.array([float(p) for p in parts])
     except ValueError:
-        raise ConfigError(f"--x0 {text!r}: {expect}; {', '.join(parts)} is not all numbers.") from None
+        raise ConfigError(f"--x0 {excerpt(text)}: {expect}; not all of them are numbers.") from None
     if not np.isfinite(values).all():
-        raise ConfigError(f"--x0 {text!r}: {expect}, all finite.")
+        raise ConfigError(f"--x0 {excerpt(text)}: {expect}, all finite.")
     return values
 
 

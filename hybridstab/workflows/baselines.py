@@ -137,7 +137,7 @@ def _check_tolerance(tol: Any, where: str) -> dict:
     for k in need:
         v = tol.get(k)
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not v >= 0 or not math.isfinite(v):
-            raise ConfigError(f"{where}: key tolerance.{k}: expected a number >= 0, got {v!r}.")
+            raise ConfigError(f"{where}: key tolerance.{k}: expected a number >= 0, got {excerpt(v)}.")
     extra = set(tol) - {"kind", *need}
     if extra:
         raise ConfigError(f"{where}: key tolerance.{sorted(extra)[0]}: unknown key for kind {tol['kind']}.")
@@ -161,7 +161,7 @@ def load_baselines(path: str | Path, *, missing_ok: bool = False) -> Baselines:
         raise ConfigError(f"{path}: not a baselines file: expected a mapping with format: {FORMAT}.")
     unknown = set(data) - {"format", "tolerance", "baselines"}
     if unknown:
-        raise ConfigError(f"{path}: key {sorted(unknown)[0]}: unknown key; expected format, tolerance, baselines.")
+        raise ConfigError(f"{path}: key {excerpt(sorted(map(str, unknown))[0], 60)}: unknown key; expected format, tolerance, baselines.")
     tol = _check_tolerance(data.get("tolerance", DEFAULT_TOLERANCE), str(path))
     items = data.get("baselines") or []
     if not isinstance(items, list):
@@ -175,22 +175,22 @@ def load_baselines(path: str | Path, *, missing_ok: bool = False) -> Baselines:
             raise ConfigError(f"{where}: expected a mapping with a config path.")
         unknown = set(item) - allowed
         if unknown:
-            raise ConfigError(f"{where}: key {sorted(unknown)[0]}: unknown key; expected one of {', '.join(sorted(allowed))}.")
+            raise ConfigError(f"{where}: key {excerpt(sorted(map(str, unknown))[0], 60)}: unknown key; expected one of {', '.join(sorted(allowed))}.")
         res = item.get("resolution")
         if res is not None and (not isinstance(res, int) or isinstance(res, bool) or res < 2):
-            raise ConfigError(f"{where}: key resolution: expected an integer >= 2 (or null for the config's grid), got {res!r}.")
+            raise ConfigError(f"{where}: key resolution: expected an integer >= 2 (or null for the config's grid), got {excerpt(res)}.")
         sets = item.get("set") or {}
         if not isinstance(sets, dict):
-            raise ConfigError(f"{where}: key set: expected a mapping of dotted keys to values, got {sets!r}.")
+            raise ConfigError(f"{where}: key set: expected a mapping of dotted keys to values, got {excerpt(sets)}.")
         counts = item.get("counts")
         if counts is not None:
             if not isinstance(counts, dict) or not all(
                     isinstance(k, str) and isinstance(v, int) and not isinstance(v, bool) and v >= 0
                     for k, v in counts.items()):
-                raise ConfigError(f"{where}: key counts: expected a mapping of outcome names to counts >= 0, got {counts!r}.")
+                raise ConfigError(f"{where}: key counts: expected a mapping of outcome names to counts >= 0, got {excerpt(counts)}.")
             bad = sorted(set(counts) - set(OUTCOME_NAMES))
             if bad:
-                raise ConfigError(f"{where}: key counts.{bad[0]}: unknown outcome; expected {', '.join(OUTCOME_NAMES)}.")
+                raise ConfigError(f"{where}: key counts.{excerpt(bad[0], 60)}: unknown outcome; expected {', '.join(OUTCOME_NAMES)}.")
         n_points = item.get("n_points")
         if n_points is not None and (not isinstance(n_points, int) or isinstance(n_points, bool) or n_points < 1):
             raise ConfigError(f"{where}: key n_points: expected a positive integer (or none before the first "

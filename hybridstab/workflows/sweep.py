@@ -25,7 +25,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import yaml
 
-from ..config import ConfigError, load_experiment, safe_load_unique
+from ..config import ConfigError, excerpt, load_experiment, safe_load_unique
 from ..kernel import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
@@ -37,16 +37,16 @@ def parse_vary(text: str) -> tuple[str, list[Any]]:
     key, sep, raw = text.partition("=")
     key = key.strip()
     if not sep or not _KEY.fullmatch(key):
-        raise ConfigError(f"--vary {text!r}: expected KEY=V1,V2,... with KEY a dotted path such as "
+        raise ConfigError(f"--vary {excerpt(text)}: expected KEY=V1,V2,... with KEY a dotted path such as "
                           "controller.barriers.controls.")
     try:
         values = safe_load_unique(f"[{raw}]")
     except yaml.YAMLError as exc:
         problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(f"--vary {text!r}: the values are not a valid comma-separated YAML list "
+        raise ConfigError(f"--vary {excerpt(text)}: the values are not a valid comma-separated YAML list "
                           f"({problem}); quote the flag for the shell and balance brackets.") from None
     if not isinstance(values, list) or not values:
-        raise ConfigError(f"--vary {text!r}: expected at least one value after '='.")
+        raise ConfigError(f"--vary {excerpt(text)}: expected at least one value after '='.")
     return key, values
 
 

@@ -65,3 +65,98 @@ def test_case_18_only_unparsable_labels_lose_mathtext():
     assert not ax.xaxis.label.get_parse_math() and ax.xaxis.label.get_text() == "x [$x^$]"
     assert ax.yaxis.label.get_parse_math() and ax.yaxis.label.get_text() == "v [$s^{-1}$]"
     fig.canvas.draw()            # the whole figure renders
+
+
+# ----------------------------------------------------------------------------- case 24
+
+LINEAR = {"name": "lin", "plant": "linear_2d", "integrator": {"dt": 0.05, "t_max": 0.5},
+          "grid": {"axes": {"x1": {"min": -1.0, "max": 1.0, "n": 3}}}}
+#: what a fake secrets file holds; none of it may reach a message
+SECRET = "SECRETHASH"
+
+
+def run_bad(args) -> str:
+    """The error message of ``hybridstab ARGS`` (which must exit 2 with nothing on stdout)."""
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 2, res.output
+    assert res.stdout == "" and res.stderr.startswith("error: ")
+    message = res.stderr.removeprefix("error: ").rstrip("\n")
+    assert "\n" not in message and "Traceback" not in message
+    return message
+
+
+def run_config(tmp_path, tree, *extra) -> str:
+    """The error message of ``hybridstab run`` on the config ``tree`` (see :func:`run_bad`)."""
+    return run_bad(["run", write_yaml(tmp_path / "main.yaml", tree), "-o", str(tmp_path / "out"), "--no-plot",
+                    "-q", *extra])
+
+
+def test_case_24_huge_set_flag_is_not_echoed(tmp_path):
+    """A 20,000-character --set flag (value or key) gives a short message, not the flag."""
+    for flag in ["name.x=" + "A" * 20_000, "a." * 10_000 + "b=1", "name=" + "A" * 20_000]:
+        message = run_config(tmp_path, LINEAR, "--set", flag)
+        assert len(message) <= 400 and "A" * 100 not in message and "a." * 100 not in message
+
+
+def test_case_24_many_decreasing_levels_give_a_short_message(tmp_path):
+    """5000 decreasing barrier levels: the message names the first offending level, not the list."""
+    levels = [5000.0 - i + 0.125 for i in range(5000)]
+    barriers = {"normal": [1.0, 0.0], "levels": levels, "controls": [1.0] * 5000}
+    tree = LINEAR | {"controller": {"barriers": barriers}}
+    message = run_config(tmp_path, tree)
+    assert len(message) <= 400 and "level 1 is not above level 0" in message
+    (tmp_path / "bar.yaml").write_text(yaml.safe_dump(barriers))
+    message = run_config(tmp_path, LINEAR | {"controller": {"barriers": "bar.yaml"}})
+    assert str(tmp_path / "bar.yaml") in message and "level 1 is not above level 0" in message
+    assert "4999.125" not in message and "5000.125" not in message       # an included file's values
+
+
+@pytest.mark.parametrize("key, text", [
+    ("plant", f"root:{SECRET}1:19000:0:99999:7:::\ndaemon:*:19000:0:99999:7:::\nuser:$6${SECRET}2$x:1:::\n"),
+    ("plant", f"db_password: {SECRET}3\napi_token: {SECRET}4\n"),
+    ("plant.model", f"db_password: {SECRET}3\n"),
+    ("controller.barriers", f"root:{SECRET}5:19000:0:99999:7:::\n"),
+    ("controller.linear", f"password: {SECRET}6\n"),
+], ids=["shadow-as-plant", "secrets-as-plant", "secrets-as-plant-model", "shadow-as-barriers", "secrets-as-gains"])
+def test_case_24_included_non_plant_file_is_never_echoed(tmp_path, key, text):
+    """A file included by mistake (a fake shadow or secrets file) is named, its keys and values never shown."""
+    secrets = tmp_path / "secrets"
+    secrets.write_text(text)
+    tree = copy.deepcopy(LINEAR)
+    if key == "plant.model":
+        tree["plant"] = {"model": str(secrets) + ".yaml"}
+        secrets = secrets.rename(tmp_path / "secrets.yaml")
+    elif key == "plant":
+        tree["plant"] = str(secrets)
+    else:
+        tree["controller"] = {key.split(".")[1]: str(secrets)}
+    message = run_config(tmp_path, tree)
+    kind = {"plant": "plant", "plant.model": "plant", "controller.barriers": "barrier", "controller.linear": "gains"}
+    assert f"{secrets} is not a {kind[key]} file (expected a mapping with the key" in message
+    assert SECRET not in message and "password" not in message and "root:" not in message
+
+
+def test_case_24_included_plant_file_values_and_odd_keys_are_not_echoed(tmp_path):
+    """In a real plant file, a bad value is not echoed and a key that is not a name is shown as <key>."""
+    plant = tmp_path / "plant.yaml"
+    plant.write_text(f"model: linear_2d\nroot:{SECRET}1:19000:0:99999:7::: 1\n")
+    message = run_config(tmp_path, LINEAR | {"plant": str(plant)})
+    assert f"{plant}: key plant.<key>: unknown key" in message and SECRET not in message
+    plant.write_text(f"model: {SECRET}2\n")
+    message = run_config(tmp_path, LINEAR | {"plant": str(plant)})
+    assert f"{plant}: key plant.model: unknown plant; expected one of" in message and SECRET not in message
+    bar = tmp_path / "bar.yaml"
+    bar.write_text(f"normal: [1, 0]\nlevels: [0.5, {SECRET}]\ncontrols: [1, 2]\n")
+    message = run_config(tmp_path, LINEAR | {"controller": {"barriers": str(bar)}})
+    assert f"{bar}: key controller.barriers.levels.1:" in message and SECRET not in message
+
+
+def test_case_24_every_config_error_is_at_most_1000_characters():
+    """A ConfigError's message is cut to 1000 characters after its last whole sentence that fits."""
+    from hybridstab.config import ConfigError
+
+    message = str(ConfigError(" ".join(f"Problem number {i} is bad." for i in range(500))))
+    assert len(message) <= 1000 and message.endswith("is bad. ... (message shortened)")
+    assert message.startswith("Problem number 0 is bad. Problem number 1 is bad.")
+    assert str(ConfigError("short.")) == "short."
+
