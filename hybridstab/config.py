@@ -751,22 +751,42 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
             if isinstance(model, str) and not is_registered(model) and model.endswith((".yaml", ".yml")):
                 file = (base_dir / model).resolve()
                 included = _read_include(file, ("plant",), f"{origin}: key plant.model")
-                merged = dict(included)
-                merged["params"] = {**(included.get("params") or {}), **(plant.get("params") or {})}
-                _set(tree, path, merged)
-                sources.add(("plant", "model"), str(file))
-                sources.add(("plant",), str(file))
+                _set(tree, path, _merge_plant_params(included, plant, str(file), origin, sources))
             plant = _get(tree, path)
             if isinstance(plant, dict):
                 if isinstance(value, str) and plant.get("model") == EQUATIONS and "name" not in plant:
-                    plant["name"] = Path(value).stem
+                    plant["name"] = plant_name_from_file(value)
                 elif (isinstance(model, str) and model.endswith((".yaml", ".yml")) and "name" not in plant
                       and plant.get("model") == EQUATIONS):
-                    plant["name"] = Path(model).stem
+                    plant["name"] = plant_name_from_file(model)
                 if isinstance(plant.get("python"), str):
                     where = Path(sources.origin(("plant", "python")))
                     folder = where.parent if where.is_file() else base_dir
                     plant["python"] = str((folder / plant["python"]).resolve())
+
+
+def _merge_plant_params(included: dict, plant: dict, file: str, origin: str, sources: _Sources) -> dict:
+    """The plant file's mapping with the ``params`` of the ``plant`` mapping that named it (in
+    ``origin``) laid over the file's own; each key is blamed on where it is written."""
+    sources.add(("plant",), file)
+    merged = dict(included)
+    own, given = included.get("params"), plant.get("params")
+    if given is None:
+        return merged
+    if isinstance(own, dict) and isinstance(given, dict):
+        merged["params"] = {**own, **given}
+        for name in given:
+            sources.add(("plant", "params", name), origin)
+    else:                       # one is not a mapping: the one given beside the file is validated
+        merged["params"] = given
+        sources.add(("plant", "params"), origin)
+    return merged
+
+
+def plant_name_from_file(path: str) -> str:
+    """The name of an equation plant read from the file ``path`` without a ``name``: the file's
+    stem with every run of characters a name cannot hold (spaces, ...) replaced by ``_``."""
+    return re.sub(r"[^A-Za-z0-9_.\-]+", "_", Path(path).stem) or "_"
 
 
 def excerpt(value: Any, limit: int = 80) -> str:

@@ -160,3 +160,42 @@ def test_case_24_every_config_error_is_at_most_1000_characters():
     assert message.startswith("Problem number 0 is bad. Problem number 1 is bad.")
     assert str(ConfigError("short.")) == "short."
 
+
+# ----------------------------------------------------------------------------- case 25
+
+
+def test_case_25_plant_file_name_with_a_space_gives_a_valid_plant_name(tmp_path):
+    """An equation plant from ``my plant.yaml`` (no name key) is called my_plant, not an error about plant.name."""
+    from hybridstab.config import load_experiment
+
+    write_yaml(tmp_path / "my plant.yaml", WELL)
+    for plant in ["my plant.yaml", {"model": "my plant.yaml"}]:
+        loaded = load_experiment(write_yaml(tmp_path / "main.yaml", well_config() | {"plant": plant}))
+        assert loaded.experiment.plant.name == "my_plant"
+        assert loaded.experiment.plant_model.name == "my_plant"
+
+
+@pytest.mark.parametrize("where", ["main", "file"])
+def test_case_25_bad_value_is_blamed_on_the_file_that_holds_it(tmp_path, where):
+    """A bad plant parameter written beside ``model: FILE`` blames the main config; one in FILE blames FILE."""
+    from hybridstab.config import ConfigError, load_experiment
+
+    plant_file = tmp_path / "well.yaml"
+    main = tmp_path / "main.yaml"
+    write_yaml(plant_file, WELL | ({"params": {"delta": True}} if where == "file" else {}))
+    write_yaml(main, well_config() | {"plant": {"model": "well.yaml", **({"params": {"delta": True}}
+                                                                          if where == "main" else {})}})
+    with pytest.raises(ConfigError) as info:
+        load_experiment(main)
+    blamed = main if where == "main" else plant_file
+    assert str(info.value).startswith(f"{blamed}: key plant.params.delta: Input should be a valid number")
+
+
+def test_case_25_non_mapping_params_beside_a_plant_file_is_a_config_error(tmp_path):
+    """``params: 5`` beside ``model: FILE`` is a ConfigError blaming the main config (not a TypeError)."""
+    from hybridstab.config import ConfigError, load_experiment
+
+    write_yaml(tmp_path / "well.yaml", WELL)
+    main = write_yaml(tmp_path / "main.yaml", well_config() | {"plant": {"model": "well.yaml", "params": 5}})
+    with pytest.raises(ConfigError, match=rf"^{main}: key plant.params: Input should be a valid dictionary"):
+        load_experiment(main)
