@@ -34,34 +34,62 @@ def execution_flags(scheduler: str | None, cluster: str | None) -> list[str]:
     """The flags that repeat ``--scheduler`` / ``--cluster`` (for a printed resume command)."""
     return [*(["--scheduler", scheduler] if scheduler else []), *(["--cluster", cluster] if cluster else [])]
 
-#: the library's errors about user input (and their subclasses), as (module, class name). Not
-#: imported here: hybridstab.config and hybridstab.io.atomic import numba, h5py and the plants,
-#: which ``hybridstab --help`` does not need. An exception of one of these classes can only have
-#: been raised once its module was imported, so it is looked up in sys.modules when needed.
-_USER_ERRORS = (("hybridstab.config", "ConfigError"), ("hybridstab.io.atomic", "ResultExistsError"))
+#: the library's errors about user input (and their subclasses), as (module, class name, the
+#: ``type`` of the ``--json`` error object), a subclass before its base class. Not imported here:
+#: hybridstab.config and hybridstab.io.atomic import numba, h5py and the plants, which
+#: ``hybridstab --help`` does not need. An exception of one of these classes can only have been
+#: raised once its module was imported, so it is looked up in sys.modules when needed.
+_USER_ERRORS = (("hybridstab.io.lock", "RunLockedError", "locked"), ("hybridstab.config", "ConfigError", "config"),
+                ("hybridstab.io.atomic", "ResultExistsError", "exists"))
 
 
-def _user_error_types() -> tuple[type, ...]:
-    return tuple(getattr(sys.modules[mod], name) for mod, name in _USER_ERRORS
-                 if hasattr(sys.modules.get(mod), name))
+def _user_error_type(exc: BaseException) -> str | None:
+    """The ``type`` of ``exc`` when it is one of the library's errors about user input, else None."""
+    for mod, name, kind in _USER_ERRORS:
+        cls = getattr(sys.modules.get(mod), name, None)
+        if cls is not None and isinstance(exc, cls):
+            return kind
+    return None
+
+
+def describe_failure(exc: Exception) -> tuple[str, str, int] | None:
+    """(type, message, exit code) of an exception a command reports as one paragraph: bad input
+    (exit 2) or an I/O failure the file system reported (exit 1); None for anything else."""
+    kind = _user_error_type(exc)
+    if kind is not None:
+        return kind, str(exc), EXIT_BAD_INPUT
+    if isinstance(exc, OSError) and exc.filename is not None:      # the file system said no
+        return "io", (f"{exc.filename}: {exc.strerror or exc} (an I/O failure; nothing half-written is left "
+                      "under a final name)"), EXIT_FAILED
+    return None
+
+
+def echo_json_error(kind: str, message: str, exit_code: int) -> None:
+    """The one JSON object on stdout of a command given ``--json`` that fails:
+    ``{"error": {"type": ..., "message": ..., "exit_code": ...}}``."""
+    echo_json({"error": {"type": kind, "message": message, "exit_code": exit_code}})
 
 
 def user_errors(fn):
-    """Turn library errors about user input into one paragraph on stderr and exit code 2."""
+    """Turn library errors about user input into one paragraph on stderr and exit code 2 (I/O
+    failures: one line, exit 1). With ``--json`` the error is also the JSON object on stdout (an
+    unexpected exception too, as type ``internal``, before its traceback)."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
         except Exception as exc:
-            if isinstance(exc, _user_error_types()):
-                click.echo(f"error: {exc}", err=True)
-                sys.exit(EXIT_BAD_INPUT)
-            if isinstance(exc, OSError) and exc.filename is not None:      # the file system said no
-                click.echo(f"error: {exc.filename}: {exc.strerror or exc} (an I/O failure; nothing half-written "
-                           "is left under a final name)", err=True)
-                sys.exit(EXIT_FAILED)
-            raise
+            failure = describe_failure(exc)
+            if failure is None:
+                if kwargs.get("as_json") and not isinstance(exc, (click.ClickException, click.exceptions.Exit)):
+                    echo_json_error("internal", f"{type(exc).__name__}: {exc}"[:1000], EXIT_FAILED)
+                raise
+            kind, message, code = failure
+            if kwargs.get("as_json"):
+                echo_json_error(kind, message, code)
+            click.echo(f"error: {message}", err=True)
+            sys.exit(code)
 
     return wrapper
 

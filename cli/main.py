@@ -14,6 +14,7 @@ from hybridstab import __version__  # noqa: E402
 from .batch import batch_command  # noqa: E402
 from .catalog import examples_command, plants_command  # noqa: E402
 from .check import check_command  # noqa: E402
+from .common import echo_json_error  # noqa: E402
 from .design import bound_command, design_command  # noqa: E402
 from .reproduce import reproduce_command  # noqa: E402
 from .results import export_command, plot_command  # noqa: E402
@@ -23,7 +24,35 @@ from .trajectory import phase_command, trajectory_command  # noqa: E402
 from .verify import verify_command  # noqa: E402
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class CommandGroup(click.Group):
+    """The ``hybridstab`` group: a usage error (a bad option value, a missing argument) of a
+    command line that asks for ``--json`` / ``-j`` is also reported as the JSON error object on
+    stdout, like the commands' own errors."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        ctx.meta["hybridstab.argv"] = list(args)
+        return super().parse_args(ctx, args)
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except click.UsageError as exc:
+            if _asks_for_json(ctx.meta.get("hybridstab.argv", [])):
+                echo_json_error("usage", exc.format_message()[:1000], exc.exit_code)
+            raise
+
+
+def _asks_for_json(argv: list[str]) -> bool:
+    """Whether the command line ``argv`` has the flag ``--json`` or ``-j`` (before a ``--``)."""
+    for arg in argv:
+        if arg == "--":
+            return False
+        if arg in ("--json", "-j"):
+            return True
+    return False
+
+
+@click.group(cls=CommandGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="hybridstab")
 def cli():
     """Basin-of-attraction surveys for hybrid stabilization of equilibria (Guckenheimer 1995)."""

@@ -199,3 +199,58 @@ def test_case_25_non_mapping_params_beside_a_plant_file_is_a_config_error(tmp_pa
     main = write_yaml(tmp_path / "main.yaml", well_config() | {"plant": {"model": "well.yaml", "params": 5}})
     with pytest.raises(ConfigError, match=rf"^{main}: key plant.params: Input should be a valid dictionary"):
         load_experiment(main)
+
+
+# ----------------------------------------------------------------------------- case 26
+
+
+def json_error(args) -> tuple[dict, str, int]:
+    """(the ``error`` object on stdout, the message on stderr, the exit code) of ``hybridstab ARGS``."""
+    res = CliRunner().invoke(cli, args)
+    doc = json.loads(res.stdout)                    # exactly one JSON object, nothing else
+    assert set(doc) == {"error"} and set(doc["error"]) == {"type", "message", "exit_code"}
+    assert doc["error"]["exit_code"] == res.exit_code != 0
+    return doc["error"], res.stderr, res.exit_code
+
+
+@pytest.mark.parametrize("command", ["run", "show", "check", "design", "sweep", "batch", "trajectory", "phase",
+                                     "verify", "plot", "export", "plants"])
+def test_case_26_json_error_object_on_every_command(tmp_path, command):
+    """With --json, a command's bad input is one JSON error object on stdout (exit 2, same message as stderr)."""
+    bad = write_yaml(tmp_path / "bad.yaml", LINEAR | {"integrator": {"dt": 0.05, "t_max": -1.0}})
+    good = write_yaml(tmp_path / "good.yaml", LINEAR)
+    missing = str(tmp_path / "missing.h5")
+    args = {"run": ["run", bad, "-o", str(tmp_path / "out")],
+            "show": ["show", missing],
+            "check": ["check", "--baselines", str(tmp_path / "missing.yaml")],
+            "design": ["design", bad],
+            "sweep": ["sweep", good, "--vary", "no-equals-sign"],
+            "batch": ["batch", good, "-o", str(tmp_path / "out"), "--threads", "0"],
+            "trajectory": ["trajectory", good, "--x0", "1,2,3"],
+            "phase": ["phase", bad],
+            "verify": ["verify", missing],
+            "plot": ["plot", missing],
+            "export": ["export", missing, "--csv", str(tmp_path / "x.csv")],
+            "plants": ["plants", "--dir", str(tmp_path / "no-such-folder")]}[command]
+    error, stderr, code = json_error([*args, "--json"])
+    assert code == 2 and error["type"] == "config"
+    assert stderr == f"error: {error['message']}\n"
+    assert CliRunner().invoke(cli, args).stdout == ""            # without --json, stdout stays empty
+
+
+def test_case_26_usage_exists_and_io_errors_as_json(tmp_path):
+    """A bad option value is type usage (exit 2), an existing result type exists (2), a refused write type io (1)."""
+    good = write_yaml(tmp_path / "good.yaml", LINEAR)
+    error, stderr, _ = json_error(["run", good, "--threads", "abc", "--json"])
+    assert error == {"type": "usage", "exit_code": 2,
+                     "message": "Invalid value for '--threads': 'abc' is not a valid integer."}
+    assert error["message"] in stderr
+    out = str(tmp_path / "out")
+    first = CliRunner().invoke(cli, ["run", good, "-o", out, "--no-plot", "-j"])
+    assert first.exit_code == 0 and "error" not in json.loads(first.stdout)
+    error, _, _ = json_error(["run", good, "-o", out, "--no-plot", "-j"])
+    assert error["type"] == "exists" and error["exit_code"] == 2 and "already exists" in error["message"]
+    (tmp_path / "a-file").write_text("")
+    error, stderr, _ = json_error(["export", str(tmp_path / "out" / "lin.h5"), "--csv",
+                                   str(tmp_path / "a-file" / "x.csv"), "--json"])
+    assert error["type"] == "io" and error["exit_code"] == 1 and str(tmp_path / "a-file") in error["message"]
