@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .common import EXIT_FAILED, echo_json, execution_options, json_option, user_errors
+from .common import EXIT_FAILED, echo_json, execution_options, json_option, output_folder, user_errors
 
 
 @click.command("check")
@@ -21,27 +21,45 @@ from .common import EXIT_FAILED, echo_json, execution_options, json_option, user
               help="With --update: points per grid axis of entries added now (default 21), or the number "
                    "of points of a sampled config (default its own n).")
 @click.option("--threads", type=int, default=None, help="Worker threads (default: all cores).")
+@click.option("--junit", "junit_file", type=click.Path(path_type=Path), default=None, metavar="FILE",
+              help="Also write a JUnit XML report to FILE (one test case per entry; a drift is a failure "
+                   "naming the measured and expected counts), whether the check passes or fails.")
+@click.option("--figures", "figures_dir", type=click.Path(path_type=Path), default=None, metavar="DIR",
+              help="Write the basin figure of each failing entry to DIR/<name>.png (for CI artifacts; a "
+                   "figure of that name is replaced).")
 @json_option
 @execution_options
 @user_errors
-def check_command(configs, baselines_file, update, resolution, threads, as_json, scheduler, cluster):
+def check_command(configs, baselines_file, update, resolution, threads, junit_file, figures_dir, as_json,
+                  scheduler, cluster):
     """Recompute basin sizes and compare them with the stored baselines.
 
     Checks every entry of the baselines file, or those of CONFIG... . Exit 0 when every count is
     within its tolerance, 1 when one drifts (naming the config, the outcome and by how much),
     2 on bad input. --update rewrites the counts instead (deliberately; review the diff).
+    --junit FILE and --figures DIR leave a report and the failing entries' figures for CI.
     """
     from hybridstab.execution.cluster import open_backend
     from hybridstab.execution.options import execution_for
     from hybridstab.workflows.baselines import load_baselines, measure_all, select
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
+    from hybridstab.io.atomic import refuse_directory
     from hybridstab.surveying import set_threads
+    from hybridstab.workflows.check_reports import comparison_text, size_change_text, write_failure_figures, write_junit
 
     if resolution is not None and not update:
         raise ConfigError("--resolution: only used with --update (for entries added to the baselines file).")
     if resolution is not None and resolution < 2:
         raise ConfigError(f"--resolution: expected an integer >= 2, got {resolution}.")
+    for option, value in (("--junit", junit_file), ("--figures", figures_dir)):
+        if value is not None and update:
+            raise ConfigError(f"{option}: only used without --update (it reports a check against the baselines).")
+    if junit_file is not None:
+        refuse_directory(junit_file)
+        output_folder(junit_file.parent, "--junit")
+    if figures_dir is not None:
+        output_folder(figures_dir, "--figures")
     execution = execution_for(None, scheduler, cluster)
     if not execution.distributed:
         set_threads(threads)
@@ -73,6 +91,13 @@ def check_command(configs, baselines_file, update, resolution, threads, as_json,
         else:
             click.echo(f"updated {len(measured)} baseline(s) in {path}")
         return
+    figures = write_failure_figures(figures_dir, measured) if figures_dir is not None else {}
+    if junit_file is not None:
+        write_junit(junit_file, measured, str(baselines_file), figures)
+    for i, path in figures.items():
+        doc["entries"][i]["figure"] = str(path)
+    if junit_file is not None:
+        doc["junit"] = str(junit_file)
     if as_json:
         echo_json(doc)
     else:
@@ -81,14 +106,16 @@ def check_command(configs, baselines_file, update, resolution, threads, as_json,
             click.echo(f"ok: {len(measured)} config(s), {n_comp} counts within tolerance ({baselines_file})")
         else:
             for m in size_changes:
-                click.echo(f"DRIFT {m.label}: grid has {m.n_points} points, the baseline "
-                           f"{m.entry.n_points} (resolution or config grid changed)")
+                click.echo(f"DRIFT {m.label}: {size_change_text(m)}")
             for m, c in drifts:
-                click.echo(f"DRIFT {m.label}: {c.outcome} {c.got} vs expected {c.expected} "
-                           f"({c.delta:+d}, allowed ±{c.allowed:.1f})")
+                click.echo(f"DRIFT {m.label}: {comparison_text(c)}")
             click.echo(f"FAILED: {len(drifts) + len(size_changes)} drift(s) in "
                        f"{len({id(m) for m, _ in drifts} | {id(m) for m in size_changes})} config(s); if the "
                        f"change is intended, rerun with --update and commit the new {baselines_file}")
+        for path in figures.values():
+            click.echo(f"figure of a failing entry: {path}")
+        if junit_file is not None:
+            click.echo(f"JUnit report: {junit_file}")
     if drifts or size_changes:
         sys.exit(EXIT_FAILED)
 

@@ -249,6 +249,8 @@ class Measured:
     comparisons: list[Comparison]
     shape: tuple[int, ...]
     name: str = ""
+    #: the reduced survey's result (for the figure of a failing entry)
+    result: Any = field(default=None, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -295,7 +297,7 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backen
         except ConfigError as exc:
             raise ConfigError(f"{entry.path}: {exc}") from None
     return Measured(entry, counts, n, loaded.sha256, time.perf_counter() - t0, comps, result.outcome.shape,
-                    loaded.experiment.name)
+                    loaded.experiment.name, result)
 
 
 def measure_all(entries: Sequence[Entry], tolerance: dict, *, threads: int | None = None, backend=None):

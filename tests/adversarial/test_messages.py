@@ -254,3 +254,86 @@ def test_case_26_usage_exists_and_io_errors_as_json(tmp_path):
     error, stderr, _ = json_error(["export", str(tmp_path / "out" / "lin.h5"), "--csv",
                                    str(tmp_path / "a-file" / "x.csv"), "--json"])
     assert error["type"] == "io" and error["exit_code"] == 1 and str(tmp_path / "a-file") in error["message"]
+
+
+# ----------------------------------------------------------------------------- case 30
+
+
+@pytest.fixture
+def two_baselines(tmp_path):
+    """A baselines file of two tiny configs (``lin_a``, ``lin_b``) with their true counts."""
+    configs = []
+    for name, t_max in (("lin_a", 0.5), ("lin_b", 0.25)):
+        configs.append(write_yaml(tmp_path / f"{name}.yaml", LINEAR | {"name": name, "integrator": {
+            "dt": 0.05, "t_max": t_max}}))
+    baselines = tmp_path / "baselines.yaml"
+    res = CliRunner().invoke(cli, ["check", "--update", "--baselines", str(baselines), *configs, "--resolution", "3"])
+    assert res.exit_code == 0, res.output
+    return baselines
+
+
+def parse_junit(path) -> dict:
+    """testcase name -> (failure message or None, the failure text or system-out)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    suites = root.findall("testsuite")
+    assert root.tag == "testsuites" and len(suites) == 1
+    cases = {}
+    for case in suites[0].findall("testcase"):
+        failure = case.find("failure")
+        cases[case.get("name")] = (None if failure is None else failure.get("message"),
+                                   (failure if failure is not None else case.find("system-out")).text)
+    assert int(suites[0].get("tests")) == len(cases)
+    assert int(suites[0].get("failures")) == sum(m is not None for m, _ in cases.values())
+    return cases
+
+
+def test_case_30_junit_report_of_a_passing_check(tmp_path, two_baselines):
+    """check --junit FILE on matching baselines: exit 0, one passing test case per entry, no figures."""
+    junit, figures = tmp_path / "reports" / "check.xml", tmp_path / "figures"
+    res = CliRunner().invoke(cli, ["check", "--baselines", str(two_baselines), "--junit", str(junit),
+                                   "--figures", str(figures)])
+    assert res.exit_code == 0, res.output
+    cases = parse_junit(junit)
+    assert sorted(name.split(" ")[0] for name in cases) == ["lin_a", "lin_b"]
+    assert all(message is None for message, _ in cases.values())
+    assert not figures.exists() or not any(figures.iterdir())
+
+
+def test_case_30_junit_report_and_figure_of_a_failing_entry(tmp_path, two_baselines):
+    """A drifting entry is a JUnit failure naming measured and expected counts, and its figure is written."""
+    import matplotlib.image
+
+    data = yaml.safe_load(two_baselines.read_text())
+    counts = data["baselines"][1]["counts"]
+    measured = dict(counts)                              # the true counts, as --update measured them
+    moved = max(counts, key=counts.get)
+    other = next(k for k in counts if k != moved)
+    counts[moved] -= 1
+    counts[other] += 1
+    two_baselines.write_text(yaml.safe_dump(data, sort_keys=False))
+    junit, figures = tmp_path / "check.xml", tmp_path / "figures"
+    res = CliRunner().invoke(cli, ["check", "--baselines", str(two_baselines), "--junit", str(junit),
+                                   "--figures", str(figures), "--json"])
+    assert res.exit_code == 1, res.output
+    cases = parse_junit(junit)
+    failing = {name: mt for name, mt in cases.items() if mt[0] is not None}
+    assert list(failing) == [n for n in cases if n.startswith("lin_b ")]
+    message, text = failing[next(iter(failing))]
+    assert f"{moved}: measured {measured[moved]}, expected {counts[moved]} (+1, allowed ±0.0)" in message
+    assert f"{other}: measured {measured[other]}, expected {counts[other]} (-1, allowed ±0.0)" in message
+    assert str(figures / "lin_b.png") in text
+    assert [p.name for p in figures.iterdir()] == ["lin_b.png"]
+    assert matplotlib.image.imread(figures / "lin_b.png").ndim == 3
+    doc = json.loads(res.stdout)
+    assert doc["junit"] == str(junit) and doc["entries"][1]["figure"] == str(figures / "lin_b.png")
+    assert "figure" not in doc["entries"][0]
+
+
+def test_case_30_junit_is_refused_with_update(tmp_path, two_baselines):
+    """--junit and --figures report a check, so with --update they are bad input (exit 2)."""
+    for option in ("--junit", "--figures"):
+        message = run_bad(["check", "--update", "--baselines", str(two_baselines), option, str(tmp_path / "x")])
+        assert message.startswith(f"{option}: only used without --update")
+        assert not (tmp_path / "x").exists()
