@@ -1,6 +1,7 @@
 """Config loading: shipped configs validate; every kind of bad input exits 2 naming file and key."""
 
 import copy
+import json
 
 import pytest
 import yaml
@@ -91,7 +92,8 @@ def test_bad_config_exits_2_naming_file_and_key(tmp_path, path, value, key, word
     result = CliRunner().invoke(cli, ["run", str(cfg), "--out", str(tmp_path / "out"), "--json"])
     assert result.exit_code == 2, result.output
     assert "Traceback" not in result.output
-    assert result.stdout == ""
+    error = json.loads(result.stdout)["error"]            # --json: the error as one object on stdout
+    assert error["type"] == "config" and error["exit_code"] == 2 and error["message"] in result.stderr
     message = result.stderr
     assert str(cfg) in message and f"key {key}" in message and words in message, message
     assert not (tmp_path / "out").exists()
