@@ -49,14 +49,13 @@ def plot_command(file, out, what, fmt, force, as_json):
     import h5py
 
     from hybridstab.config import ConfigError
-    from hybridstab.io.atomic import ResultExistsError
+    from hybridstab.io.atomic import refuse_existing
     from hybridstab.plots.output import save_figure
 
     if file.suffix == ".json":
         return _plot_sweep(file, out, fmt, what or "outcome", force, as_json)
     path = _figure_path(file, out, fmt, what or "outcome")
-    if path.exists() and not force:
-        raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
+    refuse_existing(path, force=force)
     try:
         with h5py.File(file, "r") as f:
             kind = str(f.attrs.get("kind", ""))
@@ -105,7 +104,7 @@ def _plot_sweep(file: Path, out, fmt, what, force, as_json) -> None:
     import json
 
     from hybridstab.config import ConfigError
-    from hybridstab.io.atomic import ResultExistsError
+    from hybridstab.io.atomic import refuse_existing
     from hybridstab.plots.output import save_figure
     from hybridstab.workflows.sweep import SweepResult
 
@@ -122,8 +121,7 @@ def _plot_sweep(file: Path, out, fmt, what, force, as_json) -> None:
     path = out if out is not None else file.with_suffix(f".{fmt or 'png'}")
     if out is not None:
         checked_figure_path(out)
-    if path.exists() and not force:
-        raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
+    refuse_existing(path, force=force)
     try:
         fig = sweep.figure()
     except ValueError as exc:
@@ -148,14 +146,14 @@ def export_command(file, csv_path, parquet_path, force, as_json):
     """Write the point table of a stored result FILE.h5: one row per point with its initial state,
     outcome, time to capture, final state, final mode, switches, steps and capturing target."""
     from hybridstab.config import ConfigError
-    from hybridstab.io.atomic import ResultExistsError, atomic_path
+    from hybridstab.io.atomic import atomic_path, refuse_existing
     from hybridstab.io.results import open_survey
 
     if csv_path is None and parquet_path is None:
         raise ConfigError("export: give --csv FILE and/or --parquet FILE.")
     for target in (csv_path, parquet_path):
-        if target is not None and target.exists() and not force:
-            raise ResultExistsError(f"{target} already exists; pass --force to overwrite it.")
+        if target is not None:
+            refuse_existing(target, force=force)
     try:
         df = open_survey(file).to_dataframe()
     except ImportError as exc:

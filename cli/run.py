@@ -117,10 +117,10 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     name = loaded.experiment.name
     h5 = out_dir / f"{name}.h5"
     png = h5.with_suffix(".png")
-    from hybridstab.io.atomic import ResultExistsError, refuse_directory
+    from hybridstab.io.atomic import ResultExistsError, refuse_unreplaceable
 
     if not no_plot:
-        refuse_directory(png)              # before the run, not after it
+        refuse_unreplaceable(png)          # before the run, not after it
     if not (no_plot or force or resume) and png.exists():
         raise ResultExistsError(f"{png} already exists; pass --force to overwrite it (or --no-plot).")
     execution = execution_for(loaded.execution, scheduler, cluster)

@@ -17,13 +17,11 @@ def _fmt_time(v) -> str:
 
 
 def _refuse_existing(paths, force: bool) -> None:
-    from hybridstab.io.results import ResultExistsError
+    from hybridstab.io.atomic import refuse_existing
 
-    if force:
-        return
     for p in paths:
-        if p is not None and p.exists():
-            raise ResultExistsError(f"{p} already exists; pass --force to overwrite it.")
+        if p is not None:
+            refuse_existing(p, force=force)
 
 
 @click.command("trajectory")

@@ -6,6 +6,7 @@ final name; the file gets the permissions ``open()`` would give (0o666 less the 
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -23,23 +24,45 @@ def file_mode() -> int:
     return 0o666 & ~mask
 
 
-def refuse_directory(path: str | Path) -> None:
-    """:class:`ResultExistsError` when ``path``, a file about to be written, is a directory (a
-    rename onto it would fail, and only after the work that produced the file)."""
-    if Path(path).is_dir():
-        raise ResultExistsError(f"{path} is a directory, not a file hybridstab can replace (not even with "
-                                "--force); remove it, or write elsewhere (--out) or under another name.")
+#: what an existing path other than a regular file or a symlink is, by its ``stat`` type
+_SPECIAL_KINDS = ((stat.S_ISDIR, "directory"), (stat.S_ISFIFO, "named pipe (FIFO)"),
+                  (stat.S_ISCHR, "character device"), (stat.S_ISBLK, "block device"), (stat.S_ISSOCK, "socket"))
+
+
+def refuse_unreplaceable(path: str | Path) -> None:
+    """:class:`ResultExistsError` when ``path``, a file about to be written, exists as anything but
+    a regular file or a symlink (a directory, a FIFO, a device, a socket): hybridstab replaces only
+    those two, whatever ``--force`` says, and a symlink is replaced itself (its target is never
+    followed or touched). Called before the work that produces the file."""
+    try:
+        mode = os.lstat(path).st_mode
+    except OSError:                       # nothing there (or an unreachable folder: the write says why)
+        return
+    if stat.S_ISREG(mode) or stat.S_ISLNK(mode):
+        return
+    kind = next((name for test, name in _SPECIAL_KINDS if test(mode)), "special file")
+    raise ResultExistsError(f"{path} is a {kind}, not a regular file; hybridstab replaces only regular files "
+                            "(and symlinks, never their targets), not even with --force. Remove it, or write "
+                            "elsewhere or under another name.")
+
+
+def refuse_existing(path: str | Path, *, force: bool) -> None:
+    """The checks of a file about to be written, before any work: :func:`refuse_unreplaceable`,
+    and without ``force`` :class:`ResultExistsError` when ``path`` exists (a dangling symlink
+    included)."""
+    refuse_unreplaceable(path)
+    if not force and os.path.lexists(path):
+        raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
 
 
 @contextmanager
 def atomic_path(path: str | Path, *, force: bool = True, suffix: str = ".tmp") -> Iterator[Path]:
     """Yield a temporary path next to ``path`` to write; on success it is renamed to ``path``,
-    on any exception removed. With ``force=False`` an existing ``path`` raises
-    :class:`ResultExistsError` before anything is written."""
+    on any exception removed. Before anything is written, :func:`refuse_existing`: an existing
+    ``path`` raises :class:`ResultExistsError` without ``force``, and one that is not a regular
+    file or a symlink (a directory, FIFO, device) even with it."""
     path = Path(path)
-    refuse_directory(path)
-    if not force and path.exists():
-        raise ResultExistsError(f"{path} already exists; pass --force to overwrite it.")
+    refuse_existing(path, force=force)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.close(fd)
@@ -47,6 +70,7 @@ def atomic_path(path: str | Path, *, force: bool = True, suffix: str = ".tmp") -
     try:
         os.chmod(tmp, file_mode())
         yield tmp
+        refuse_unreplaceable(path)        # again: something else may have appeared there meanwhile
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..config import ConfigError
+from .atomic import refuse_unreplaceable
 
 LOCK_SUFFIX = ".lock"
 
@@ -45,9 +46,10 @@ def _holder(path: Path) -> str:
 def run_lock(output: str | Path) -> Iterator[Path]:
     """Hold the lock of ``output`` (see the module doc) for the ``with`` block."""
     path = lock_path(output)
+    refuse_unreplaceable(path)            # a FIFO or device there is neither locked nor removed
     path.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(100):
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:

@@ -28,7 +28,7 @@ from .. import __version__
 from ..config import ConfigError, LoadedConfig
 from ..kernel import load_kernel
 from ..problem import Problem, build_problem
-from ..io.atomic import refuse_directory
+from ..io.atomic import refuse_unreplaceable
 from ..io.lock import remove_stale_temporaries, run_lock
 from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, open_survey, read_sample_points, read_stored_identity, write_result
@@ -107,7 +107,7 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
     """
     output = Path(output)
     for path in (output, partial_path(output)):
-        refuse_directory(path)
+        refuse_unreplaceable(path)
     if tile_size is not None and tile_size < 1:
         raise ConfigError(f"--tile-size: expected a positive integer, got {tile_size}.")
     with run_lock(output):

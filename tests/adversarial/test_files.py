@@ -1,0 +1,114 @@
+"""Files and data safety under hostile input: what ``--force`` may replace, names that would
+collide with (or escape) the result's own HDF5 layout, the lock ``verify`` shares with ``run``,
+and a final write that fails (a full disk) without losing the computed points."""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from hybridstab_cli.main import cli
+
+#: a linear plant (harmonic oscillator with a linear controller): quick to compile and to run
+LINEAR_PLANT = {"model": "linear_2d",
+                "params": {"a11": 0.0, "a12": 1.0, "a21": -1.0, "a22": 0.0, "b1": 0.0, "b2": 1.0}}
+
+
+def linear_config(folder: Path, name: str = "lin", axes: dict | None = None, **extra) -> Path:
+    """A tiny linear_2d survey config ``folder/<name>.yaml`` (3 points over x1 by default)."""
+    tree = {"name": name, "plant": LINEAR_PLANT, "integrator": {"dt": 0.05, "t_max": 0.5},
+            "grid": {"axes": axes or {"x1": {"min": -1.0, "max": 1.0, "n": 3}}}, **extra}
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(tree, sort_keys=False))
+    return path
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+def stored_result(tmp_path: Path) -> Path:
+    """A finished tiny survey ``tmp_path/res/lin.h5``."""
+    res = invoke("run", linear_config(tmp_path), "--out", tmp_path / "res", "--no-plot", "-q")
+    assert res.exit_code == 0, res.output
+    return tmp_path / "res" / "lin.h5"
+
+
+def special_files(folder: Path) -> dict[str, Path]:
+    """A FIFO and a character device node (a copy of /dev/null's numbers) made in ``folder``."""
+    fifo, device = folder / "fifo", folder / "device"
+    os.mkfifo(fifo)
+    os.mknod(device, stat.S_IFCHR | 0o600, os.makedev(1, 3))
+    return {"fifo": fifo, "device": device}
+
+
+def assert_still(path: Path, kind: str) -> None:
+    mode = os.lstat(path).st_mode
+    assert (stat.S_ISFIFO(mode) if kind == "fifo" else stat.S_ISCHR(mode)), f"{path} is no longer a {kind}"
+
+
+# ---------------------------------------------------------------------------------------------
+# case 2: --force replaces only regular files and symlinks
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_case_02_force_never_replaces_a_fifo_or_device(tmp_path, kind):
+    """export --csv / plot --out / trajectory --h5 with --force onto a FIFO or device: exit 2 before any work, the node kept."""
+    h5 = stored_result(tmp_path)
+    node = special_files(tmp_path)[kind]
+    what = "named pipe (FIFO)" if kind == "fifo" else "character device"
+    figure = node.with_name(f"{kind}.png")
+    (os.mkfifo(figure) if kind == "fifo" else os.mknod(figure, stat.S_IFCHR | 0o600, os.makedev(1, 3)))
+    runs = {
+        "export": ["export", h5, "--csv", node, "--force"],
+        "plot": ["plot", tmp_path / "missing.h5", "--out", figure, "--force"],       # refused before reading FILE
+        "trajectory": ["trajectory", linear_config(tmp_path), "--x0", "0.1,0", "--h5", node, "--force", "--no-plot"],
+    }
+    for command, args in runs.items():
+        res = invoke(*args)
+        assert res.exit_code == 2, (command, res.output)
+        assert f"is a {what}, not a regular file" in res.output and "Traceback" not in res.output, (command, res.output)
+        assert len(res.output.strip().splitlines()) == 1, (command, res.output)
+    assert_still(node, kind)
+    assert_still(figure, kind)
+
+
+def test_case_02_force_replaces_a_symlink_not_its_target(tmp_path):
+    """--force onto a symlink replaces the link with a regular file; the file it pointed to is untouched."""
+    from hybridstab.io.atomic import ResultExistsError, atomic_path, atomic_write_text
+
+    h5 = stored_result(tmp_path)
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me")
+    link = tmp_path / "table.csv"
+    link.symlink_to(target)
+    res = invoke("export", h5, "--csv", link, "--force")
+    assert res.exit_code == 0, res.output
+    assert not link.is_symlink() and stat.S_ISREG(os.lstat(link).st_mode)
+    assert link.read_text().splitlines()[0].startswith("x1,") and target.read_text() == "keep me"
+    dangling = tmp_path / "dangling.txt"              # a symlink is an existing file: --force is needed
+    dangling.symlink_to(tmp_path / "nowhere")
+    with pytest.raises(ResultExistsError, match="already exists"):
+        with atomic_path(dangling, force=False):
+            pass
+    atomic_write_text(dangling, "new")
+    assert not dangling.is_symlink() and dangling.read_text() == "new" and not (tmp_path / "nowhere").exists()
+
+
+def test_case_02_atomic_path_refuses_a_special_file_before_the_body_runs(tmp_path):
+    """atomic_path (every writer's way to disk) refuses a FIFO or device even with force, before its body runs."""
+    from hybridstab.io.atomic import ResultExistsError, atomic_path
+
+    for kind, node in special_files(tmp_path).items():
+        ran = []
+        with pytest.raises(ResultExistsError, match="not a regular file"):
+            with atomic_path(node, force=True):
+                ran.append(True)
+        assert not ran
+        assert_still(node, kind)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["device", "fifo"]          # no temporary left
