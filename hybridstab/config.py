@@ -278,6 +278,12 @@ class IntegratorConfig(_Model):
         return int(math.ceil(self.t_max / self.dt - 1e-9))
 
 
+#: a name that becomes an HDF5 (netCDF) name or word of the result file (a swept axis, a target):
+#: an ASCII identifier of at most 64 characters, never a path
+SAFE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
+SAFE_NAME_RULE = "a letter or _, then letters, digits or _ (at most 64 characters)"
+
+
 class AxisConfig(_Model):
     """One swept axis: ``n`` evenly spaced values from ``min`` to ``max`` inclusive.
 
@@ -430,7 +436,7 @@ class ClassifyConfig(_Model):
     @classmethod
     def _target_names(cls, v: dict) -> dict:
         for name in v:
-            if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,63}", name):
+            if not SAFE_NAME.fullmatch(name):
                 raise ValueError(f"target name {name[:40]!r} must be an identifier (letters, digits, _)")
         return v
 
@@ -806,13 +812,11 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
         errors += [("plant.params", m) for m in plant.check_params(merged)]
     if exp.target is not None and len(exp.target) != plant.n_states:
         errors.append(("target", f"expected {plant.n_states} values ({known}), got {len(exp.target)}"))
-    from .points import FIELD_NAMES
-
     if exp.grid is not None:
         for axis, spec in exp.grid.axes.items():
-            if axis in FIELD_NAMES or axis == "state":
-                errors.append((f"grid.axes.{axis}", f"{axis!r} names a dataset of the result file (/basin/{axis}); "
-                                                    "an axis needs another name (rename the state or the line axis)"))
+            problem = _axis_name_problem(axis)
+            if problem is not None:
+                errors.append(problem)
                 continue
             if spec.along is None and axis not in names:
                 errors.append((f"grid.axes.{axis}", f"not a state coordinate of {plant.name}; expected one of {known} "
@@ -868,6 +872,23 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
             errors.append((f"classify.targets.{name}", f"expected {plant.n_states} values ({known}), "
                                                         f"got {len(values)}"))
     return errors
+
+
+def _axis_name_problem(axis: str) -> tuple[str, str] | None:
+    """(key path, message) when ``axis`` cannot name a swept axis, else None: the name becomes a
+    variable of the result file's ``/basin`` and ``/axes``, so it must be a :data:`SAFE_NAME` and
+    not one of the writer's own variables."""
+    from .io.netcdf import reserved_variable_names
+
+    what = "the axis becomes a variable of the result file (/basin/NAME), so its name must be " + SAFE_NAME_RULE
+    if not axis:
+        return "grid.axes", f"an axis has an empty name; {what}, e.g. across"
+    if not SAFE_NAME.fullmatch(axis):
+        return "grid.axes", f"axis name {excerpt(axis, 40)} is not allowed: {what}"
+    if axis in reserved_variable_names():
+        return (f"grid.axes.{axis}", f"{axis!r} names a dataset of the result file (/basin/{axis}); an axis needs "
+                                     "another name (rename the state or the line axis)")
+    return None
 
 
 def _check_refine(exp: Experiment) -> list[tuple[str, str]]:

@@ -8,6 +8,19 @@ import numpy as np
 #: CF conventions the files follow (root attribute ``Conventions``)
 CONVENTIONS = "CF-1.8"
 
+#: the variables :func:`hybridstab.io.results.write_result` creates in ``/basin`` and ``/samples``
+#: besides the per-point fields (:data:`hybridstab.points.FIELD_NAMES`) and the swept axes
+LAYOUT_VARIABLES = ("state", "target_name", "target_state", "computed",
+                    "sample", "x0", "replicate", "category", "fraction", "fraction_low", "fraction_high")
+
+
+def reserved_variable_names() -> frozenset[str]:
+    """Every name the result writer gives a variable of ``/basin`` or ``/samples`` itself: a swept
+    axis, which becomes a variable of ``/basin`` too, must be called otherwise."""
+    from ..points import FIELD_NAMES
+
+    return frozenset(FIELD_NAMES) | frozenset(LAYOUT_VARIABLES)
+
 
 def udunits(unit: str) -> str:
     """A state unit as CF's ``units`` (UDUNITS): dimensionless quantities are ``1``."""

@@ -112,3 +112,113 @@ def test_case_02_atomic_path_refuses_a_special_file_before_the_body_runs(tmp_pat
         assert not ran
         assert_still(node, kind)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["device", "fifo"]          # no temporary left
+
+
+# ---------------------------------------------------------------------------------------------
+# cases 3, 5, 22: axis names are safe identifiers, never the writer's own variables
+
+
+def _line_axis(name: str, n: int = 3) -> dict:
+    return {name: {"min": -1.0, "max": 1.0, "n": n, "along": {"x1": 1.0, "x2": 1.0}}}
+
+
+def _refused_at_load(tmp_path, config: Path) -> str:
+    """Run ``config`` in a subprocess (bounded): it must end with exit 2, one error line and
+    nothing written; returns the line."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "hybridstab", "run", str(config), "--out", str(out), "--no-plot", "-q"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {config}: key grid.axes") and "Traceback" not in proc.stderr
+    assert not out.exists() or not any(out.iterdir())
+    return lines[0]
+
+
+@pytest.mark.parametrize("name", ["a/b", "../../x", "a.b", "x y", "é", "1x", "n" * 65])
+def test_case_05_axis_names_that_are_not_identifiers_are_refused(tmp_path, name):
+    """A line-axis name that is not an identifier of at most 64 characters (it would become an HDF5 path): exit 2 at load."""
+    line = _refused_at_load(tmp_path, linear_config(tmp_path, axes=_line_axis(name)))
+    assert "at most 64 characters" in line and len(line) < 400
+
+
+def test_case_05_the_longest_identifier_axis_name_writes_a_flat_netcdf_layout(tmp_path):
+    """A 64-character identifier is accepted and is one variable of /basin and /axes, no nested group."""
+    import h5py
+
+    name = "a" * 64
+    res = invoke("run", linear_config(tmp_path, axes=_line_axis(name)), "--out", tmp_path / "o", "--no-plot", "-q")
+    assert res.exit_code == 0, res.output
+    with h5py.File(tmp_path / "o" / "lin.h5", "r") as f:
+        assert isinstance(f["basin"][name], h5py.Dataset) and isinstance(f["axes"][name], h5py.Dataset)
+        assert all(isinstance(f["basin"][k], h5py.Dataset) for k in f["basin"])
+
+
+def test_case_05_python_plant_state_names_are_held_to_the_same_rule(tmp_path):
+    """A Python plant whose state name holds a slash cannot sweep that state: exit 2 at load, naming the rule."""
+    source = Path(__file__).resolve().parents[1] / "plant_files" / "pendulum_plant.py"
+    text = source.read_text()
+    assert '"theta"' in text or "'theta'" in text
+    plant = tmp_path / "slashed_plant.py"
+    plant.write_text(text.replace('"theta"', '"th/eta"').replace("'theta'", "'th/eta'"))
+    tree = {"name": "slashed", "plant": {"python": str(plant)}, "integrator": {"dt": 0.05, "t_max": 0.5},
+            "grid": {"axes": {"th/eta": {"min": -1.0, "max": 1.0, "n": 3}}}}
+    config = tmp_path / "slashed.yaml"
+    config.write_text(yaml.safe_dump(tree))
+    assert "'th/eta' is not allowed" in _refused_at_load(tmp_path, config)
+
+
+def test_case_22_an_empty_axis_name_is_refused_at_load(tmp_path):
+    """An empty line-axis name: exit 2 at load with one line saying the name is empty (no TypeError after computing)."""
+    assert "an axis has an empty name" in _refused_at_load(tmp_path, linear_config(tmp_path, axes=_line_axis("")))
+
+
+@pytest.mark.parametrize("name, extra", [
+    ("target_name", {"classify": {"targets": {"other": [1.0, 1.0]}}}),
+    ("target_state", {"classify": {"targets": {"other": [1.0, 1.0]}}}),
+    ("computed", {}),
+    ("state", {}),
+    ("outcome", {}),
+])
+def test_case_03_axis_names_of_the_result_layout_are_refused_at_load(tmp_path, name, extra):
+    """A line axis named after a variable the writer creates in /basin: exit 2 at load, before anything is computed."""
+    axes = _line_axis(name, n=5)
+    config = linear_config(tmp_path, axes=axes, **extra)
+    if name == "computed":
+        tree = yaml.safe_load(config.read_text())
+        tree["grid"]["refine"] = {"levels": 1}
+        config.write_text(yaml.safe_dump(tree))
+    assert f"names a dataset of the result file (/basin/{name})" in _refused_at_load(tmp_path, config)
+
+
+def test_case_03_the_reserved_names_are_every_variable_the_writer_creates(tmp_path):
+    """Every variable of /basin and /samples in real result files (targets, refined grid, replicated sample) is reserved or an axis."""
+    import h5py
+
+    from hybridstab.io.netcdf import reserved_variable_names
+
+    targets = {"classify": {"targets": {"other": [1.0, 1.0]}}}
+    grid = linear_config(tmp_path, "grid", axes={"x1": {"min": -1.0, "max": 1.0, "n": 5},
+                                                 "across": {"min": -1.0, "max": 1.0, "n": 5, "along": {"x2": 1.0}}},
+                         **targets)
+    tree = yaml.safe_load(grid.read_text())
+    tree["grid"]["refine"] = {"levels": 1}
+    grid.write_text(yaml.safe_dump(tree))
+    sample = linear_config(tmp_path, "sample", **targets)
+    tree = yaml.safe_load(sample.read_text())
+    del tree["grid"]
+    tree["sample"] = {"n": 8, "method": "sobol", "region": {"x1": {"min": -1.0, "max": 1.0}}}
+    sample.write_text(yaml.safe_dump(tree))
+    seen = set()
+    for config, group, axes in ((grid, "basin", {"x1", "across"}), (sample, "samples", set())):
+        res = invoke("run", config, "--out", tmp_path / "o", "--no-plot", "-q")
+        assert res.exit_code == 0, res.output
+        with h5py.File(tmp_path / "o" / f"{config.stem}.h5", "r") as f:
+            names = set(f[group])
+        assert axes <= names
+        seen |= names - axes
+    assert seen <= reserved_variable_names(), seen - reserved_variable_names()
+    assert {"computed", "target_name", "target_state", "replicate", "x0", "fraction_high"} <= seen
