@@ -284,7 +284,7 @@ def write_trajectory(path, rec: TrajectoryRecord, *, force: bool = False) -> Pat
     """
     import h5py
 
-    from .io.atomic import atomic_path
+    from .io.atomic import atomic_hdf5
     from .io.netcdf import CONVENTIONS, coordinate, flags
 
     path = Path(path)
@@ -295,7 +295,7 @@ def write_trajectory(path, rec: TrajectoryRecord, *, force: bool = False) -> Pat
             ds.dims[k].attach_scale(sc)
         return ds
 
-    with atomic_path(path, force=force) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_hdf5(path, force=force) as f:
         g = f.create_group("trajectory")
         time = coordinate(g, "time", rec.t, units="1", long_name="time, in the plant's time unit")
         state = coordinate(g, "state", states, long_name="state coordinate")

@@ -77,6 +77,39 @@ def atomic_path(path: str | Path, *, force: bool = True, suffix: str = ".tmp") -
         raise
 
 
+@contextmanager
+def atomic_hdf5(path: str | Path, *, force: bool = True) -> Iterator["h5py.File"]:
+    """Yield a new HDF5 file to fill, built in memory; when the block ends it is closed and its
+    bytes are written to ``path`` through :func:`atomic_path` (one ordinary write, then the
+    rename); on any exception nothing is written. :func:`refuse_existing` runs first.
+
+    HDF5 never writes to the disk itself: it cannot fail half-way through a file (HDF5 2.0 crashes
+    the interpreter when it cannot flush a dataset it is closing, e.g. on a full disk). A failed
+    write of the bytes raises an ``OSError`` naming ``path``, the file already closed. The whole
+    file is held in memory while it is written.
+    """
+    import io
+
+    import h5py
+
+    refuse_existing(path, force=force)
+    with io.BytesIO() as buffer:
+        with h5py.File(buffer, "w") as f:
+            yield f
+        with atomic_path(path, force=force) as tmp, buffer.getbuffer() as data:
+            _write_bytes(tmp, data, shown=path)
+
+
+def _write_bytes(tmp: Path, data, *, shown: str | Path) -> None:
+    """Write ``data`` to the temporary ``tmp``; a failure (a full disk) is an ``OSError`` naming
+    ``shown``, the file it stands for."""
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror or str(exc), str(shown)) from exc
+
+
 def atomic_write_text(path: str | Path, text: str, *, fsync: bool = False) -> Path:
     """Write ``text`` (UTF-8, newlines as given) to ``path`` atomically; ``fsync`` also forces
     the data to disk before the rename (for files other processes may read at once)."""

@@ -13,7 +13,7 @@ from .. import __version__
 from ..config import ConfigError
 from ..kernel import OUTCOME_NAMES
 from ..points import POINT_FIELDS, PointResults
-from .atomic import atomic_path
+from .atomic import atomic_hdf5
 
 # ----------------------------------------------------------------------------- partial results
 #
@@ -120,7 +120,7 @@ class PartialFile:
             for fld, array in arrays.items():
                 array[:m][keep] = getattr(earlier, fld.name)[:m][keep]
             done[:m] = keep
-        with atomic_path(path, force=True) as tmp, h5py.File(tmp, "w") as f:
+        with atomic_hdf5(path, force=True) as f:
             # data= makes HDF5 allocate and write each (contiguous) dataset now
             basin = f.create_group("basin")
             for fld, array in arrays.items():

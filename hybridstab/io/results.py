@@ -37,7 +37,7 @@ from ..kernel import OUTCOME_NAMES
 from ..points import FIELD_NAMES, PointResults
 from ..result import fraction_table
 from ..surveying import SurveyResult
-from .atomic import ResultExistsError, atomic_path, atomic_write_text
+from .atomic import ResultExistsError, atomic_hdf5, atomic_write_text
 from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, udunits
 
 __all__ = ["ResultExistsError", "StoredResult", "atomic_write_text", "open_survey", "read_result", "read_stored_identity",
@@ -50,7 +50,8 @@ RESULT_FORMAT = "hybridstab-result/2"
 
 def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
                  extra_summary: dict | None = None) -> Path:
-    """Write ``result`` to ``path`` (temporary file, then rename). Refuses to overwrite unless ``force``.
+    """Write ``result`` to ``path`` (built in memory, written to a temporary file, then renamed:
+    :func:`~hybridstab.io.atomic.atomic_hdf5`). Refuses to overwrite unless ``force``.
 
     The layout is netCDF-4 (and so xarray, ``ncdump``) readable with CF attributes. A grid survey
     goes to ``/basin``: the swept axes and ``state`` are coordinate variables (dimension scales) of
@@ -61,7 +62,7 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
     """
     path = Path(path)
     summary = result.summary() | (extra_summary or {})
-    with atomic_path(path, force=force) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_hdf5(path, force=force) as f:
         if result.sampled:
             _write_samples(f, result, summary)
         else:

@@ -6,7 +6,9 @@ point is done writes the finished ``DIR/<name>.h5`` in the contract layout and d
 file. With ``resume=True`` an existing partial file of the *same* resolved config (same
 ``config_sha256``) and the same hybridstab version is continued: only the points not flagged done
 are computed, and the finished file holds exactly the datasets an uninterrupted run would have
-written (every point is independent of the others and of the tiling).
+written (every point is independent of the others and of the tiling). The partial file is deleted
+only once the finished file is in place: when writing that fails (a full disk, any exception), the
+partial file keeps every point, and a resume writes the finished file without computing any.
 
 Stopping: ``should_stop()`` is asked before each tile and, while a tile runs in this process, four
 times a second (the CLI answers it from its SIGINT / SIGTERM handlers; the kernel then stops within
@@ -43,6 +45,11 @@ SLOW_LOAD_SECONDS = 1.0
 
 class PartialExistsError(PartialResultError):
     """A partial result is in the way of a fresh run (neither resume nor force was asked for)."""
+
+
+class ResultWriteError(OSError):
+    """The finished result could not be written (e.g. the disk is full); the partial file keeps
+    every computed point, and ``resume`` writes the result from it without computing them again."""
 
 
 @dataclass(frozen=True)
@@ -249,11 +256,25 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
     result = assemble(loaded, problem, design, arrays, wall_seconds=wall, threads=threads,
                       sample_run=sample_run_info(exp, rounds, met) if exp.sampled else None, refined=refined)
     clock = time.perf_counter()
-    write_result(output, result, force=overwrite)
+    _write_final(output, partial, result, force=overwrite)
     partial.unlink(missing_ok=True)
     timings["write"] += time.perf_counter() - clock
     return FileRun(output, partial, final, final, max(0, integrated - done_before), resumed, False, result,
                    tuple(notes), timings)
+
+
+def _write_final(output: Path, partial: Path, result: SurveyResult, *, force: bool) -> None:
+    """Write the finished ``result`` to ``output``; the partial file is left as it is, whatever
+    happens, and an I/O failure is a :class:`ResultWriteError` saying how to finish from it."""
+    try:
+        write_result(output, result, force=force)
+    except ResultExistsError:
+        raise
+    except OSError as exc:
+        raise ResultWriteError(
+            exc.errno, f"{exc.strerror or exc}; the computed points are kept in {partial}: make room (or fix the "
+                       "cause), then run again with --resume to write the result without computing them again",
+            str(output)) from exc
 
 
 def _refine_levels(job: TileJob, exp, pf: PartialFile, tile_size: int, write, backend, *, on_start, progress,

@@ -222,3 +222,142 @@ def test_case_03_the_reserved_names_are_every_variable_the_writer_creates(tmp_pa
         seen |= names - axes
     assert seen <= reserved_variable_names(), seen - reserved_variable_names()
     assert {"computed", "target_name", "target_state", "replicate", "x0", "fraction_high"} <= seen
+
+
+# ---------------------------------------------------------------------------------------------
+# cases 3 and 21: a failed final write keeps the partial file, and --resume finishes from it
+
+
+def _fresh_reference(tmp_path, config: Path) -> Path:
+    from hybridstab.config import load_experiment
+    from hybridstab.workflows.run import run_to_file
+
+    reference = tmp_path / "reference" / f"{config.stem}.h5"
+    run_to_file(load_experiment(config), reference)
+    return reference
+
+
+@pytest.mark.parametrize("failure", [OSError(28, "No space left on device"), ValueError("the writer broke")])
+def test_case_03_a_failed_final_write_keeps_a_resumable_partial(tmp_path, monkeypatch, failure):
+    """The final write fails once: every computed point stays in the .h5.partial and --resume writes the result computing none."""
+    from hybridstab.config import load_experiment
+    from hybridstab.io.partial import PartialFile, partial_path
+    from hybridstab.workflows import run as run_module
+    from tests.conftest import assert_same_datasets
+
+    config = linear_config(tmp_path, axes={"x1": {"min": -1.0, "max": 1.0, "n": 4},
+                                           "x2": {"min": -1.0, "max": 1.0, "n": 3}})
+    out = tmp_path / "o" / "lin.h5"
+    real, calls = run_module.write_result, []
+
+    def fails_once(*args, **kwargs):
+        calls.append(args[0])
+        if len(calls) == 1:
+            raise failure
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(run_module, "write_result", fails_once)
+    with pytest.raises(type(failure)) as raised:
+        run_module.run_to_file(load_experiment(config), out)
+    if isinstance(failure, OSError):              # the message says where the points are and how to finish
+        assert isinstance(raised.value, run_module.ResultWriteError) and raised.value.filename == str(out)
+        assert str(partial_path(out)) in raised.value.strerror and "--resume" in raised.value.strerror
+    assert not out.exists()
+    pf = PartialFile.open(partial_path(out))
+    try:
+        assert pf.done.all() and pf.n_points == 12
+    finally:
+        pf.close()
+    fr = run_module.run_to_file(load_experiment(config), out, resume=True)
+    assert fr.resumed and fr.computed_points == 0 and not fr.interrupted and len(calls) == 2
+    assert not partial_path(out).exists()
+    assert_same_datasets(out, _fresh_reference(tmp_path, config))
+
+
+#: 160 x 160 points: the partial file (~1.1 MB) fits a 2 MiB disk, the finished file beside it does not
+BIG_AXES = {"x1": {"min": -1.0, "max": 1.0, "n": 160}, "x2": {"min": -1.0, "max": 1.0, "n": 160}}
+
+
+def _run_cli(*args, wrapper: str | None = None):
+    import subprocess
+    import sys
+
+    code = ["-c", wrapper] if wrapper is not None else ["-m", "hybridstab"]
+    return subprocess.run([sys.executable, *code, *map(str, args)], capture_output=True, text=True, timeout=600)
+
+
+def _assert_disk_full_then_resume(tmp_path, disk: Path, config: Path, before_resume=lambda: None, wrapper=None):
+    """``run`` ends with exit 1 and one line about the full disk, the partial kept; then (after
+    ``before_resume``) ``--resume`` writes the result computing nothing, equal to a fresh run."""
+    import json
+
+    from tests.conftest import assert_same_datasets
+
+    proc = _run_cli("run", config, "--out", disk, "--no-plot", "-q", wrapper=wrapper)
+    assert proc.returncode == 1, (proc.returncode, proc.stderr[-2000:])
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr[-2000:]
+    assert lines[0].startswith(f"error: {disk / 'big.h5'}: No space left on device") and "--resume" in lines[0]
+    assert (disk / "big.h5.partial").is_file() and not (disk / "big.h5").exists()
+    assert sorted(p.name for p in disk.iterdir()) == ["big.h5.partial"]          # no temporary, no lock left
+    before_resume()
+    proc = _run_cli("run", config, "--out", disk, "--no-plot", "-q", "--resume", "-j")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads(proc.stdout)
+    assert doc["resumed"] and doc["computed_points"] == 0
+    assert not (disk / "big.h5.partial").exists()
+    assert_same_datasets(disk / "big.h5", _fresh_reference(tmp_path, config))
+
+
+def test_case_21_a_full_disk_at_the_final_write_exits_1_and_resume_finishes(tmp_path):
+    """On a 2 MiB tmpfs the final write of a 160 x 160 grid fails: exit 1, one line, the partial kept; --resume finishes."""
+    import subprocess
+
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(disk)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({mounted.stderr.decode().strip()[:80]}); "
+                    "test_case_21_a_simulated_full_disk_exits_1_and_resume_finishes covers the behaviour")
+    try:
+        config = linear_config(tmp_path, "big", axes=BIG_AXES)
+        grow = lambda: subprocess.run(["mount", "-o", "remount,size=8m", str(disk)], check=True)  # noqa: E731
+        _assert_disk_full_then_resume(tmp_path, disk, config, before_resume=grow)
+    finally:
+        subprocess.run(["umount", str(disk)], check=True)
+
+
+#: ``hybridstab`` whose writes of a finished file (not a partial one) fail as on a full disk
+FULL_DISK_WRAPPER = """
+import builtins, errno, sys
+import hybridstab.io.atomic as atomic
+
+class FullDisk:
+    def __init__(self, path):
+        self.file = builtins.open(path, "wb")
+    def __enter__(self):
+        return self
+    def __exit__(self, *exc):
+        self.file.close()
+    def write(self, data):
+        self.file.write(bytes(data)[:4096])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+def full_open(path, mode="r", *args, **kwargs):
+    if "partial" not in str(path) and "w" in mode:
+        return FullDisk(path)
+    return builtins.open(path, mode, *args, **kwargs)
+
+atomic.open = full_open
+from hybridstab_cli.main import main
+sys.argv = ["hybridstab", *sys.argv[1:]]
+main()
+"""
+
+
+def test_case_21_a_simulated_full_disk_exits_1_and_resume_finishes(tmp_path):
+    """The finished file's bytes hit ENOSPC (simulated): exit 1, one line, the partial kept; --resume finishes."""
+    disk = tmp_path / "disk"
+    _assert_disk_full_then_resume(tmp_path, disk, linear_config(tmp_path, "big", axes=BIG_AXES),
+                                  wrapper=FULL_DISK_WRAPPER)
+
