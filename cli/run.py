@@ -172,10 +172,9 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     report = None
     if verify:
         clock = time.perf_counter()
-        from hybridstab.workflows.verify import store_verification, verify_result
+        from hybridstab.workflows.verify import verify_file
 
-        report = verify_result(result, inferred=1000 if result.refine is not None else None)
-        store_verification(h5, report)
+        report = verify_file(h5, inferred=1000 if result.refine is not None else None)
         timings["verify"] = time.perf_counter() - clock
     timings["total"] = time.perf_counter() - STARTED
     summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png),

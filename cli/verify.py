@@ -70,18 +70,14 @@ def verify_command(file, dt_factor, sample, boundary, inferred, seed, max_flip, 
     """Recompute points of a stored result FILE.h5 at a smaller step and report how many outcomes
     change, with a 95% interval; exit 1 when the share exceeds --max-flip. With --inferred (a
     refined grid), check inferred points at the stored step (exit 1 when more than --max-flip of
-    them are wrong). The report is stored in FILE as /verify (the file is rewritten atomically)
-    and shown by `show`."""
-    from hybridstab.io.results import open_survey
-    from hybridstab.workflows.verify import store_verification, verify_result
+    them are wrong). The report is stored in FILE as /verify (the file is rewritten atomically,
+    under FILE's run lock: while a live run of FILE holds it, exit 2) and shown by `show`."""
+    from hybridstab.workflows.verify import verify_file
 
-    result = open_survey(file)
     if sample is None and not boundary and inferred is None:
         sample = 1000
-    report = verify_result(result, dt_factor=dt_factor, sample=sample, boundary=boundary, inferred=inferred,
-                           seed=seed, max_flip=max_flip)
-    if not no_store:
-        store_verification(file, report)
+    report = verify_file(file, store=not no_store, dt_factor=dt_factor, sample=sample, boundary=boundary,
+                         inferred=inferred, seed=seed, max_flip=max_flip)
     doc = report.as_dict() | {"input": str(file), "stored": not no_store}
     if as_json:
         echo_json(doc)

@@ -1,5 +1,6 @@
 """The lock a run holds on its output for its whole life, so that no other process (not even one
-with ``--force``) removes or rewrites a live run's partial file.
+with ``--force``) removes or rewrites a live run's partial file; ``verify`` holds it too while it
+reads a result and stores its report into it (:func:`hybridstab.workflows.verify.verify_file`).
 
 The lock is ``flock(LOCK_EX | LOCK_NB)`` on ``DIR/<name>.h5.lock``, which holds the owner's pid.
 An attempt while another process holds it fails at once with :class:`RunLockedError` naming that
@@ -57,7 +58,7 @@ def run_lock(output: str | Path) -> Iterator[Path]:
             if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise
             raise RunLockedError(
-                f"{Path(output)} is being computed by another live hybridstab run (pid {_holder(path)}, lock "
+                f"{Path(output)} is in use by another live hybridstab run or verify (pid {_holder(path)}, lock "
                 f"{path}); its files are left alone, even with --force. Wait for it to end or stop it, then "
                 "try again.") from None
         try:

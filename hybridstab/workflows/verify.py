@@ -19,7 +19,8 @@ The verdict compares the sample's share (the boundary's, without a sample; the i
 when only they are checked) with ``max_flip``; inferred points checked beside a sample or the
 boundary must pass it too.
 :func:`store_verification` writes the report into the result file as a ``/verify`` group
-(the file is rewritten atomically).
+(the file is rewritten atomically); :func:`verify_file` reads, checks and stores under the file's
+run lock, so no run replaces the file in between.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 
 from ..config import ConfigError, experiment_from_mapping, safe_load_unique
 from ..io.atomic import atomic_path
+from ..io.lock import run_lock
 from ..kernel import OUTCOME_NAMES, run_batch
 from ..problem import build_problem
 from ..result import SurveyResult
@@ -223,6 +225,26 @@ def store_verification(path: str | Path, report: Verification) -> Path:
             for key in ("dt", "dt_factor", "verified_dt", "max_flip", "passed", "verdict_on", "seed"):
                 g.attrs[key] = doc[key]
     return path
+
+
+def verify_file(path: str | Path, *, store: bool = True, **options) -> Verification:
+    """:func:`verify_result` of the stored result ``path`` (``options`` are its keywords) and, with
+    ``store``, :func:`store_verification` of the report into it. Storing holds the run lock of
+    ``path`` (:mod:`hybridstab.io.lock`) from the read to the rename, so a live run of that output
+    (or another verify storing into it) is refused with
+    :class:`~hybridstab.io.lock.RunLockedError` before anything is read, and no run rewrites the
+    file while it is checked. Without ``store`` nothing is written and no lock is taken."""
+    from ..io.results import open_survey
+
+    path = Path(path)
+    if not store:
+        return verify_result(open_survey(path), **options)
+    if not path.is_file():
+        open_survey(path)                 # the error a missing or unreadable file gets, no lock file made
+    with run_lock(path):
+        report = verify_result(open_survey(path), **options)
+        store_verification(path, report)
+    return report
 
 
 def read_verification(path: str | Path) -> dict | None:

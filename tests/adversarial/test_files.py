@@ -361,3 +361,56 @@ def test_case_21_a_simulated_full_disk_exits_1_and_resume_finishes(tmp_path):
     _assert_disk_full_then_resume(tmp_path, disk, linear_config(tmp_path, "big", axes=BIG_AXES),
                                   wrapper=FULL_DISK_WRAPPER)
 
+
+# ---------------------------------------------------------------------------------------------
+# case 4: verify takes the run lock of the file it stores into
+
+
+def test_case_04_verify_refuses_a_file_whose_run_lock_is_held(tmp_path):
+    """verify FILE while a live run holds FILE's lock: exit 2, one line naming the holder; FILE byte for byte untouched."""
+    import h5py
+
+    from hybridstab.io.lock import run_lock
+
+    h5 = stored_result(tmp_path)
+    before = h5.read_bytes()
+    with run_lock(h5):
+        res = invoke("verify", h5, "--sample", "2")
+        assert res.exit_code == 2, res.output
+        lines = res.output.strip().splitlines()
+        assert len(lines) == 1 and f"pid {os.getpid()}" in lines[0] and "another live hybridstab run" in lines[0]
+        assert h5.read_bytes() == before
+        unstored = invoke("verify", h5, "--sample", "2", "--no-store")      # reading alone needs no lock
+        assert unstored.exit_code in (0, 1) and "verified at dt" in unstored.output, unstored.output
+        assert h5.read_bytes() == before
+    res = invoke("verify", h5, "--sample", "2")
+    assert res.exit_code in (0, 1) and "verified at dt" in res.output, res.output
+    with h5py.File(h5, "r") as f:
+        assert "verify" in f
+    assert sorted(p.name for p in h5.parent.iterdir()) == ["lin.h5"]          # the lock file went with verify
+
+
+def test_case_04_a_run_cannot_replace_a_file_while_verify_checks_it(tmp_path, monkeypatch):
+    """While verify checks FILE, run --force of the same output is refused (exit 2), and the stored report is of FILE's own map."""
+    import h5py
+
+    from hybridstab.workflows import verify as verify_module
+
+    config = linear_config(tmp_path)
+    h5 = stored_result(tmp_path)
+    with h5py.File(h5, "r") as f:
+        sha = f.attrs["config_sha256"]
+    real, attempts = verify_module.verify_result, []
+
+    def verify_while_a_run_starts(result, **options):
+        attempts.append(invoke("run", config, "--set", "grid.axes.x1.n=5", "--out", h5.parent, "--force",
+                               "--no-plot", "-q"))
+        return real(result, **options)
+
+    monkeypatch.setattr(verify_module, "verify_result", verify_while_a_run_starts)
+    res = invoke("verify", h5, "--sample", "2", "-j")
+    assert res.exit_code in (0, 1), res.output
+    (run,) = attempts
+    assert run.exit_code == 2 and "another live hybridstab run" in run.output, run.output
+    with h5py.File(h5, "r") as f:           # the report sits in the very map it checked
+        assert "verify" in f and f.attrs["config_sha256"] == sha and f["basin/outcome"].shape == (3,)
