@@ -78,10 +78,11 @@ def atomic_path(path: str | Path, *, force: bool = True, suffix: str = ".tmp") -
 
 
 @contextmanager
-def atomic_hdf5(path: str | Path, *, force: bool = True) -> Iterator["h5py.File"]:
-    """Yield a new HDF5 file to fill, built in memory; when the block ends it is closed and its
-    bytes are written to ``path`` through :func:`atomic_path` (one ordinary write, then the
-    rename); on any exception nothing is written. :func:`refuse_existing` runs first.
+def atomic_hdf5(path: str | Path, *, force: bool = True, edit: bool = False) -> Iterator["h5py.File"]:
+    """Yield a new HDF5 file to fill (with ``edit``, a copy of the file ``path`` to change), built
+    in memory; when the block ends it is closed and its bytes are written to ``path`` through
+    :func:`atomic_path` (one ordinary write, then the rename); on any exception nothing is
+    written. :func:`refuse_existing` runs first.
 
     HDF5 never writes to the disk itself: it cannot fail half-way through a file (HDF5 2.0 crashes
     the interpreter when it cannot flush a dataset it is closing, e.g. on a full disk). A failed
@@ -93,8 +94,8 @@ def atomic_hdf5(path: str | Path, *, force: bool = True) -> Iterator["h5py.File"
     import h5py
 
     refuse_existing(path, force=force)
-    with io.BytesIO() as buffer:
-        with h5py.File(buffer, "w") as f:
+    with io.BytesIO(Path(path).read_bytes() if edit else b"") as buffer:
+        with h5py.File(buffer, "r+" if edit else "w") as f:
             yield f
         with atomic_path(path, force=force) as tmp, buffer.getbuffer() as data:
             _write_bytes(tmp, data, shown=path)

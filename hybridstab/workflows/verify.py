@@ -26,7 +26,6 @@ run lock, so no run replaces the file in between.
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +33,7 @@ import h5py
 import numpy as np
 
 from ..config import ConfigError, experiment_from_mapping, safe_load_unique
-from ..io.atomic import atomic_path
+from ..io.atomic import atomic_hdf5
 from ..io.lock import run_lock
 from ..kernel import OUTCOME_NAMES, run_batch
 from ..problem import build_problem
@@ -212,18 +211,17 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
 
 def store_verification(path: str | Path, report: Verification) -> Path:
     """Write ``report`` into the result file ``path`` as the group ``/verify`` (replacing an older
-    one): the file is copied, changed and renamed into place, never edited in place."""
+    one): the file is copied into memory, changed there and written back under a temporary name,
+    then renamed into place (:func:`~hybridstab.io.atomic.atomic_hdf5`), never edited in place."""
     path = Path(path)
-    with atomic_path(path, force=True, suffix=".tmp") as tmp:
-        shutil.copyfile(path, tmp)
-        with h5py.File(tmp, "r+") as f:
-            if "verify" in f:
-                del f["verify"]
-            g = f.create_group("verify")
-            doc = report.as_dict()
-            g.attrs["report"] = json.dumps(doc)
-            for key in ("dt", "dt_factor", "verified_dt", "max_flip", "passed", "verdict_on", "seed"):
-                g.attrs[key] = doc[key]
+    with atomic_hdf5(path, force=True, edit=True) as f:
+        if "verify" in f:
+            del f["verify"]
+        g = f.create_group("verify")
+        doc = report.as_dict()
+        g.attrs["report"] = json.dumps(doc)
+        for key in ("dt", "dt_factor", "verified_dt", "max_flip", "passed", "verdict_on", "seed"):
+            g.attrs[key] = doc[key]
     return path
 
 
