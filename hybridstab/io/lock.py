@@ -1,5 +1,6 @@
 """The lock a run holds on its output for its whole life, so that no other process (not even one
-with ``--force``) removes or rewrites a live run's partial file.
+with ``--force``) removes or rewrites a live run's partial file; ``verify`` holds it too while it
+reads a result and stores its report into it (:func:`hybridstab.workflows.verify.verify_file`).
 
 The lock is ``flock(LOCK_EX | LOCK_NB)`` on ``DIR/<name>.h5.lock``, which holds the owner's pid.
 An attempt while another process holds it fails at once with :class:`RunLockedError` naming that
@@ -19,6 +20,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..config import ConfigError
+from .atomic import refuse_unreplaceable
 
 LOCK_SUFFIX = ".lock"
 
@@ -45,9 +47,10 @@ def _holder(path: Path) -> str:
 def run_lock(output: str | Path) -> Iterator[Path]:
     """Hold the lock of ``output`` (see the module doc) for the ``with`` block."""
     path = lock_path(output)
+    refuse_unreplaceable(path)            # a FIFO or device there is neither locked nor removed
     path.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(100):
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
@@ -55,7 +58,7 @@ def run_lock(output: str | Path) -> Iterator[Path]:
             if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise
             raise RunLockedError(
-                f"{Path(output)} is being computed by another live hybridstab run (pid {_holder(path)}, lock "
+                f"{Path(output)} is in use by another live hybridstab run or verify (pid {_holder(path)}, lock "
                 f"{path}); its files are left alone, even with --force. Wait for it to end or stop it, then "
                 "try again.") from None
         try:

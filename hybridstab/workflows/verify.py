@@ -19,13 +19,13 @@ The verdict compares the sample's share (the boundary's, without a sample; the i
 when only they are checked) with ``max_flip``; inferred points checked beside a sample or the
 boundary must pass it too.
 :func:`store_verification` writes the report into the result file as a ``/verify`` group
-(the file is rewritten atomically).
+(the file is rewritten atomically); :func:`verify_file` reads, checks and stores under the file's
+run lock, so no run replaces the file in between.
 """
 
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +33,8 @@ import h5py
 import numpy as np
 
 from ..config import ConfigError, excerpt, experiment_from_mapping, safe_load_unique
-from ..io.atomic import atomic_path
+from ..io.atomic import atomic_hdf5
+from ..io.lock import run_lock
 from ..kernel import OUTCOME_NAMES, run_batch
 from ..problem import build_problem
 from ..result import SurveyResult
@@ -232,19 +233,38 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
 
 def store_verification(path: str | Path, report: Verification) -> Path:
     """Write ``report`` into the result file ``path`` as the group ``/verify`` (replacing an older
-    one): the file is copied, changed and renamed into place, never edited in place."""
+    one): the file is copied into memory, changed there and written back under a temporary name,
+    then renamed into place (:func:`~hybridstab.io.atomic.atomic_hdf5`), never edited in place."""
     path = Path(path)
-    with atomic_path(path, force=True, suffix=".tmp") as tmp:
-        shutil.copyfile(path, tmp)
-        with h5py.File(tmp, "r+") as f:
-            if "verify" in f:
-                del f["verify"]
-            g = f.create_group("verify")
-            doc = report.as_dict()
-            g.attrs["report"] = json.dumps(doc)
-            for key in ("dt", "dt_factor", "verified_dt", "max_flip", "passed", "verdict_on", "seed"):
-                g.attrs[key] = doc[key]
+    with atomic_hdf5(path, force=True, edit=True) as f:
+        if "verify" in f:
+            del f["verify"]
+        g = f.create_group("verify")
+        doc = report.as_dict()
+        g.attrs["report"] = json.dumps(doc)
+        for key in ("dt", "dt_factor", "verified_dt", "max_flip", "passed", "verdict_on", "seed"):
+            g.attrs[key] = doc[key]
     return path
+
+
+def verify_file(path: str | Path, *, store: bool = True, **options) -> Verification:
+    """:func:`verify_result` of the stored result ``path`` (``options`` are its keywords) and, with
+    ``store``, :func:`store_verification` of the report into it. Storing holds the run lock of
+    ``path`` (:mod:`hybridstab.io.lock`) from the read to the rename, so a live run of that output
+    (or another verify storing into it) is refused with
+    :class:`~hybridstab.io.lock.RunLockedError` before anything is read, and no run rewrites the
+    file while it is checked. Without ``store`` nothing is written and no lock is taken."""
+    from ..io.results import open_survey
+
+    path = Path(path)
+    if not store:
+        return verify_result(open_survey(path), **options)
+    if not path.is_file():
+        open_survey(path)                 # the error a missing or unreadable file gets, no lock file made
+    with run_lock(path):
+        report = verify_result(open_survey(path), **options)
+        store_verification(path, report)
+    return report
 
 
 def read_verification(path: str | Path) -> dict | None:
