@@ -44,7 +44,7 @@ def check_command(configs, baselines_file, update, resolution, threads, junit_fi
     from hybridstab.workflows.baselines import load_baselines, measure_all, select
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
-    from hybridstab.io.atomic import refuse_directory
+    from hybridstab.io.atomic import refuse_unreplaceable
     from hybridstab.surveying import set_threads
     from hybridstab.workflows.check_reports import comparison_text, size_change_text, write_failure_figures, write_junit
 
@@ -56,7 +56,7 @@ def check_command(configs, baselines_file, update, resolution, threads, junit_fi
         if value is not None and update:
             raise ConfigError(f"{option}: only used without --update (it reports a check against the baselines).")
     if junit_file is not None:
-        refuse_directory(junit_file)
+        refuse_unreplaceable(junit_file)
         output_folder(junit_file.parent, "--junit")
     if figures_dir is not None:
         output_folder(figures_dir, "--figures")

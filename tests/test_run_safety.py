@@ -221,7 +221,7 @@ def test_io_mistakes_are_one_paragraph_errors(tmp_path, tiny_pendulum_config):
     with h5py.File(bad, "r+") as f:
         f.attrs["summary"] = "{not json"
     res = CliRunner().invoke(cli, ["show", str(bad)])
-    assert res.exit_code == 2 and "not a hybridstab result file" in res.output
+    assert res.exit_code == 2 and "not a valid hybridstab result file" in res.output
     baselines = tmp_path / "b.yaml"
     baselines.write_text(f"format: hybridstab-baselines/1\nbaselines:\n- config: {tiny_pendulum_config}\n"
                          "  resolution: 3\n  n_points: abc\n  counts: {captured: 9}\n")
