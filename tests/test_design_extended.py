@@ -3,7 +3,6 @@ solution's, whatever float64 start the CPU-dependent LAPACK gave."""
 
 from __future__ import annotations
 
-import mpmath
 import numpy as np
 import pytest
 import scipy.linalg
@@ -44,9 +43,8 @@ def test_refinement_forgets_its_start():
     rows = []
     for eps in (0.0, 1e-10, -3e-11):
         mu, l = extended.left_eigenpair(A, lam * (1 + eps), ell * (1 + eps * np.arange(1, 5)))
-        with mpmath.workprec(extended.PRECISION):
-            lv = sum(l[i] * float(v[i]) for i in range(4))
-            rows.append(extended.to_numpy(-mu * l / lv, vector=True).tobytes())
+        lv = extended.mp().fsum(l[i] * float(v[i]) for i in range(4))
+        rows.append(extended.to_numpy(-mu * l / lv, vector=True).tobytes())
     assert rows[0] == rows[1] == rows[2]
     B = v[:, None]
     Q, R = np.eye(4), np.array([[1.0]])
@@ -74,10 +72,9 @@ def test_lqr_solves_the_riccati_equation_to_extended_precision():
     A, v = _pendulum()
     B, Q, R = v[:, None], np.diag([1.0, 2.0, 3.0, 4.0]), np.array([[0.5]])
     P = extended.riccati(A, B, Q, R, scipy.linalg.solve_continuous_are(A, B, Q, R))
-    with mpmath.workprec(extended.PRECISION):
-        Am, Bm, Qm = extended.to_mp(A), extended.to_mp(B), extended.to_mp(Q)
-        res = Am.T * P + P * Am - P * Bm * Bm.T * P / mpmath.mpf(0.5) + Qm
-        assert max(abs(res[i, j]) for i in range(4) for j in range(4)) < 1e-40
+    Am, Bm, Qm = extended.to_mp(A), extended.to_mp(B), extended.to_mp(Q)
+    res = Am.T * P + P * Am - P * Bm * Bm.T * P / extended.mp().mpf(0.5) + Qm
+    assert max(abs(res[i, j]) for i in range(4) for j in range(4)) < 1e-40
     gamma = lqr_gains(A, v, Q, R)
     np.testing.assert_allclose(gamma, -(B.T @ extended.to_numpy(P))[0] / 0.5, rtol=1e-14)
 
@@ -92,3 +89,15 @@ def test_ill_conditioned_refinement_is_refused():
     """A singular system cannot be refined: ValueError, not a silent wrong answer."""
     with pytest.raises(ValueError, match="singular|ill-conditioned"):
         extended.solve(np.array([[1.0, 1.0], [1.0, 1.0]]), np.array([1.0, 2.0]))
+
+
+def test_refinement_is_thread_safe():
+    """Gains computed in parallel threads (batches build their problems at once) have the bits of
+    one computed alone: each thread works in its own precision context."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    A, v = _pendulum()
+    alone = place_poles_paper(A, v, [-0.4, -0.5, -0.6, -0.7]).tobytes()
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda _: place_poles_paper(A, v, [-0.4, -0.5, -0.6, -0.7]).tobytes(), range(16)))
+    assert set(got) == {alone}

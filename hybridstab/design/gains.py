@@ -20,7 +20,6 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
-import mpmath
 import numpy as np
 import scipy.linalg
 
@@ -126,12 +125,12 @@ def place_poles_paper(A, v, poles, *, rtol: float = 1e-10) -> np.ndarray:
                              f"{format_eigenvalues(eigs)}): A - lambda I is singular and the paper's "
                              "formula gamma.(A - lambda I)^-1 v = -1 does not apply; move the pole")
         r = extended.solve(extended.shifted(M, lam), w)
-        rows.append([mpmath.re(x) for x in r])
+        rows.append([x.real for x in r])
         rhs.append(-1.0)
         if lam.imag != 0.0:
-            rows.append([mpmath.im(x) for x in r])
+            rows.append([x.imag for x in r])
             rhs.append(0.0)
-    system = mpmath.matrix(rows)
+    system = extended.mp().matrix(rows)
     rank = controllability_rank(M, w)
     if rank < n or np.linalg.cond(extended.to_numpy(system)) > 1e13:
         reason = (f"(A, v) is not controllable (controllability rank {rank} < {n})" if rank < n
@@ -189,9 +188,8 @@ def solve_lqr(A, v, Q, R) -> LQRSolution:
         raise ValueError(f"the Riccati equation has no stabilizing solution ((A, v) not stabilizable "
                          f"or (A, Q) not detectable?): {exc}") from None
     P_exact = extended.riccati(M, B, Qm, Rm, P)
-    with mpmath.workprec(extended.PRECISION):
-        gamma = -(extended.to_mp(B).T * P_exact) / mpmath.mpf(float(Rm[0, 0]))
-        gamma = extended.to_numpy(gamma.T, vector=True)
+    gamma = -(extended.to_mp(B).T * P_exact) / extended.mp().mpf(float(Rm[0, 0]))
+    gamma = extended.to_numpy(gamma.T, vector=True)
     return LQRSolution(gamma=frozen(gamma), P=frozen(extended.to_numpy(P_exact)))
 
 

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mpmath
 import numpy as np
 import scipy.linalg
 
@@ -117,9 +116,8 @@ def normal_form(A, v, *, rtol: float = 1e-9) -> NormalForm:
             raise ValueError(f"the unstable mode with eigenvalue {lam:.6g} is not controllable (l . v = 0): "
                              "no normal form (1) exists")
         mu, l_exact = extended.left_eigenpair(M, lam, ell)
-        with mpmath.workprec(extended.PRECISION):
-            lv_exact = sum(l_exact[i] * float(w[i]) for i in range(len(w)))
-            rows.append(extended.to_numpy(-mu * l_exact / lv_exact, vector=True))
+        lv_exact = extended.mp().fsum(l_exact[i] * float(w[i]) for i in range(len(w)))
+        rows.append(extended.to_numpy(-mu * l_exact / lv_exact, vector=True))
         exact_lams.append(float(mu))
     return NormalForm(matrix=frozen(np.array(rows)), lambda1=exact_lams[0],
                       lambda2=exact_lams[1] if len(exact_lams) == 2 else None)
