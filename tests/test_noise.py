@@ -211,12 +211,13 @@ def test_stream_is_standard_normal_and_streams_are_independent():
 def test_brownian_motion_and_ornstein_uhlenbeck_statistics():
     """x1' = a x1 + sigma dW: for a = 0, Var x1(T) = sigma^2 T; for a = -1, Var -> sigma^2 (1 - e^{-2T}) / 2
     (Euler-Maruyama on top of RK4 is exact in distribution up to O(dt) for the OU process).
-    The target is put away from the origin: open loop, a trajectory within capture_radius2 of the
-    target is captured (here it would be at step 0) and the statistics need the whole horizon."""
+    The target is put away from the origin, at the equilibrium (0, 5) of both flows: open loop, a
+    trajectory within capture_radius2 of the target is captured (at the origin it would be at step
+    0) and the statistics need the whole horizon."""
     n = 4000
     for a, expected in ((0.0, 0.09 * 2.0), (-1.0, 0.09 * (1 - math.exp(-4.0)) / 2)):
         pb = problem(linear_tree(a=(a, 0, 0, 0), b=(0, 0), integrator={"dt": 0.01, "t_max": 2.0},
-                                 noise={"sigma": {"x1": 0.3}, "seed": 3}, target=[5.0, 0.0]))
+                                 noise={"sigma": {"x1": 0.3}, "seed": 3}, target=[0.0, 5.0]))
         res = run_batch(pb, np.zeros((n, 2)))
         x1 = res.final_state[:, 0]
         assert np.all(res.final_state[:, 1] == 0.0)                    # sigma only on x1

@@ -143,7 +143,7 @@ def test_units_and_orientation(overrides, factor_e, lam2):
     (["controller.barriers.levels=[-1.0, 0.0, 1.0]", "controller.barriers.controls=[7.0, 0.0, -7.0]"],
      "exactly one barrier pair"),
     (["controller.linear={gains: [1.0, 1.0], enter_radius2: 0.01, exit_radius2: 0.02}"], "remove controller.linear"),
-    (["target=[1.0, 1.0]"], "target at the origin"),
+    (["target=[1.0, 1.0]"], "is not an equilibrium"),
 ])
 def test_not_a_normal_form_pair_is_a_config_error(overrides, message):
     with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
