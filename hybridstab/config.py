@@ -686,9 +686,56 @@ class _Sources:
         return best
 
 
+#: the most values (scalars and collections) the aliases of one YAML document may add to it: an
+#: anchor repeats a small piece (a "billion laughs" of nested aliases expands to 10^9 values)
+MAX_ALIAS_VALUES = 10_000
+#: the longest integer a config may write (seeds and sizes need 20 digits; Python refuses to read
+#: integers of more than 4300 decimal digits, and formats beyond 10^308 as floats fail)
+MAX_INT_CHARS = 64
+
+
 class _UniqueKeyLoader(yaml.SafeLoader):
     """``yaml.SafeLoader`` that refuses a mapping with a repeated key (plain YAML keeps the last
-    one silently, so a config would run with a value its author did not mean)."""
+    one silently, so a config would run with a value its author did not mean), aliases that
+    expand the document by more than :data:`MAX_ALIAS_VALUES` values or refer to the collection
+    they are in, and integers longer than :data:`MAX_INT_CHARS` characters."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._expanded_size: dict[int, int] = {}     # id(node) -> values of the node, aliases expanded
+        self._alias_values = 0                       # values the aliases met so far add
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self._count_alias(self.peek_event())
+            return super().compose_node(parent, index)
+        node = super().compose_node(parent, index)
+        self._expanded_size[id(node)] = 1 + sum(self._expanded_size[id(child)] for child in _children(node))
+        return node
+
+    def _count_alias(self, event) -> None:
+        target = self.anchors.get(event.anchor)
+        if target is None:                           # an undefined alias: the base class reports it
+            return
+        size = self._expanded_size.get(id(target))
+        if size is None:
+            raise yaml.composer.ComposerError(
+                None, None, f"the alias *{event.anchor[:40]} refers to the collection it is in (a recursive "
+                            "structure, which no config key takes)", event.start_mark)
+        self._alias_values += size
+        if self._alias_values > MAX_ALIAS_VALUES:
+            raise yaml.composer.ComposerError(
+                None, None, f"the alias *{event.anchor[:40]} ({size} values) takes the values the aliases of "
+                            f"this document add past {MAX_ALIAS_VALUES} (anchors and aliases may repeat small "
+                            "pieces only; write the values out)", event.start_mark)
+
+    def construct_yaml_int(self, node):
+        if len(node.value) > MAX_INT_CHARS:
+            digits = sum(c.isalnum() for c in node.value)
+            raise yaml.constructor.ConstructorError(
+                None, None, f"an integer of {digits} digits; a config's integers have at most {MAX_INT_CHARS} "
+                            "characters", node.start_mark)
+        return super().construct_yaml_int(node)
 
     def construct_mapping(self, node, deep=False):
         seen: dict = {}
@@ -715,6 +762,27 @@ _UniqueKeyLoader.add_implicit_resolver(
                  |[-+]?\.(?:inf|Inf|INF)
                  |\.(?:nan|NaN|NAN))$""", re.X),
     list("-+0123456789."))
+
+
+_UniqueKeyLoader.add_constructor("tag:yaml.org,2002:int", _UniqueKeyLoader.construct_yaml_int)
+
+
+def _children(node) -> list:
+    """The nodes directly inside a composed YAML node (keys and values of a mapping)."""
+    if isinstance(node, yaml.MappingNode):
+        return [part for pair in node.value for part in pair]
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    return []
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """What a YAML error says, with its line and column, without the source excerpt PyYAML adds
+    (which can hold a long run of the bad text)."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    return where + (problem if len(problem) <= 300 else problem[:297] + "...")
 
 
 def safe_load_unique(text: str):
@@ -859,8 +927,14 @@ def plant_name_from_file(path: str) -> str:
 
 
 def excerpt(value: Any, limit: int = 80) -> str:
-    """``repr(value)`` in at most ``limit`` characters (one line: control characters escaped)."""
-    shown = repr(value)
+    """``repr(value)`` in at most ``limit`` characters (one line: control characters escaped).
+
+    The work is bounded by ``limit``, not by the size of ``value``: the repr is written piece by
+    piece and stops once ``limit`` characters are out, so a huge, deeply shared or recursive
+    structure costs no more than a short one; an integer too long to write shows its digit count."""
+    out = _BoundedRepr(limit + 1)
+    out.write(value)
+    shown = "".join(out.pieces)
     return shown if len(shown) <= limit else shown[: limit - 3] + "..."
 
 
@@ -868,6 +942,53 @@ def _dotted(path: Sequence, limit: int = 120) -> str:
     """The dotted key ``path`` in at most ``limit`` characters."""
     text = ".".join(str(p) for p in path)
     return text if len(text) <= limit and text.isprintable() else excerpt(text, limit)
+
+
+class _BoundedRepr:
+    """Writes the repr of lists, tuples, sets, dicts, strings and numbers into ``pieces`` until
+    ``budget`` characters are written."""
+
+    def __init__(self, budget: int):
+        self.budget = budget
+        self.pieces: list[str] = []
+
+    def emit(self, text: str) -> None:
+        self.pieces.append(text[: max(self.budget, 0)])
+        self.budget -= len(text)
+
+    def write(self, value: Any) -> None:
+        if self.budget <= 0:
+            return
+        if isinstance(value, (str, bytes)):
+            self.emit(repr(value[: self.budget]) if len(value) > self.budget else repr(value))
+        elif isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 4 * self.budget:
+            self.emit(f"<an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits>")
+        elif isinstance(value, dict):
+            self.write_items("{", "}", value.items(), pairs=True)
+        elif isinstance(value, list):
+            self.write_items("[", "]", value)
+        elif isinstance(value, tuple):
+            self.write_items("(", ",)" if len(value) == 1 else ")", value)
+        elif isinstance(value, (set, frozenset)) and value:
+            self.write_items(f"{type(value).__name__}({{" if isinstance(value, frozenset) else "{",
+                             "})" if isinstance(value, frozenset) else "}", value)
+        else:
+            self.emit(repr(value))
+
+    def write_items(self, opening: str, closing: str, items, pairs: bool = False) -> None:
+        self.emit(opening)
+        for i, item in enumerate(items):
+            if self.budget <= 0:
+                return
+            if i:
+                self.emit(", ")
+            if pairs:
+                self.write(item[0])
+                self.emit(": ")
+                self.write(item[1])
+            else:
+                self.write(item)
+        self.emit(closing)
 
 
 def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
@@ -879,7 +1000,7 @@ def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     try:
         value = safe_load_unique(raw)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"--set {excerpt(text)}: the value is not valid YAML: {' '.join(str(exc).split())}.") from None
+        raise ConfigError(f"--set {key.strip()}: the value is not valid YAML: {yaml_problem(exc)}.") from None
     return tuple(key.strip().split(".")), value
 
 
@@ -1227,7 +1348,7 @@ def experiment_from_yaml_text(text: str, origin: str = "<stored config>") -> Exp
     try:
         tree = safe_load_unique(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{origin}: malformed YAML: {exc}.") from None
+        raise ConfigError(f"{origin}: malformed YAML: {yaml_problem(exc)}.") from None
     return validate_tree(tree, _Sources(origin))
 
 

@@ -38,7 +38,7 @@ from typing import Any, Sequence
 import yaml
 
 from .. import __version__
-from ..config import ConfigError, excerpt, load_experiment, read_text_file
+from ..config import ConfigError, excerpt, load_experiment, read_text_file, safe_load_unique, yaml_problem
 from ..kernel import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
@@ -154,9 +154,9 @@ def load_baselines(path: str | Path, *, missing_ok: bool = False) -> Baselines:
                           f"--update --baselines {path} CONFIG...`).")
     text = read_text_file(path, "baselines file")
     try:
-        data = yaml.safe_load(text)
+        data = safe_load_unique(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: malformed YAML: {getattr(exc, 'problem', None) or exc}.") from None
+        raise ConfigError(f"{path}: malformed YAML: {yaml_problem(exc)}.") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ConfigError(f"{path}: not a baselines file: expected a mapping with format: {FORMAT}.")
     unknown = set(data) - {"format", "tolerance", "baselines"}

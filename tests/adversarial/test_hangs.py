@@ -1,0 +1,177 @@
+"""Hangs and resources: inputs that made the tool work without bound, block, or ignore Ctrl-C.
+
+Each refused input must end with exit 2 and one paragraph within a generous time bound (the
+commands run as subprocesses with ``timeout=``, so a hang fails the test instead of the run).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+import yaml
+
+from hybridstab.config import ConfigError, excerpt, load_experiment, safe_load_unique
+
+REPO = Path(__file__).resolve().parents[2]
+SCRIPT = "import sys; sys.argv[0] = 'hybridstab'; from hybridstab_cli.main import main; main()"
+#: a bound far above what any refusal takes (a hang fails the test with TimeoutExpired)
+GENEROUS = 120
+
+
+def cli(*args, timeout: float = GENEROUS, cwd: Path = REPO, env=None) -> subprocess.CompletedProcess:
+    """``hybridstab ARGS...`` in a subprocess that must finish within ``timeout`` seconds."""
+    return subprocess.run([sys.executable, "-c", SCRIPT, *map(str, args)], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, env=env)
+
+
+def assert_refused(res: subprocess.CompletedProcess, *needles: str) -> str:
+    """Exit 2 with a one-paragraph error (no traceback) holding every needle; returns stderr."""
+    err = res.stderr.strip()
+    assert res.returncode == 2, (res.returncode, err[-2000:])
+    assert "Traceback" not in err and err.startswith("error: ") and "\n" not in err, err[-2000:]
+    for needle in needles:
+        assert needle in err, (needle, err)
+    return err
+
+
+def tiny_config(tmp_path: Path, extra: str = "", name: str = "tiny") -> Path:
+    """A 3 x 3 linear_2d survey of 10 RK4 steps, with ``extra`` YAML lines appended."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        name: {name}
+        plant: linear_2d
+        integrator: {{dt: 0.01, t_max: 0.1}}
+        grid:
+          axes:
+            x1: {{min: -1.0, max: 1.0, n: 3}}
+            x2: {{min: -1.0, max: 1.0, n: 3}}
+        """) + extra)
+    return path
+
+
+def alias_bomb(levels: int, key: str = "description") -> str:
+    """YAML whose ``key`` expands through nested aliases to 9^levels strings (a few hundred bytes)."""
+    lines = ["l0: &l0 [a, a, a, a, a, a, a, a, a]"]
+    for k in range(1, levels):
+        lines.append(f"l{k}: &l{k} [" + ", ".join([f"*l{k - 1}"] * 9) + "]")
+    lines.append(f"{key}: [" + ", ".join([f"*l{levels - 1}"] * 9) + "]")
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- case 6
+
+
+class CountedRepr:
+    """An element whose repr counts its calls (how much of a structure an excerpt walked)."""
+
+    calls = 0
+
+    def __repr__(self) -> str:
+        CountedRepr.calls += 1
+        return "x"
+
+
+def test_case_06_excerpt_work_bounded_by_its_length():
+    """An excerpt of a huge, deeply shared structure visits only what it shows, and still reads like repr."""
+    leaf = CountedRepr()
+    tree = [leaf] * 9
+    for _ in range(8):                  # 9^9 leaves, shared: repr of the whole would take minutes
+        tree = [tree] * 9
+    CountedRepr.calls = 0
+    shown = excerpt(tree)
+    assert len(shown) <= 80 and shown.startswith("[[[[[[[[[x, x, x") and shown.endswith("...")
+    assert CountedRepr.calls < 80
+    recursive = []
+    recursive.append(recursive)
+    assert len(excerpt(recursive)) <= 80
+    for value in ({"a": [1, (2,), {3}], "b": None}, "it's", (1,), frozenset({4}), 1.5, -7, b"x\n"):
+        assert excerpt(value) == repr(value)
+    assert excerpt("q" * 10**7, 20) == repr("q" * 10**7)[:17] + "..."
+    huge = 10**5000                     # repr() of it raises ValueError (the int-str limit)
+    assert "5001 digits" in excerpt(huge) and len(excerpt(huge)) <= 80
+
+
+def test_case_06_yaml_alias_bomb_refused_in_loader():
+    """Aliases that expand a document past the limit, or into themselves, are refused by the loader, naming the line."""
+    with pytest.raises(yaml.YAMLError, match="alias \\*l3 .* past 10000"):
+        safe_load_unique(alias_bomb(9))
+    with pytest.raises(yaml.YAMLError, match="refers to the collection it is in"):
+        safe_load_unique("a: &x [1, *x]")
+    small = safe_load_unique("axis: &ax {min: -1.0, max: 1.0, n: 3}\nother: *ax\n")
+    assert small["other"] == {"min": -1.0, "max": 1.0, "n": 3}
+
+
+def test_case_06_yaml_alias_bomb_refused_in_config(tmp_path):
+    """`run` of a config holding a 9^9 alias bomb exits 2 at once, naming the file, the line and the alias."""
+    config = tiny_config(tmp_path, alias_bomb(8))
+    err = assert_refused(cli("run", config, "--out", tmp_path / "out", "--no-plot"),
+                         str(config), "line 12", "alias *l3")
+    assert len(err) < 600 and not (tmp_path / "out").exists()
+
+
+def test_case_06_yaml_alias_bomb_refused_in_set(tmp_path):
+    """An alias bomb given with --set exits 2 naming the flag and the alias."""
+    config = tiny_config(tmp_path)
+    bomb = "[" + ", ".join(f"&l{k} [" + ", ".join([f"*l{k - 1}" if k else "a"] * 9) + "]" for k in range(9)) + "]"
+    err = assert_refused(cli("run", config, "--out", tmp_path / "out", "--no-plot", "--set", f"description={bomb}"),
+                         "--set description", "alias *l")
+    assert len(err) < 600
+
+
+@pytest.fixture(scope="module")
+def tiny_result(tmp_path_factory) -> Path:
+    """The result file of a 3 x 3 survey."""
+    folder = tmp_path_factory.mktemp("tiny_result")
+    config = tiny_config(folder)
+    res = cli("run", config, "--out", folder, "--no-plot", "-q", timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return folder / "tiny.h5"
+
+
+def test_case_06_alias_bomb_in_stored_config_refused(tiny_result, tmp_path):
+    """plot, export and verify of a result whose stored config is an alias bomb exit 2 naming the file and the alias."""
+    import h5py
+
+    bombed = tmp_path / "bombed.h5"
+    bombed.write_bytes(tiny_result.read_bytes())
+    with h5py.File(bombed, "a") as f:
+        f.attrs["config"] = tiny_config(tmp_path, alias_bomb(8)).read_text()
+    for args in (("plot", bombed, "--out", tmp_path / "b.png"), ("export", bombed, "--csv", tmp_path / "b.csv"),
+                 ("verify", bombed)):
+        err = assert_refused(cli(*args), str(bombed), "alias *l3", "line 12")
+        assert len(err) < 600
+    assert not (tmp_path / "b.png").exists() and not (tmp_path / "b.csv").exists()
+
+
+# ----------------------------------------------------------------------------- case 19
+
+
+DIGITS = "1" * 5000
+
+
+def test_case_19_huge_integer_in_yaml_refused(tmp_path):
+    """A 5000-digit integer in a config exits 2 naming the file and line, without echoing the digits."""
+    config = tiny_config(tmp_path).read_text().replace("dt: 0.01", f"dt: {DIGITS}")
+    path = tmp_path / "digits.yaml"
+    path.write_text(config)
+    err = assert_refused(cli("run", path, "--out", tmp_path / "out", "--no-plot"), str(path), "line 3",
+                         "5000 digits")
+    assert "1" * 20 not in err and len(err) < 600
+
+
+def test_case_19_huge_integer_in_set_refused(tmp_path):
+    """--set dt=<5000 digits> exits 2 naming the flag, without echoing the digits."""
+    err = assert_refused(cli("run", tiny_config(tmp_path), "--out", tmp_path / "out", "--no-plot",
+                             "--set", f"integrator.dt={DIGITS}"), "--set integrator.dt", "5000 digits")
+    assert "1" * 20 not in err and len(err) < 600
+
+
+def test_case_19_huge_hex_integer_refused_in_loader():
+    """Integers beyond the length limit are refused in every base (a hex literal of 5000 digits too)."""
+    with pytest.raises(yaml.YAMLError, match="integer of 5000 digits"):
+        safe_load_unique("n: 0x" + "f" * 4998)
+    assert safe_load_unique("seed: 9223372036854775807") == {"seed": 2**63 - 1}
