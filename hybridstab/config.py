@@ -484,6 +484,14 @@ class SampleConfig(_Model):
 
     @model_validator(mode="after")
     def _sizes(self) -> "SampleConfig":
+        from .sampling.design import largest_size_within, planned_size
+
+        size = planned_size(self.method, self.n, self.scramblings)
+        if size > MAX_SAMPLES:
+            within = largest_size_within(self.method, MAX_SAMPLES, self.scramblings)
+            raise ValueError(f"expected at most {MAX_SAMPLES:.0e} points as run: n = {self.n} rounds up to {size} "
+                             f"(method {self.method} with {self.scramblings} scramblings keeps every replicate "
+                             f"whole), which is more; the largest n that fits is {within}")
         if self.n_max is not None:
             if self.precision is None:
                 raise ValueError("n_max is the limit of precision mode: set precision too (or drop n_max)")

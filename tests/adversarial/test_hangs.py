@@ -175,3 +175,34 @@ def test_case_19_huge_hex_integer_refused_in_loader():
     with pytest.raises(yaml.YAMLError, match="integer of 5000 digits"):
         safe_load_unique("n: 0x" + "f" * 4998)
     assert safe_load_unique("seed: 9223372036854775807") == {"seed": 2**63 - 1}
+
+
+# ----------------------------------------------------------------------------- case 9
+
+
+SAMPLED = REPO / "configs" / "examples" / "unit_disk_sample.yaml"
+
+
+def test_case_09_sample_limit_applies_after_rounding():
+    """A sampled n that rounds past 10^8 points (Sobol powers of two, whole Latin blocks) is refused, saying the rounded size."""
+    with pytest.raises(ConfigError, match="n = 100000000 rounds up to 134217728 .* largest n that fits is 67108864"):
+        load_experiment(SAMPLED, ["sample.n=100000000", "sample.method=sobol"])
+    with pytest.raises(ConfigError, match="rounds up to 100000256"):
+        load_experiment(SAMPLED, ["sample.n=100000000", "sample.method=latin"])
+    fits = load_experiment(SAMPLED, ["sample.n=67108864", "sample.method=sobol"]).experiment
+    from hybridstab.surveying import sample_rounds
+
+    assert sample_rounds(fits) == [67108864]
+
+
+def test_case_09_precision_rounds_stay_within_limit():
+    """Precision mode's doubling rounds never exceed 10^8 points, with n_max at the limit."""
+    from hybridstab.config import MAX_SAMPLES
+    from hybridstab.surveying import sample_rounds
+
+    for method in ("sobol", "latin", "halton", "uniform"):
+        exp = load_experiment(SAMPLED, ["sample.n=1000", f"sample.method={method}", "sample.precision=0.0001",
+                                        f"sample.n_max={MAX_SAMPLES}"]).experiment
+        rounds = sample_rounds(exp)
+        assert rounds[-1] <= MAX_SAMPLES and rounds == sorted(rounds), (method, rounds)
+
