@@ -804,7 +804,10 @@ MAX_CONFIG_BYTES = 1 << 20
 
 
 def read_text_file(path: Path, what: str) -> str:
-    """The text of a regular file of at most :data:`MAX_CONFIG_BYTES` (ConfigError otherwise)."""
+    """The text of a regular file of at most :data:`MAX_CONFIG_BYTES` (ConfigError otherwise).
+
+    Files of the kernel's pseudo-file systems (/proc, /sys, ...) are refused; the file is opened
+    without blocking and read only up to the limit, so no input can make the read wait or run on."""
     try:
         info = path.stat()
     except FileNotFoundError:
@@ -813,15 +816,49 @@ def read_text_file(path: Path, what: str) -> str:
         raise ConfigError(f"{what}: cannot read {path}: {exc}.") from None
     import stat as _stat
 
+    from .io.kernelfs import kernel_filesystem
+
     if not _stat.S_ISREG(info.st_mode):
         raise ConfigError(f"{what}: {path} is not a regular file (a directory, device or pipe); expected a YAML file.")
+    fstype = kernel_filesystem(info)
+    if fstype is not None:
+        raise ConfigError(f"{what}: {path} is a file of the kernel's {fstype} file system (an interface to the "
+                          "kernel, whose read can block or never end, not stored data); expected a YAML file.")
     if info.st_size > MAX_CONFIG_BYTES:
         raise ConfigError(f"{what}: {path} has {info.st_size} bytes; a config is read only up to "
                           f"{MAX_CONFIG_BYTES} bytes.")
     try:
-        return path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
+        data = _read_at_most(path, MAX_CONFIG_BYTES + 1)
+    except BlockingIOError:
+        raise ConfigError(f"{what}: {path} has no data to read yet (a read would wait); expected a YAML file.") from None
+    except OSError as exc:
         raise ConfigError(f"{what}: cannot read {path}: {exc}.") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{what}: {path} has more than {MAX_CONFIG_BYTES} bytes; a config is read only up to "
+                          f"{MAX_CONFIG_BYTES} bytes.")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{what}: cannot read {path}: {exc}.") from None
+
+
+def _read_at_most(path: Path, limit: int) -> bytes:
+    """Up to ``limit`` bytes of the file at ``path``, opened non-blocking (BlockingIOError when
+    a read would wait)."""
+    import os
+
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    try:
+        chunks, size = [], 0
+        while size < limit:
+            chunk = os.read(fd, min(limit - size, 1 << 16))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
 
 
 def _read_yaml(path: Path, what: str) -> Any:

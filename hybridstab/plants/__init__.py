@@ -104,6 +104,12 @@ def load_plant_file(path: str | Path) -> Plant:
     file = Path(path).resolve()
     if not file.is_file():
         raise PlantLoadError(f"{file} does not exist or is not a file")
+    from ..io.kernelfs import kernel_filesystem
+
+    fstype = kernel_filesystem(file.stat())
+    if fstype is not None:
+        raise PlantLoadError(f"{file} is a file of the kernel's {fstype} file system (an interface to the kernel, "
+                             "whose read can block or never end), not a Python file")
     try:
         return _load_file(str(file), file.stat().st_mtime_ns)
     except ValueError as exc:            # Plant's own check (__post_init__) of the file's plant

@@ -206,3 +206,53 @@ def test_case_09_precision_rounds_stay_within_limit():
         rounds = sample_rounds(exp)
         assert rounds[-1] <= MAX_SAMPLES and rounds == sorted(rounds), (method, rounds)
 
+
+
+# ----------------------------------------------------------------------------- case 10
+
+
+def test_case_10_include_of_kernel_file_refused(tmp_path):
+    """An include of a /proc file (regular, size 0, possibly endless or blocking) exits 2 naming it, without reading it."""
+    for target in ("/proc/self/status", "/proc/version"):
+        config = tiny_config(tmp_path).read_text().replace("plant: linear_2d", f"plant: {target}")
+        path = tmp_path / "kernel_include.yaml"
+        path.write_text(config)
+        assert_refused(cli("run", path, "--out", tmp_path / "out", "--no-plot"), "key plant: /proc/",
+                       target.rsplit("/", 1)[1], "kernel's proc file system")
+    link = tmp_path / "plant.yaml"
+    link.symlink_to("/proc/self/status")        # a link does not hide where the file is
+    config = tiny_config(tmp_path).read_text().replace("plant: linear_2d", "plant: plant.yaml")
+    path.write_text(config)
+    assert_refused(cli("run", path, "--out", tmp_path / "out", "--no-plot"), "kernel's proc file system")
+    assert not (tmp_path / "out").exists()
+
+
+def test_case_10_baselines_and_plant_python_on_kernel_fs_refused(tmp_path):
+    """`check --baselines` and plant.python naming /proc files (via a link ending in .py) exit 2 naming the kernel file system."""
+    assert_refused(cli("check", "--baselines", "/proc/self/status"), "/proc/self/status", "kernel's proc file system")
+    script = tmp_path / "plant.py"
+    script.symlink_to("/proc/self/status")
+    config = tiny_config(tmp_path).read_text().replace("plant: linear_2d", f"plant: {{python: {script}}}")
+    path = tmp_path / "python_plant.yaml"
+    path.write_text(config)
+    assert_refused(cli("run", path, "--out", tmp_path / "out", "--no-plot"), "plant.python",
+                   "kernel's proc file system")
+
+
+def test_case_10_config_read_stops_at_the_size_limit(tmp_path, monkeypatch):
+    """A file that grows past the size limit after its size was checked is refused after reading at most limit + 1 bytes."""
+    import hybridstab.config as config_module
+
+    path = tmp_path / "big.yaml"
+    path.write_text("a: " + "x" * 5000 + "\n")
+    monkeypatch.setattr(config_module, "MAX_CONFIG_BYTES", 100)
+    real_stat = Path.stat
+
+    class SmallStat:                              # the stat taken before the read says 10 bytes
+        def __init__(self, info):
+            self.st_mode, self.st_dev, self.st_size = info.st_mode, info.st_dev, 10
+
+    monkeypatch.setattr(Path, "stat", lambda self, **kw: SmallStat(real_stat(self, **kw)) if self == path
+                        else real_stat(self, **kw))
+    with pytest.raises(ConfigError, match="more than 100 bytes"):
+        config_module.read_text_file(path, "config")
