@@ -13,6 +13,24 @@ from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, field
 
 #: ``local`` or ``local:N``: a LocalCluster of N worker processes (default: one per core)
 LOCAL_CLUSTER = re.compile(r"^local(?::([1-9][0-9]{0,3}))?$")
+#: the most worker processes of a local cluster per core of this machine (each worker integrates
+#: on one thread: more only share the cores and multiply the memory and start-up time)
+LOCAL_WORKERS_PER_CORE = 4
+#: environment variable that sets another most local workers (a whole number)
+MAX_LOCAL_WORKERS_ENV = "HYBRIDSTAB_MAX_LOCAL_WORKERS"
+
+
+def max_local_workers() -> int:
+    """The most worker processes ``cluster: local:N`` may start: :data:`LOCAL_WORKERS_PER_CORE`
+    per core, or the value of :data:`MAX_LOCAL_WORKERS_ENV` (ValueError when that is not a
+    positive whole number)."""
+    raw = os.environ.get(MAX_LOCAL_WORKERS_ENV)
+    if raw is None or not raw.strip():
+        return LOCAL_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if not raw.strip().isdigit() or int(raw) < 1:
+        raise ValueError(f"the environment variable {MAX_LOCAL_WORKERS_ENV} must be a positive whole number "
+                         f"(the most local workers), got {raw[:20]!r}")
+    return int(raw)
 
 
 class ExecutionOptions(BaseModel):
@@ -36,8 +54,15 @@ class ExecutionOptions(BaseModel):
     @field_validator("cluster")
     @classmethod
     def _cluster(cls, value: str | None) -> str | None:
-        if value is not None and not LOCAL_CLUSTER.match(value):
+        match = LOCAL_CLUSTER.match(value) if value is not None else None
+        if value is not None and match is None:
             raise ValueError("expected local or local:N (N worker processes, 1 to 9999)")
+        if match is not None and match.group(1) and int(match.group(1)) > max_local_workers():
+            cores = os.cpu_count() or 1
+            raise ValueError(f"{value} asks for {match.group(1)} worker processes, more than the {max_local_workers()} "
+                             f"a local cluster may start here ({LOCAL_WORKERS_PER_CORE} per core, {cores} "
+                             f"core{'s' if cores != 1 else ''}; set the environment variable "
+                             f"{MAX_LOCAL_WORKERS_ENV} to allow more)")
         return value
 
     @model_validator(mode="after")

@@ -256,3 +256,36 @@ def test_case_10_config_read_stops_at_the_size_limit(tmp_path, monkeypatch):
                         else real_stat(self, **kw))
     with pytest.raises(ConfigError, match="more than 100 bytes"):
         config_module.read_text_file(path, "config")
+
+
+# ----------------------------------------------------------------------------- case 8
+
+
+def test_case_08_local_cluster_capped_at_workers_per_core(monkeypatch):
+    """local:N beyond 4 workers per core is refused (ConfigError naming the flag and the cap); the environment variable raises the cap."""
+    import os
+
+    from hybridstab.execution.options import (LOCAL_WORKERS_PER_CORE, MAX_LOCAL_WORKERS_ENV, ExecutionOptions,
+                                              execution_for)
+
+    cap = LOCAL_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    monkeypatch.delenv(MAX_LOCAL_WORKERS_ENV, raising=False)
+    with pytest.raises(ConfigError, match=f"--cluster: local:{cap + 1} asks for {cap + 1} worker processes, "
+                                          f"more than the {cap} .*{MAX_LOCAL_WORKERS_ENV}"):
+        execution_for(None, cluster=f"local:{cap + 1}")
+    assert execution_for(None, cluster=f"local:{cap}").local_workers == cap
+    assert ExecutionOptions(cluster="local").local_workers <= cap
+    monkeypatch.setenv(MAX_LOCAL_WORKERS_ENV, "1000")
+    assert execution_for(None, cluster="local:1000").local_workers == 1000
+    monkeypatch.setenv(MAX_LOCAL_WORKERS_ENV, "many")
+    with pytest.raises(ConfigError, match=f"{MAX_LOCAL_WORKERS_ENV} must be a positive whole number"):
+        execution_for(None, cluster="local:2")
+
+
+def test_case_08_local_cluster_cap_refused_before_anything_starts(tmp_path):
+    """`check --cluster local:1000` exits 2 on the cluster size before reading anything else (no processes started)."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "HYBRIDSTAB_MAX_LOCAL_WORKERS"}
+    assert_refused(cli("check", "--cluster", "local:1000", "--baselines", tmp_path / "absent.yaml", env=env),
+                   "--cluster: local:1000 asks for 1000 worker processes")
