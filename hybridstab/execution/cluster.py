@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
+import threading
 from typing import Iterator
 
 from .backends import ClusterError, DaskBackend, LocalBackend
@@ -47,6 +49,7 @@ def open_backend(options: ExecutionOptions | None, threads: int | None = None) -
             address, where = cluster, f"local:{workers}"
         else:
             address = where = options.scheduler
+            _check_scheduler_answers(distributed, address, options.connect_timeout)
         try:
             client = stack.enter_context(distributed.Client(address, timeout=options.connect_timeout,
                                                             set_as_default=False))
@@ -63,6 +66,57 @@ def open_backend(options: ExecutionOptions | None, threads: int | None = None) -
                                    f"within {options.connect_timeout:g} s); start some with `dask worker "
                                    f"{where}`.") from None
         yield DaskBackend(client, threads, where)
+
+
+#: seconds a scheduler probe may overrun its own timeout before it is given up (its thread left behind)
+PROBE_GRACE = 5.0
+
+
+def _check_scheduler_answers(distributed, address: str, timeout: float) -> None:
+    """ClusterError unless a dask scheduler at ``address`` answers an identity request within
+    ``timeout`` seconds.
+
+    dask's own connect waits for the handshake without a bound, so a server that accepts and never
+    answers (or answers another protocol) would hang the Client. The probe runs in a daemon thread
+    with its own event loop under ``asyncio.wait_for``; the caller waits at most ``timeout`` +
+    :data:`PROBE_GRACE` seconds for it, in a join that signals interrupt."""
+    outcome: dict = {}
+
+    def probe() -> None:
+        try:
+            outcome["reply"] = asyncio.run(asyncio.wait_for(_identity(distributed, address, timeout), timeout))
+        except BaseException as exc:           # reported by the caller, whatever it is
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=probe, name="hybridstab-scheduler-probe", daemon=True)
+    thread.start()
+    thread.join(timeout + PROBE_GRACE)
+    advice = ("Start one with `dask scheduler` and workers with `dask worker ADDRESS`, check the address and "
+              "port, or run without --scheduler to use this machine's cores.")
+    if "reply" not in outcome:
+        exc = outcome.get("error")
+        reason = "no answer" if exc is None or isinstance(exc, (TimeoutError, asyncio.TimeoutError)) else _short(exc)
+        raise ClusterError(f"--scheduler {address}: no dask scheduler answered within {timeout:g} s ({reason}). "
+                           + advice)
+    reply = outcome["reply"]
+    kind = reply.get("type") if isinstance(reply, dict) else None
+    if kind != "Scheduler":
+        said = f"a dask {kind}" if isinstance(kind, str) and kind.isidentifier() else "not a dask scheduler"
+        raise ClusterError(f"--scheduler {address}: the server there answered, but as {said[:40]}, not as a dask "
+                           "scheduler. " + advice)
+
+
+async def _identity(distributed, address: str, timeout: float):
+    """The reply of the server at ``address`` to dask's ``identity`` request."""
+    from distributed.security import Security
+
+    comm = await distributed.comm.connect(address, timeout=timeout,
+                                          **Security().get_connection_args("client"))
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
 
 
 def _short(exc: BaseException, limit: int = 160) -> str:

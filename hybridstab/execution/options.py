@@ -20,6 +20,32 @@ LOCAL_WORKERS_PER_CORE = 4
 MAX_LOCAL_WORKERS_ENV = "HYBRIDSTAB_MAX_LOCAL_WORKERS"
 
 
+#: the transports a dask client reaches a scheduler by (an address without one is tcp)
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def scheduler_address_problem(address: str) -> str | None:
+    """What is wrong with the form of a scheduler address (None when it reads as
+    SCHEME://HOST:PORT with a known scheme, or HOST:PORT)."""
+    from urllib.parse import urlsplit
+
+    full = address if "://" in address else f"tcp://{address}"
+    try:
+        parts = urlsplit(full)
+        port = parts.port
+    except ValueError as exc:
+        return str(exc)
+    if parts.scheme not in SCHEDULER_SCHEMES:
+        return f"unknown scheme {parts.scheme[:20]!r}"
+    if not parts.hostname:
+        return "no host"
+    if not port:
+        return "no port" if port is None else "port 0"
+    if parts.path not in ("", "/") or parts.query or parts.fragment or parts.username is not None:
+        return "more than a host and a port"
+    return None
+
+
 def max_local_workers() -> int:
     """The most worker processes ``cluster: local:N`` may start: :data:`LOCAL_WORKERS_PER_CORE`
     per core, or the value of :data:`MAX_LOCAL_WORKERS_ENV` (ValueError when that is not a
@@ -47,8 +73,14 @@ class ExecutionOptions(BaseModel):
     @field_validator("scheduler")
     @classmethod
     def _address(cls, value: str | None) -> str | None:
-        if value is not None and (any(c.isspace() for c in value) or value.startswith("-")):
-            raise ValueError("expected a scheduler address such as tcp://HOST:8786")
+        if value is None:
+            return value
+        problem = ("an option" if value.startswith("-") else "spaces" if any(c.isspace() for c in value)
+                   else scheduler_address_problem(value))
+        if problem is not None:
+            raise ValueError(f"expected a scheduler address SCHEME://HOST:PORT (SCHEME one of "
+                             f"{', '.join(SCHEDULER_SCHEMES)}), such as tcp://127.0.0.1:8786; got {value[:80]!r} "
+                             f"({problem})")
         return value
 
     @field_validator("cluster")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -289,3 +290,119 @@ def test_case_08_local_cluster_cap_refused_before_anything_starts(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "HYBRIDSTAB_MAX_LOCAL_WORKERS"}
     assert_refused(cli("check", "--cluster", "local:1000", "--baselines", tmp_path / "absent.yaml", env=env),
                    "--cluster: local:1000 asks for 1000 worker processes")
+
+
+# ----------------------------------------------------------------------------- case 7
+
+
+class LoopbackServer:
+    """A TCP server on 127.0.0.1 in a daemon thread that accepts and then never answers
+    (``http=True``: an HTTP server, which waits for a request line dask never sends)."""
+
+    def __init__(self, http: bool = False):
+        import socket
+        import threading
+
+        self.accepted = threading.Event()
+        if http:
+            import http.server
+
+            server = self
+
+            class Handler(http.server.BaseHTTPRequestHandler):
+                def setup(self):
+                    super().setup()
+                    server.accepted.set()
+
+            self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+            self.port = self.httpd.server_address[1]
+            threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
+        else:
+            self.httpd = None
+            self.sock = socket.socket()
+            self.sock.bind(("127.0.0.1", 0))
+            self.sock.listen(16)
+            self.port = self.sock.getsockname()[1]
+            self.held = []
+            threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self) -> None:
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.held.append(conn)
+            self.accepted.set()
+
+    @property
+    def address(self) -> str:
+        return f"tcp://127.0.0.1:{self.port}"
+
+    def close(self) -> None:
+        if self.httpd is not None:
+            self.httpd.shutdown()
+            self.httpd.server_close()
+        else:
+            self.sock.close()
+            for conn in self.held:
+                conn.close()
+
+
+@pytest.fixture(params=["silent", "http"])
+def mute_server(request):
+    server = LoopbackServer(http=request.param == "http")
+    yield server
+    server.close()
+
+
+def scheduler_config(tmp_path: Path, connect_timeout: float) -> Path:
+    return tiny_config(tmp_path, f"execution: {{connect_timeout: {connect_timeout}}}\n")
+
+
+def test_case_07_mute_scheduler_refused_within_connect_timeout(tmp_path, mute_server):
+    """run and sweep against a server that accepts but never speaks dask exit 2 within connect_timeout, one paragraph."""
+    config = scheduler_config(tmp_path, 2)
+    for args in (("run", config, "--out", tmp_path / "out", "--no-plot"),
+                 ("sweep", config, "--vary", "integrator.dt=0.01,0.02", "--out", tmp_path / "sweep")):
+        err = assert_refused(cli(*args, "--scheduler", mute_server.address, timeout=2 + 60),
+                             f"--scheduler {mute_server.address}: no dask scheduler answered within 2 s")
+        assert mute_server.accepted.is_set() and len(err) < 600
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("address, problem", [("notaurl", "no port"), ("tcp://[::1", "Invalid IPv6 URL"),
+                                              ("http://127.0.0.1:8786", "unknown scheme"),
+                                              ("tcp://127.0.0.1:99999", "out of range")])
+def test_case_07_malformed_scheduler_address_refused(tmp_path, address, problem):
+    """A scheduler address that is not SCHEME://HOST:PORT exits 2 at once naming the form expected."""
+    assert_refused(cli("run", scheduler_config(tmp_path, 30), "--out", tmp_path / "out", "--no-plot",
+                       "--scheduler", address, timeout=30 + 60),
+                   "--scheduler: expected a scheduler address SCHEME://HOST:PORT", problem)
+
+
+def test_case_07_sigint_while_connecting_stops(tmp_path):
+    """Ctrl-C while waiting for a mute scheduler ends sweep (once) and run (twice) with exit 130, long before the 600 s connect timeout."""
+    import signal
+
+    config = scheduler_config(tmp_path, 600)
+    for args, presses in ((("sweep", config, "--vary", "integrator.dt=0.01,0.02", "--out", tmp_path / "sweep"), 1),
+                          (("run", config, "--out", tmp_path / "out", "--no-plot"), 2)):
+        server = LoopbackServer()
+        try:
+            proc = subprocess.Popen([sys.executable, "-c", SCRIPT, *map(str, args), "--scheduler", server.address],
+                                    cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            try:
+                assert server.accepted.wait(GENEROUS), "the command never connected"
+                for _ in range(presses):
+                    proc.send_signal(signal.SIGINT)
+                    time.sleep(0.5)             # the first press handled before the second
+                _, err = proc.communicate(timeout=GENEROUS)
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+            assert proc.returncode == 130, (args[0], proc.returncode, err[-2000:])
+            assert "Traceback" not in err, err[-2000:]
+        finally:
+            server.close()
