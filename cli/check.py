@@ -45,8 +45,10 @@ def check_command(configs, baselines_file, update, resolution, threads, junit_fi
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
     from hybridstab.io.atomic import refuse_unreplaceable
-    from hybridstab.surveying import set_threads
+    from hybridstab.surveying import SurveyInterrupted, set_threads
     from hybridstab.workflows.check_reports import comparison_text, size_change_text, write_failure_figures, write_junit
+
+    from .signals import graceful_stop
 
     if resolution is not None and not update:
         raise ConfigError("--resolution: only used with --update (for entries added to the baselines file).")
@@ -68,12 +70,20 @@ def check_command(configs, baselines_file, update, resolution, threads, junit_fi
                      resolution=resolution)
     if not entries:
         raise ConfigError(f"{baselines_file}: no baselines to check (the file lists none).")
-    with open_backend(execution, threads) as backend:
-        measured = []
-        for m in measure_all(entries, baselines.tolerance, threads=threads, backend=backend):
-            measured.append(m)
-            if not as_json:
-                _print_entry(m, update)
+    measured = []
+    with graceful_stop() as stop:
+        try:
+            with open_backend(execution, threads) as backend:
+                for m in measure_all(entries, baselines.tolerance, threads=threads, backend=backend,
+                                     should_stop=stop.requested):
+                    measured.append(m)
+                    if not as_json:
+                        _print_entry(m, update)
+        except (SurveyInterrupted, KeyboardInterrupt):
+            signame = stop.name if stop.requested() else "SIGINT (twice)"
+            click.echo(f"interrupted by {signame} after {len(measured)} of {len(entries)} config(s); "
+                       f"{baselines_file} is unchanged", err=True)
+            sys.exit(stop.exit_code)
     drifts = [(m, c) for m in measured for c in m.comparisons if not c.ok]
     size_changes = [m for m in measured if m.entry.n_points is not None and m.entry.n_points != m.n_points]
     doc = {"baselines": str(baselines_file), "updated": update,

@@ -30,10 +30,11 @@ The counts are only ever written by :func:`update` (``hybridstab check --update`
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import yaml
 
@@ -271,9 +272,11 @@ class Measured:
             self.entry.n_points is None or self.entry.n_points == self.n_points)
 
 
-def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backend=None) -> Measured:
+def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backend=None,
+            should_stop: Callable[[], bool] | None = None) -> Measured:
     """Run the entry's reduced survey and compare its counts with the entry's (if any);
-    ``backend``: where its tiles run (:mod:`hybridstab.execution`)."""
+    ``backend``: where its tiles run (:mod:`hybridstab.execution`). When ``should_stop()`` turns
+    true the survey ends with :class:`hybridstab.surveying.SurveyInterrupted`."""
     from ..surveying import run_survey
 
     t0 = time.perf_counter()
@@ -281,7 +284,7 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backen
         loaded = load_experiment(entry.path, entry.overrides())
     except ConfigError as exc:
         raise ConfigError(f"baselines entry {entry.config}: {exc}") from None
-    result = run_survey(loaded, threads=threads, backend=backend)
+    result = run_survey(loaded, threads=threads, backend=backend, should_stop=should_stop)
     counts = result.counts
     n = int(result.outcome.size)
     comps = []
@@ -300,16 +303,24 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backen
                     loaded.experiment.name, result)
 
 
-def measure_all(entries: Sequence[Entry], tolerance: dict, *, threads: int | None = None, backend=None):
+def measure_all(entries: Sequence[Entry], tolerance: dict, *, threads: int | None = None, backend=None,
+                should_stop: Callable[[], bool] | None = None):
     """:func:`measure` of each entry, yielded in order. On a distributed ``backend`` the entries
-    run at once (each from a thread of this process), so the cluster has all their tiles."""
+    run at once (each from a thread of this process), so the cluster has all their tiles.
+    ``should_stop`` is every survey's (the first stopped one raises SurveyInterrupted)."""
     if backend is None or not backend.distributed:
         for e in entries:
-            yield measure(e, tolerance, threads=threads)
+            yield measure(e, tolerance, threads=threads, should_stop=should_stop)
         return
     from ..execution.backends import surveys_at_once
 
-    yield from surveys_at_once(lambda e: measure(e, tolerance, threads=threads, backend=backend), entries)
+    stopped = threading.Event()
+
+    def stop_now() -> bool:
+        return stopped.is_set() or (should_stop is not None and should_stop())
+
+    yield from surveys_at_once(lambda e: measure(e, tolerance, threads=threads, backend=backend,
+                                                 should_stop=stop_now), entries, on_interrupt=stopped.set)
 
 
 def select(baselines: Baselines, configs: Sequence[str | Path], *, add_missing: bool = False,

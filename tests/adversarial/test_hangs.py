@@ -406,3 +406,48 @@ def test_case_07_sigint_while_connecting_stops(tmp_path):
             assert "Traceback" not in err, err[-2000:]
         finally:
             server.close()
+
+
+# ----------------------------------------------------------------------------- case 11
+
+
+def handles_sigterm(pid: int) -> bool:
+    """Whether process ``pid`` has a SIGTERM handler installed (Linux: SigCgt of /proc/PID/status)."""
+    import signal
+
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+def test_case_11_check_update_stops_on_signal(tmp_path):
+    """Ctrl-C (or SIGTERM) during `check --update` stops its survey: exit 130 (143), the baselines file unchanged."""
+    import signal
+
+    config = tiny_config(tmp_path)
+    text = config.read_text().replace(      # an undamped oscillator: every trajectory runs to t_max
+        "plant: linear_2d", "plant: {model: linear_2d, params: {a11: 0.0, a12: 1.0, a21: -1.0, a22: 0.0}}")
+    config.write_text(text)
+    baselines = tmp_path / "baselines.yaml"
+    res = cli("check", "--update", config, "--baselines", baselines, "--resolution", 3)
+    assert res.returncode == 0, res.stderr[-2000:]
+    before = baselines.read_bytes()
+    config.write_text(text.replace("t_max: 0.1", "t_max: 1000000.0"))     # 10^8 steps per trajectory
+    for signum, code in ((signal.SIGINT, 130), (signal.SIGTERM, 143)):
+        proc = subprocess.Popen([sys.executable, "-c", SCRIPT, "check", "--update", str(config), "--baselines",
+                                 str(baselines)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.monotonic() + GENEROUS
+            while proc.poll() is None and not handles_sigterm(proc.pid) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert proc.poll() is None and handles_sigterm(proc.pid), "check never installed its signal handlers"
+            proc.send_signal(signum)
+            _, err = proc.communicate(timeout=GENEROUS)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        assert proc.returncode == code, (signum, proc.returncode, err[-2000:])
+        assert "Traceback" not in err and f"{baselines} is unchanged" in err, err[-2000:]
+        assert baselines.read_bytes() == before
