@@ -291,14 +291,15 @@ def _stored_design(stored: StoredFile, config_yaml: str, n_points: int):
 
     import yaml
 
-    from ..config import ConfigError, GridConfig, SampleConfig, safe_load_unique
+    from ..config import ConfigError, GridConfig, SampleConfig, safe_load_unique, yaml_problem
     from ..surveying import grid_of, sample_design_of
 
     try:
         tree = safe_load_unique(config_yaml)
-    except (yaml.YAMLError, ConfigError, RecursionError, ValueError):
+    except (yaml.YAMLError, ConfigError, RecursionError, ValueError) as exc:
+        why = f" ({yaml_problem(exc)})" if isinstance(exc, yaml.YAMLError) else ""
         raise StoredResultError(f"{stored.path}: not a valid hybridstab result file: its stored config is not "
-                                "valid YAML.") from None
+                                f"valid YAML{why}.") from None
     key = "sample" if stored.sampled else "grid"
     spec = tree.get(key) if isinstance(tree, dict) else None
     defaults = dict(zip(stored.state_names, map(float, stored.attrs["target"])))
