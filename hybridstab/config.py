@@ -915,6 +915,15 @@ def _set(tree: dict, path: tuple, value) -> None:
     node[path[-1]] = value
 
 
+def _include_path(folder: Path, name: str, where: str) -> Path:
+    """The absolute path of the file ``name`` (relative to ``folder``), or a ConfigError for a
+    name no file can have (a NUL character, more than 4096 characters)."""
+    if "\x00" in name or len(name) > 4096:
+        raise ConfigError(f"{where}: expected the path of a file, got {excerpt(name, 60)} (no file name holds a NUL "
+                          "character or more than 4096 characters).")
+    return (folder / name).resolve()
+
+
 def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources) -> None:
     """Replace string values at includable keys by the mapping in the file they name."""
     for path in _INCLUDABLE:
@@ -924,14 +933,14 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
             _set(tree, path, {"model": value})
             continue
         if isinstance(value, str):
-            file = (base_dir / value).resolve()
+            file = _include_path(base_dir, value, f"{origin}: key {key}")
             _set(tree, path, _read_include(file, path, f"{origin}: key {key}"))
             sources.add(path, str(file))
         if path == ("plant",):
             plant = _get(tree, path)
             model = plant.get("model") if isinstance(plant, dict) else None
             if isinstance(model, str) and not is_registered(model) and model.endswith((".yaml", ".yml")):
-                file = (base_dir / model).resolve()
+                file = _include_path(base_dir, model, f"{origin}: key plant.model")
                 included = _read_include(file, ("plant",), f"{origin}: key plant.model")
                 _set(tree, path, _merge_plant_params(included, plant, str(file), origin, sources))
             plant = _get(tree, path)
@@ -944,7 +953,7 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
                 if isinstance(plant.get("python"), str):
                     where = Path(sources.origin(("plant", "python")))
                     folder = where.parent if where.is_file() else base_dir
-                    plant["python"] = str((folder / plant["python"]).resolve())
+                    plant["python"] = str(_include_path(folder, plant["python"], f"{origin}: key plant.python"))
 
 
 def _merge_plant_params(included: dict, plant: dict, file: str, origin: str, sources: _Sources) -> dict:

@@ -451,3 +451,21 @@ def test_case_11_check_update_stops_on_signal(tmp_path):
         assert proc.returncode == code, (signum, proc.returncode, err[-2000:])
         assert "Traceback" not in err and f"{baselines} is unchanged" in err, err[-2000:]
         assert baselines.read_bytes() == before
+
+
+@pytest.mark.parametrize("key", ["plant", "controller.linear", "controller.barriers", "plant.python"])
+def test_an_include_name_no_file_can_have_is_a_config_error(key):
+    """An include path with a NUL character (found by the config fuzzer) is one ConfigError naming
+    the key, not Python's ValueError from the file system."""
+    from hybridstab.config import ConfigError, experiment_from_mapping
+
+    tree = {"name": "x", "plant": {"model": "linear_2d"}, "controller": {},
+            "integrator": {"dt": 0.1, "t_max": 1.0}, "grid": {"axes": {"x1": {"min": 0.0, "max": 1.0, "n": 2}}}}
+    if key == "plant.python":
+        tree["plant"] = {"python": "a\x00b.py"}
+    elif key == "plant":
+        tree["plant"] = "a\x00b.yaml"
+    else:
+        tree["controller"][key.split(".")[1]] = "a\x00b.yaml"
+    with pytest.raises(ConfigError, match=f"key {key}: expected the path of a file"):
+        experiment_from_mapping(tree)
