@@ -94,7 +94,7 @@ def test_format_1_keys_still_read_with_h5py(hybrid_file):
     with h5py.File(path, "r") as f:
         assert [str(n) for n in f["basin/outcome"].attrs["names"]] == ["captured", "bounded", "escaped", "diverged"]
         np.testing.assert_array_equal(f["axes/q1"][()], result.grid.values[0])
-        assert [d.label for d in f["basin/outcome"].dims] == ["q1", "q2"]
+        assert [d[0].name for d in f["basin/outcome"].dims] == ["/axes/q1", "/axes/q2"]     # format 1: /axes first
         assert json.loads(f.attrs["summary"])["counts"] == result.counts
     stored = read_result(path)
     assert list(stored.axes) == ["q1", "q2"] and stored.summary["n_points"] == 20

@@ -168,7 +168,7 @@ def test_three_axis_survey_shape_and_layout(tmp_path):
     np.testing.assert_allclose(pts[2, 1, 3], [3.2, 3.2, 0.1, 0.0])
     path = write_result(tmp_path / "three.h5", result)
     with h5py.File(path, "r") as f:
-        assert [d.label for d in f["basin/outcome"].dims] == ["q1", "q2", "p1"]
+        assert [d[1].name for d in f["basin/outcome"].dims] == ["/basin/q1", "/basin/q2", "/basin/p1"]
     from hybridstab.plots.basin import plot_result
     assert plot_result(tmp_path / "three.png", result).read_bytes()[:4] == b"\x89PNG"
 

@@ -70,7 +70,8 @@ def assert_same_result(path, ref):
         for name in ("config", "config_sha256", "hybridstab_version"):
             assert f.attrs[name] == g.attrs[name]
         # the finished file has the contract layout: dimension scales, summary, no partial marker
-        assert [d.label for d in f["basin/outcome"].dims] == [d.label for d in g["basin/outcome"].dims]
+        assert [[s.name for s in d.values()] for d in f["basin/outcome"].dims] == \
+            [[s.name for s in d.values()] for d in g["basin/outcome"].dims]
         assert f["basin/outcome"].dims[0][0] == f["axes/x1"]
         assert "summary" in f.attrs and "partial" not in f.attrs and "progress" not in f
         assert list(f["basin/outcome"].attrs["names"]) == list(OUTCOME_NAMES)

@@ -95,12 +95,11 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
     return path
 
 
-def _write_points(group, result: SurveyResult, scales, state, labels) -> None:
+def _write_points(group, result: SurveyResult, scales, state) -> None:
     """The per-point variables of :data:`POINT_FIELDS` in ``group``, their dimensions the
     coordinate variables ``scales`` and ``state``, with CF attributes; and the targets
-    (``target_name``, ``target_state``). Only ``outcome`` labels its dimensions (``labels``, HDF5's
-    ``DIMENSION_LABELS``, which :func:`read_result` reads the axis names from): netCDF readers show
-    the labels as a stray attribute."""
+    (``target_name``, ``target_state``). No dimension carries a label (HDF5's ``DIMENSION_LABELS``,
+    a stray attribute to netCDF readers): a reader finds an axis by its coordinate variable."""
     for fld, array in result.points.items():
         compression = "gzip" if fld.name == "outcome" else None
         fill = {"fillvalue": np.nan} if fld.name in ("time_to_capture", "final_state") else {}
@@ -111,8 +110,6 @@ def _write_points(group, result: SurveyResult, scales, state, labels) -> None:
                 ds.dims[k].attach_scale(scale)
         if fld.per_state:
             ds.dims[len(scales)].attach_scale(state)
-    for k, label in enumerate(labels):
-        group["outcome"].dims[k].label = label
     out = group["outcome"]
     out.attrs["names"] = list(OUTCOME_NAMES)
     out.attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
@@ -157,7 +154,7 @@ def _write_basin(f, result: SurveyResult) -> None:
     state = coordinate(basin, "state", np.array(result.state_names, dtype=h5py.string_dtype()),
                        long_name="state coordinate")
     # /axes first: format-1 readers take dims[k][0]; netCDF-4 finds /basin's own, in the same group
-    _write_points(basin, result, list(zip(old_scales, scales)), state, names)
+    _write_points(basin, result, list(zip(old_scales, scales)), state)
     if result.refine is not None:
         ds = basin.create_dataset("computed", data=result.refine.computed.astype(np.uint8), compression="gzip")
         ds.attrs.update(COMPUTED_ATTRS)
@@ -193,7 +190,7 @@ def _write_samples(f, result: SurveyResult, summary: dict) -> None:
         rep.attrs["long_name"] = "independent scrambling (replicate) the point belongs to"
         rep.attrs["units"] = "1"
         rep.dims[0].attach_scale(sample)
-    _write_points(group, result, [(sample,)], state, ("sample",))
+    _write_points(group, result, [(sample,)], state)
     group["final_state"].attrs["coordinates"] = "x0"    # CF: an auxiliary coordinate (its dims a subset)
     categories, values = fraction_table(summary)
     cat = coordinate(group, "category", np.array(categories, dtype=h5py.string_dtype()),
@@ -259,15 +256,16 @@ def read_result(path: str | Path) -> StoredResult:
 
 
 def _axis_names(f, stored: StoredFile) -> list[str]:
-    """The swept axes of a stored grid, in order (the dimension labels of /basin/outcome)."""
+    """The swept axes of a stored grid, in order: the coordinate variable attached last to each
+    dimension of /basin/outcome (``/basin/<axis>``), or, in files that have none, its label."""
     if stored.sampled:
         return []
-    labels = [str(d.label) for d in f["basin/outcome"].dims]
+    labels = [d[len(d) - 1].name.rsplit("/", 1)[-1] if len(d) else str(d.label) for d in f["basin/outcome"].dims]
     axes = f.get("axes")
     if not all(labels) or axes is None or any(name not in axes or axes[name].shape != (n,)
                                                for name, n in zip(labels, stored.shape)):
         raise StoredResultError(f"{stored.path}: not a valid hybridstab result file: its grid axes (/axes and the "
-                                "dimension labels of /basin/outcome) do not match /basin/outcome.")
+                                "coordinates of /basin/outcome) do not match /basin/outcome.")
     return labels
 
 

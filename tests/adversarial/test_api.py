@@ -182,14 +182,14 @@ def _open_group(path, group):
     return xr.open_dataset(path, engine="h5netcdf", group=group)
 
 
-def test_case_29b_only_outcome_labels_its_dimensions(tmp_path, tiny_result):
-    """xarray sees no DIMENSION_LABELS attribute on any variable but outcome (which read_result reads the axis names from)."""
+def test_case_29b_no_variable_labels_its_dimensions(tmp_path, tiny_result):
+    """xarray sees no DIMENSION_LABELS attribute on any variable; read_result finds the axes by their coordinates."""
     from hybridstab.io.results import read_result
 
     path = tiny_result.save(tmp_path / "g.h5")
     with _open_group(path, "basin") as ds:
         labelled = sorted(v for v in ds.variables if "DIMENSION_LABELS" in ds[v].attrs)
-    assert labelled == ["outcome"]
+    assert labelled == []
     assert list(read_result(path).axes) == ["q1", "q2"]
 
 
