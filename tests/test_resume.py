@@ -145,14 +145,17 @@ def test_unflagged_tile_is_recomputed_after_a_torn_write(tmp_path, quick):
     assert_same_result(h5, ref)
 
 
-def test_tile_writes_touch_only_raw_data_bytes(tmp_path):
+@pytest.mark.parametrize("tiling", ["spans", "gathered"])
+def test_tile_writes_touch_only_raw_data_bytes(tmp_path, tiling):
     """After set-up, writing tiles never changes HDF5 metadata: only bytes inside dataset storage.
 
     This is what makes a kill -9 at any moment safe: the file's structure on disk is the one
     written (complete) at creation; a torn write can only leave stale raw bytes of points whose
-    done flags are not set.
+    done flags are not set. The tiles are the two kinds a run writes: spans of consecutive points
+    (written at a slice) and a refined grid's gathered points (written at increasing indices).
     """
     from hybridstab.points import PointResults
+    from hybridstab.refine import index_tiles
 
     path = tmp_path / "x.h5.partial"
     pf = PartialFile.create(path, name="x", config_yaml="x: 1\n", config_sha256="0" * 64, grid_shape=(6, 5),
@@ -165,12 +168,16 @@ def test_tile_writes_touch_only_raw_data_bytes(tmp_path):
             assert ds.chunks is None and ds.compression is None and ds.maxshape == ds.shape
             ranges.append((ds.id.get_offset(), ds.id.get_offset() + ds.id.get_storage_size()))
     before = path.read_bytes()
-    for start, stop in tile_spans(30, 4):
-        k = stop - start
-        pf.write_tile(start, stop, PointResults(np.full(k, 1, np.int8), np.full(k, 2.5), np.full((k, 2), 7.0),
-                                                np.full(k, 3, np.int32), np.full(k, 4, np.int32),
-                                                np.full(k, 5, np.int64), np.full(k, 0, np.int8)),
-                      compute_seconds=1.5)
+    if tiling == "spans":
+        tiles = [slice(start, stop) for start, stop in tile_spans(30, 4)]
+    else:                                      # every other point, then the rest
+        tiles = index_tiles(np.r_[0:30:2], 4) + index_tiles(np.r_[1:30:2], 4)
+    for where in tiles:
+        k = np.arange(30)[where].size
+        pf.write(where, PointResults(np.full(k, 1, np.int8), np.full(k, 2.5), np.full((k, 2), 7.0),
+                                     np.full(k, 3, np.int32), np.full(k, 4, np.int32),
+                                     np.full(k, 5, np.int64), np.full(k, 0, np.int8)),
+                 compute_seconds=1.5)
         after = path.read_bytes()
         assert len(after) == len(before)                  # nothing allocated
         changed = np.flatnonzero(np.frombuffer(before, np.uint8) != np.frombuffer(after, np.uint8))

@@ -353,10 +353,6 @@ class TrappingRegion:
     exists: bool
     trapping: bool
 
-    @property
-    def u_segment(self) -> tuple[float, float]:
-        return (-self.a1, 0.0)
-
 
 def _flight_to(pair: NormalFormPair, x0, c_mode: float, h_end: float, t_cap: float = 200.0):
     """Time for the closed-form flow from x0 to reach x2 - x1 = h_end (None if it never does)."""

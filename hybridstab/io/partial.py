@@ -176,10 +176,6 @@ class PartialFile:
 
     # -- writing
 
-    def write_tile(self, start: int, stop: int, r, compute_seconds: float) -> None:
-        """Store the kernel results ``r`` of points ``start:stop``, then mark them done (see above)."""
-        self.write(slice(start, stop), r, compute_seconds)
-
     def write(self, where: "slice | np.ndarray", r, compute_seconds: float) -> None:
         """Store the kernel results ``r`` of the points ``where`` (a slice, or increasing flat
         indices: a refined grid's gathered tile), then mark them done (see above): all of them,

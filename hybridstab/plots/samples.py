@@ -9,15 +9,12 @@ on a bare Agg figure like :mod:`hybridstab.plots.basin`.
 
 from __future__ import annotations
 
-import pathlib
-
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .basin import CAPTURED_BY, OUTCOME_COLORS, OUTCOME_NAMES, TARGET_COLORS, outcomes_by_target
-from .output import save_png
 
 #: at most this many points are drawn (an evenly spaced subset of indices; the bars use all)
 MAX_DRAWN = 20000
@@ -102,8 +99,3 @@ def samples_figure(result) -> Figure:
     bars.set_title(f"fractions with {conf} intervals ({', '.join(methods)})", fontsize="medium")
     fig.suptitle(result.name, fontsize="large")
     return fig
-
-
-def plot_samples(path, result) -> pathlib.Path:
-    """Write :func:`samples_figure` of ``result`` as a PNG at ``path``, atomically."""
-    return save_png(samples_figure(result), pathlib.Path(path))

@@ -251,12 +251,4 @@ def build_equation_plant(spec: EquationSpec) -> Plant:
     return plant
 
 
-def finite_state(values, key: str, names: Sequence[str]) -> np.ndarray:
-    """``values`` as a finite state array (PlantSpecError otherwise)."""
-    x = np.asarray(values, dtype=float)
-    if x.shape != (len(names),) or not np.all(np.isfinite(x)):
-        raise PlantSpecError(key, f"expected {len(names)} finite values ({', '.join(names)}), got {x.tolist()}")
-    return x
-
-
 __all__ = ["EquationSpec", "PlantSpecError", "SolveSpec", "build_equation_plant", "parse_equations"]
