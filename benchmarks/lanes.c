@@ -1,4 +1,4 @@
-/* Part 3 prototype: the C reference (ref.c) with trajectories in blocks of LANES (4: AVX2, 8:
+/* The C reference (ref.c) with trajectories in blocks of LANES (4: AVX2, 8:
  * AVX-512) and the RK4 step in GCC vector types, sin / cos from glibc's libmvec
  * (_ZGVdN4v_sin / _ZGVeN8v_sin ..., documented accuracy 4 ulp) instead of scalar libm.
  * The automaton (classify, next_mode, capture, control) runs per lane in scalar code, exactly as

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Issue 6 benchmark: hybridstab's kernel against a plain C reference, numpy and solve_ivp.
+"""Benchmark of hybridstab's kernel against a plain C reference, vectorized C, numpy and solve_ivp.
 
 One command (see benchmarks/README.md):
 
@@ -11,7 +11,8 @@ kernel (short horizon: bitwise / per-step mode sequences; full horizon: fraction
 sensitivity of the differing points), times them side by side on the fixed workload (see
 workload.py), measures cold / warm start-up and ``hybridstab run`` end to end, prints one table
 of ns per RK4 step per trajectory with the ratio to the C reference, the PASS/FAIL lines of the
-targets, and the part-3 measurements (prototypes in proto_numba.py and lanes.c).
+targets, and where the kernel's time goes (C with libmvec lanes in lanes.c, the error of the
+plant's sincos, sin/cos calls per step, perf samples).
 """
 
 from __future__ import annotations
@@ -37,7 +38,6 @@ import numpy as np  # noqa: E402
 
 import workload as W  # noqa: E402
 
-PROTO_VARIANTS = ("direct", "libm", "rot", "poly", "rotpoly")
 LOG: dict = {"rows": [], "agreement_short": [], "agreement_full": [], "targets": []}
 
 
@@ -119,7 +119,7 @@ def fmt_short(name, c):
 # ----------------------------------------------------------------------------- the sections
 
 
-def short_horizon(args, pb, x0, exe, protos_ok):
+def short_horizon(args, pb, x0, exe):
     """Every implementation against the kernel after args.check_steps steps."""
     from hybridstab.kernel import run_trajectory
 
@@ -143,15 +143,6 @@ def short_horizon(args, pb, x0, exe, protos_ok):
         if name in exe:
             results[name] = W.run_c(exe[name], pbS, x0, record=name in ("c_nofma", "c"))
     results["numpy"] = impl_numpy.run(pbS, x0, record=True)
-    if protos_ok:
-        import proto_numba as P
-
-        from hybridstab.surveying import set_threads
-
-        set_threads(1)
-        for v in PROTO_VARIANTS:
-            o = P.run(pbS, x0, v, args.lanes)
-            results[f"proto {v}"] = W.Result(o[2], o[3], o[4], o[0].astype(np.int64), o[5])
     for name, r in results.items():
         c = compare(ref, r, ref_modes)
         LOG["agreement_short"].append({"name": name, **c})
@@ -173,7 +164,7 @@ def time_side_by_side(args, pb, x0, exe):
             ("kernel, plant written as equations", 1, lambda: W.run_kernel(pb_eq, x0, 1)),
             ("C -O3 -march=native", 1, lambda: W.run_c(exe["c"], pb, x0)),
             ("C -O3 -march=native OpenMP", T, lambda: W.run_c(exe["c_omp"], pb, x0))]
-    if "c_simd" in exe:                                 # issue 13's bar, side by side with the kernel
+    if "c_simd" in exe:                                 # the vectorized C bar, side by side with the kernel
         jobs += [(SIMD_ROW, 1, lambda: W.run_c(exe["c_simd"], pb, x0)),
                  (SIMD_ROW + " OpenMP", T, lambda: W.run_c(exe["c_simd_omp"], pb, x0))]
     best: dict = {}
@@ -255,34 +246,53 @@ def full_agreement(ref, results, sens):
             + (f"  UNEXPLAINED points {unexpl[:10].tolist()}" if len(unexpl) else ""))
 
 
-def run_protos(args, pb, x0, exe):
-    """Part-3 prototypes and C lanes on the full workload."""
-    import proto_numba as P
+C_LANES_ROWS = {"c_lanes4": "C libmvec 4 lanes", "c_lanes8": "C libmvec 8 lanes",
+                "c_lanes8_omp": "C libmvec 8 lanes OpenMP"}
 
-    from hybridstab.surveying import set_threads
 
+def run_c_lanes(args, pb, x0, exe):
+    """lanes.c (ref.c in blocks of lanes, sin / cos from libmvec) on the full workload."""
     T = W.threads_all()
     out = {}
-    plan = [("direct", 1, 1), ("libm", args.lanes, 1), ("rot", args.lanes, 1), ("poly", args.lanes, 1),
-            ("rotpoly", args.lanes, 1), ("poly", 4, 1), ("libm", args.lanes, T), ("poly", args.lanes, T)]
-    for v, lanes, thr in plan:
-        set_threads(thr)
-        P.run(pb, x0[: min(len(x0), 64)], v, lanes)             # warm-up (cache load)
-        wait_quiet(args.wait_quiet)
-        c0 = time.process_time()
-        t0 = time.perf_counter()
-        o = P.run(pb, x0, v, lanes)
-        sec = time.perf_counter() - t0
-        cpu = time.process_time() - c0
-        name = f"proto {v}" + ("" if v == "direct" else f" L={lanes}")
-        out[(name, thr)] = W.Result(o[2], o[3], o[4], o[0].astype(np.int64), o[5], sec, (sec,), cpu=cpu)
-    for name in ("c_lanes4", "c_lanes8", "c_lanes8_omp"):
+    for name in C_LANES_ROWS:
         if name in exe:
             wait_quiet(args.wait_quiet)
             r = W.run_c(exe[name], pb, x0)
-            out[({"c_lanes4": "C libmvec 4 lanes", "c_lanes8": "C libmvec 8 lanes",
-                  "c_lanes8_omp": "C libmvec 8 lanes OpenMP"}[name], T if "omp" in name else 1)] = r
+            out[(C_LANES_ROWS[name], T if "omp" in name else 1)] = r
     return out
+
+
+def sincos_error(n: int = 400_000, seed: int = 0) -> dict:
+    """Max error of the double pendulum's ``sincos`` (the kernel's sin / cos) against numpy's (libm)
+    sin / cos, in ulp of the libm value and absolute, on random x in [-10, 10] and [-1e5, 1e5] and
+    near multiples of pi/4."""
+    from numba import njit
+
+    from hybridstab.plants.double_pendulum import sincos
+
+    @njit
+    def sincos_many(x, s, c):
+        for i in range(x.shape[0]):
+            s[i], c[i] = sincos(x[i])
+
+    rng = np.random.default_rng(seed)
+    parts = [rng.uniform(-10, 10, n), rng.uniform(-1e5, 1e5, n),
+             (np.repeat(np.arange(-2000, 2000), 25) * (np.pi / 4)) + rng.uniform(-1e-6, 1e-6, 100_000)]
+    xs = np.concatenate(parts)
+    s = np.empty_like(xs)
+    c = np.empty_like(xs)
+    sincos_many(xs, s, c)
+    rs, rc = np.sin(xs), np.cos(xs)
+
+    def ulp_err(a, ref):
+        return np.abs(a - ref) / np.spacing(np.abs(ref))
+
+    return {
+        "n": int(xs.size),
+        "max_ulp_sin": float(ulp_err(s, rs).max()), "max_ulp_cos": float(ulp_err(c, rc).max()),
+        "max_abs": float(max(np.abs(s - rs).max(), np.abs(c - rc).max())),
+        "frac_bitwise": float(np.mean((s == rs) & (c == rc))),
+    }
 
 
 def solve_ivp_section(args, pb, x0, ref_short):
@@ -480,15 +490,10 @@ COUNT_SCRIPT = textwrap.dedent("""
     n, steps = 8, 500
     exp, pb, x0 = W.load_workload(n, steps)
     set_threads(1)
-    out = {}
-    import proto_numba as P
-    for name, fn in [("kernel", lambda p: W.run_kernel(p, x0, 1)),
-                     ("proto libm", lambda p: P.run(p, x0, "libm", 8)),
-                     ("proto rot", lambda p: P.run(p, x0, "rot", 8)),
-                     ("proto poly", lambda p: P.run(p, x0, "poly", 8))]:
-        fn(W.with_steps(pb, 1))                                     # compile / load first
-        c0 = counts(); fn(W.with_steps(pb, 0)); c1 = counts(); fn(pb); c2 = counts()
-        out[name] = [((b - a) - (y - x)) / (len(x0) * steps) for a, b, x, y in zip(c1, c2, c0, c1)]
+    run = lambda p: W.run_kernel(p, x0, 1)
+    run(W.with_steps(pb, 1))                                        # compile / load first
+    c0 = counts(); run(W.with_steps(pb, 0)); c1 = counts(); run(pb); c2 = counts()
+    out = {"kernel": [((b - a) - (y - x)) / (len(x0) * steps) for a, b, x, y in zip(c1, c2, c0, c1)]}
     print(json.dumps(out))
 """)
 
@@ -577,7 +582,6 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=10_000, help="RK4 steps per trajectory (default 10000)")
     ap.add_argument("--check-steps", type=int, default=200, help="short horizon of the agreement check")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved repeats of the timed runs (best kept)")
-    ap.add_argument("--lanes", type=int, default=64, help="lanes per block of the prototypes")
     ap.add_argument("--ivp-trajectories", type=int, default=4)
     ap.add_argument("--ivp-method", default="RK45")
     ap.add_argument("--ivp-rtol", type=float, default=1e-8)
@@ -586,7 +590,7 @@ def main(argv=None) -> int:
                     help="before each timed run wait up to this many seconds for idle CPUs (total budget "
                          "--wait-budget); 0 = never wait")
     ap.add_argument("--wait-budget", type=float, default=60.0)
-    ap.add_argument("--skip", default="", help="comma list of: numpy,ivp,part3,startup,cli,perf,count")
+    ap.add_argument("--skip", default="", help="comma list of: numpy,ivp,lanes,sincos,startup,cli,perf,count")
     ap.add_argument("--smoke", action="store_true",
                     help="tiny workload (4 x 4, 50 steps), no start-up / CLI / perf sections")
     ap.add_argument("--json", type=Path, help="also write every number to this JSON file")
@@ -594,7 +598,7 @@ def main(argv=None) -> int:
     skip = set(filter(None, args.skip.split(",")))
     if args.smoke:
         args.n, args.steps, args.check_steps, args.repeat = 4, 50, 20, 1
-        args.ivp_trajectories, args.lanes, args.wait_quiet = 2, 8, 0.0
+        args.ivp_trajectories, args.wait_quiet = 2, 0.0
         skip |= {"startup", "cli", "perf", "count"}
     t_start = time.perf_counter()
     WAIT_BUDGET["left"] = args.wait_budget if args.wait_quiet > 0 else 0.0
@@ -634,10 +638,8 @@ def main(argv=None) -> int:
             if name in ("c", "c_omp", "c_nofma", "c_nofma_omp"):
                 return 2
     say(f"  built {', '.join(exe)} in {W.BUILD.relative_to(W.REPO)}/ with {W.cc()}")
-    protos_ok = "part3" not in skip
-
     # --- agreement, short horizon
-    ref_short, _ = short_horizon(args, pb, x0, exe, protos_ok)
+    ref_short, _ = short_horizon(args, pb, x0, exe)
 
     # --- timing, full horizon
     best = time_side_by_side(args, pb, x0, exe)
@@ -671,8 +673,8 @@ def main(argv=None) -> int:
         import impl_numpy
 
         full[("numpy, vectorized over trajectories", 1)] = impl_numpy.run(pb, x0)
-    if protos_ok:
-        full.update(run_protos(args, pb, x0, exe))
+    if "lanes" not in skip:
+        full.update(run_c_lanes(args, pb, x0, exe))
     set_threads(T)
     sens, pert = sensitivity(pb, x0, exe, ref)
     say("\n== sensitivity of the reference: q1 and q2 of every initial state moved by one ulp (up, down) ==")
@@ -694,31 +696,29 @@ def main(argv=None) -> int:
         startup_section(args)
     cli = cli_section(args) if "cli" not in skip else None
 
-    # --- part 3 extras
-    trig = prof = None
-    if protos_ok:
-        import proto_numba as P
-
-        say("\n== part 3: where the time goes ==")
-        pe = P.poly_error()
-        LOG["poly_error"] = pe
-        say(f"  sincos_poly vs numpy/libm on {pe['n']} points in [-10, 10], [-1e5, 1e5] and near k pi/4: max error "
-            f"{pe['max_ulp_sin']:.0f} ulp (sin), {pe['max_ulp_cos']:.0f} ulp (cos), max abs {pe['max_abs']:.1e}; "
-            f"bitwise equal {100 * pe['frac_bitwise']:.0f}%")
-        if "count" not in skip:
-            trig = trig_count_section(exe)
-            if trig:
-                for k, v in trig.items():
-                    say(f"  calls per RK4 step, {k:<12}: sin {v[0]:.2f}, cos {v[1]:.2f}, sincos {v[2]:.2f}")
-        if "perf" not in skip:
-            prof = profile_section()
-            if prof:
-                kern = sum(v for k, v in prof.items() if k.startswith(("JIT", "libm")))
-                say("  perf samples, kernel on 1 thread (32 x 32 x 10000): " + ", ".join(
-                    f"{k} {v:.1f}%" for k, v in sorted(prof.items(), key=lambda kv: -kv[1]) if v >= 0.5))
-                if kern > 0:
-                    say("  of the kernel's samples (JIT + libm): " + ", ".join(
-                        f"{k} {100 * v / kern:.0f}%" for k, v in prof.items() if k.startswith(("JIT", "libm"))))
+    # --- where the kernel's time goes
+    if not {"sincos", "count", "perf"} <= skip:
+        say("\n== where the time goes ==")
+    if "sincos" not in skip:
+        se = sincos_error()
+        LOG["sincos_error"] = se
+        say(f"  the plant's sincos vs numpy/libm on {se['n']} points in [-10, 10], [-1e5, 1e5] and near k pi/4: max "
+            f"error {se['max_ulp_sin']:.0f} ulp (sin), {se['max_ulp_cos']:.0f} ulp (cos), max abs {se['max_abs']:.1e}; "
+            f"bitwise equal {100 * se['frac_bitwise']:.0f}%")
+    if "count" not in skip:
+        trig = trig_count_section(exe)
+        if trig:
+            for k, v in trig.items():
+                say(f"  calls per RK4 step, {k:<12}: sin {v[0]:.2f}, cos {v[1]:.2f}, sincos {v[2]:.2f}")
+    if "perf" not in skip:
+        prof = profile_section()
+        if prof:
+            kern = sum(v for k, v in prof.items() if k.startswith(("JIT", "libm")))
+            say("  perf samples, kernel on 1 thread (32 x 32 x 10000): " + ", ".join(
+                f"{k} {v:.1f}%" for k, v in sorted(prof.items(), key=lambda kv: -kv[1]) if v >= 0.5))
+            if kern > 0:
+                say("  of the kernel's samples (JIT + libm): " + ", ".join(
+                    f"{k} {100 * v / kern:.0f}%" for k, v in prof.items() if k.startswith(("JIT", "libm"))))
 
     # --- the table
     rows = []
@@ -750,7 +750,7 @@ def main(argv=None) -> int:
     LOG["rows"] = rows
 
     # --- targets
-    say("\n== targets (issue 6, part 2) ==")
+    say("\n== targets ==")
     k1 = ref.seconds
     kT = best[("hybridstab kernel", T)].seconds
 

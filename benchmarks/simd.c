@@ -1,4 +1,4 @@
-/* Vectorized C bar of issue 13 part 3: ref.c's automaton with trajectories in blocks of LANES,
+/* The vectorized C bar: ref.c's automaton with trajectories in blocks of LANES,
  * the RK4 step of a block written as one `#pragma omp simd` loop over its lanes, and sin / cos
  * from glibc's libmvec, which GCC calls for the vectorized loop (_ZGVeN8v_sin, _ZGVdN4v_cos, ...)
  * because of -ffast-math (glibc declares its vector variants only under __FAST_MATH__). This is

@@ -1,4 +1,4 @@
-"""The fixed workload of issue 6 and the plumbing shared by the implementations in benchmarks/.
+"""The fixed workload of benchmarks/run.py and the plumbing shared by the implementations in benchmarks/.
 
 Workload: the double pendulum with the paper's literal hybrid automaton
 (configs/paper/double_pendulum_literal.yaml, resolved by hybridstab.problem.build_problem: six

@@ -1,7 +1,7 @@
-"""Smoke test of benchmarks/run.py: the whole benchmark (C reference and lanes builds, kernel,
-numpy, solve_ivp, part-3 prototypes, agreement checks) executes on a tiny workload (4 x 4 grid,
-50 steps) and the implementations that should be bitwise equal to the kernel are. No timing
-assertions: the numbers depend on the machine and its load."""
+"""Smoke test of benchmarks/run.py: the whole benchmark (C reference, lanes and SIMD builds,
+kernel, numpy, solve_ivp, the plant's sincos error, agreement checks) executes on a tiny workload
+(4 x 4 grid, 50 steps) and the implementations that should be bitwise equal to the kernel are. No
+timing assertions: the numbers depend on the machine and its load."""
 
 import json
 import shutil
@@ -31,13 +31,15 @@ def test_benchmark_runs_on_a_tiny_workload(tmp_path):
     assert any(line.startswith(("PASS", "FAIL")) and "vectorized C" in line for line in log["targets"])
     assert any(r["name"].startswith("solve_ivp") for r in log["rows"])
     short = {a["name"]: a for a in log["agreement_short"]}
-    for name in ("kernel, all threads", "reference kernel", "c_nofma", "numpy", "proto direct"):
+    for name in ("kernel, all threads", "reference kernel", "c_nofma", "numpy"):
         assert short[name]["bitwise"] == short[name]["n"], name          # same operations, same bits
     for name in ("c_nofma", "numpy"):
         assert short[name]["mode_seq_eq"] == short[name]["n"], name      # same mode every step
     for a in log["agreement_short"]:                                     # everyone: same automaton path
         assert a["mode_eq"] == a["n"] and a["switch_eq"] == a["n"] and a["max_abs"] < 1e-9, a["name"]
     assert log["reference"]["early_exits"] == 0 and log["reference"]["nonfinite"] == 0
+    sincos = log["sincos_error"]                                         # the plant's sincos: within 2 ulp of libm
+    assert sincos["n"] > 0 and sincos["max_ulp_sin"] <= 2 and sincos["max_ulp_cos"] <= 2
     assert all(line.startswith(("PASS", "FAIL")) for line in log["targets"])
     W = _workload()
     skipped = {name: W.unsupported(name) for name in W.C_BUILDS if W.unsupported(name)}
