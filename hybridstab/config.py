@@ -147,7 +147,7 @@ class PlantConfig(_Model):
     @model_serializer(mode="wrap")
     def _only_what_applies(self, handler):
         """Dump only the keys of the route taken (``model`` and ``params`` for a registered
-        plant, as before equation plants existed, so their configs keep their hashes)."""
+        plant), so a config's canonical text and hash do not depend on the other routes' fields."""
         data = handler(self)
         keep = {"params"} | ({"model"} if self.model is not None else {"python"})
         if self.model == EQUATIONS:

@@ -16,8 +16,7 @@ _PREFER_256 = "prefer-256-bit"
 def prefer_full_width_vectors() -> str | None:
     """Let numba vectorize with the CPU's widest registers: on an AVX-512 machine, remove LLVM's
     ``prefer-256-bit`` tuning, which otherwise keeps the lanes kernel's loops over trajectories
-    at 4 doubles a vector instead of 8 (measured on a Xeon (Skylake-SP): the pendulum's
-    ``rhs_lanes`` 11.9 instead of 16.7 ns per lane and call; see benchmarks/README.md).
+    at 4 doubles a vector instead of 8 (benchmarks/README.md has the measured difference).
 
     Results do not change: every lane's arithmetic is the same IEEE operations whatever the
     vector width (no reduction runs across lanes, and numba never contracts to FMA), which

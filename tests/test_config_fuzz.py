@@ -1,4 +1,4 @@
-"""Fuzzing the config loader (issue 15 part A): random values at random keys of valid configs and
+"""Fuzzing the config loader: random values at random keys of valid configs and
 random ``--set`` flags either load or raise :class:`ConfigError` (a one-paragraph message), never
 another exception, and loading writes nothing."""
 

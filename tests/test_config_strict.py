@@ -1,5 +1,6 @@
-"""Values that used to slip through the config: booleans read as numbers, NaN/inf where a finite
-number is needed, repeated YAML keys (the last used to win silently), a huge bad value echoed."""
+"""Strict reading of config values: booleans where a number is needed, NaN/inf where a finite
+number is needed and repeated YAML keys are refused naming the key (and both lines of a repeated
+key), a huge bad value is never echoed whole, and 1e-8 is read as a number (YAML 1.2)."""
 
 from __future__ import annotations
 

@@ -120,7 +120,7 @@ def test_a_point_of_R_in_the_other_patch_leaves_R_before_its_first_switch(portra
     # e = 0.5, c = 3.5 (same c/e), lambda = (1, 0.5) (same ratio): lengths x e, times / lambda2
     (["controller.barriers.levels=[-0.5, 0.5]", "controller.barriers.controls=[3.5, -3.5]",
       "plant.params={lambda1: 1.0, lambda2: 0.5}", "integrator.dt=0.005"], 0.5, 0.5),
-    # h = x1 - x2 (k = -1): the patch entered at x2 - x1 = +1 is now patch 0
+    # h = x1 - x2 (k = -1): the patch entered at x2 - x1 = +1 is patch 0 (the patch order reversed)
     (["controller.barriers.normal=[1.0, -1.0]", "controller.barriers.controls=[-7.0, 7.0]"], 1.0, 1.0),
 ])
 def test_units_and_orientation(overrides, factor_e, lam2):

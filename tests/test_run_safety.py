@@ -1,4 +1,4 @@
-"""What a run never does to files (issue 15 part A, data): remove a live run's partial file (even
+"""What a run never does to files: remove a live run's partial file (even
 with --force), publish damaged partial data, overwrite a figure without --force, leave an
 interrupted write's temporaries behind forever, or fail on a --resume that has nothing to do."""
 

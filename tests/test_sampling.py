@@ -431,7 +431,7 @@ def test_the_shipped_4d_example_is_the_paper_hybrid_design_and_matches_readme(tm
     readme = (REPO / "README.md").read_text()
     stated = re.search(r"three\s+rounds, 65536 Sobol points.*?: ([0-9.]+)% captured\s+\(95% interval "
                        r"\[([0-9.]+)%, ([0-9.]+)%\]\)", readme, re.S)
-    assert stated, "README no longer states the 4-D example's result"
+    assert stated, "README does not state the 4-D example's result"
     value = float(stated.group(1)) / 100
     r = run_survey(load_experiment(cfg, ["sample.n=4096", "sample.precision=null", "sample.n_max=null"]))
     f = r.summary()["fractions"]["captured"]
