@@ -426,11 +426,12 @@ def test_nothing_points_outside_the_repository():
 
 def test_paths_named_in_the_docs_exist():
     pattern = re.compile(r"`((?:hybridstab|configs|docs|tests|cli|benchmarks)/[\w./-]+\.(?:py|yaml|md|png))`")
+    docs = [REPO / "REPRODUCTION.md", REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
     missing = []
-    for doc in ("REPRODUCTION.md", "README.md"):
-        for m in pattern.finditer((REPO / doc).read_text()):
+    for doc in docs:
+        for m in pattern.finditer(doc.read_text()):
             if not (REPO / m.group(1)).exists():
-                missing.append(f"{doc}: {m.group(1)}")
+                missing.append(f"{doc.relative_to(REPO)}: {m.group(1)}")
     assert not missing, missing
 
 

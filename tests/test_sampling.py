@@ -415,10 +415,10 @@ def test_sweep_batch_and_check_of_a_sampled_config(tmp_path):
     assert drift.exit_code == 1 and "captured" in drift.output
 
 
-def test_the_shipped_4d_example_is_the_paper_hybrid_design_and_matches_readme(tmp_path):
+def test_the_shipped_4d_example_is_the_paper_hybrid_design_and_matches_the_configs_page(tmp_path):
     """configs/examples/double_pendulum_hybrid_4d_sample.yaml runs the controller of
     configs/paper/double_pendulum_hybrid.yaml over four sampled coordinates; its first 4096 Sobol
-    points give an interval that holds the basin stability README states for the full run."""
+    points give an interval that holds the basin stability docs/configs.md states for the full run."""
     import re
 
     from .conftest import PAPER_CONFIGS
@@ -428,10 +428,10 @@ def test_the_shipped_4d_example_is_the_paper_hybrid_design_and_matches_readme(tm
     paper = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml").experiment
     assert exp.controller == paper.controller and exp.plant == paper.plant and exp.integrator == paper.integrator
     assert set(exp.sample.region) == {"q1", "q2", "p1", "p2"} and exp.sample.region["p1"].max > 0
-    readme = (REPO / "README.md").read_text()
+    page = (REPO / "docs" / "configs.md").read_text()
     stated = re.search(r"three\s+rounds, 65536 Sobol points.*?: ([0-9.]+)% captured\s+\(95% interval "
-                       r"\[([0-9.]+)%, ([0-9.]+)%\]\)", readme, re.S)
-    assert stated, "README no longer states the 4-D example's result"
+                       r"\[([0-9.]+)%, ([0-9.]+)%\]\)", page, re.S)
+    assert stated, "docs/configs.md no longer states the 4-D example's result"
     value = float(stated.group(1)) / 100
     r = run_survey(load_experiment(cfg, ["sample.n=4096", "sample.precision=null", "sample.n_max=null"]))
     f = r.summary()["fractions"]["captured"]
