@@ -34,34 +34,45 @@ def execution_flags(scheduler: str | None, cluster: str | None) -> list[str]:
     """The flags that repeat ``--scheduler`` / ``--cluster`` (for a printed resume command)."""
     return [*(["--scheduler", scheduler] if scheduler else []), *(["--cluster", cluster] if cluster else [])]
 
-#: the library's errors about user input (and their subclasses), as (module, class name, the
-#: ``type`` of the ``--json`` error object), a subclass before its base class. Not imported here:
-#: hybridstab.config and hybridstab.io.atomic import numba, h5py and the plants, which
-#: ``hybridstab --help`` does not need. An exception of one of these classes can only have been
-#: raised once its module was imported, so it is looked up in sys.modules when needed.
-_USER_ERRORS = (("hybridstab.io.lock", "RunLockedError", "locked"), ("hybridstab.config", "ConfigError", "config"),
-                ("hybridstab.io.atomic", "ResultExistsError", "exists"))
+def _error_type(exc: BaseException) -> str:
+    """The ``type`` of the ``--json`` error object of one of the library's errors."""
+    from hybridstab import errors
+    from hybridstab.io.atomic import ResultExistsError
 
-
-def _user_error_type(exc: BaseException) -> str | None:
-    """The ``type`` of ``exc`` when it is one of the library's errors about user input, else None."""
-    for mod, name, kind in _USER_ERRORS:
-        cls = getattr(sys.modules.get(mod), name, None)
-        if cls is not None and isinstance(exc, cls):
-            return kind
-    return None
+    if isinstance(exc, errors.RunLockedError):
+        return "locked"
+    if isinstance(exc, errors.ClusterLostError):
+        return "cluster"
+    if isinstance(exc, ResultExistsError):
+        return "exists"
+    return "config" if isinstance(exc, errors.UserError) else "run"
 
 
 def describe_failure(exc: Exception) -> tuple[str, str, int] | None:
     """(type, message, exit code) of an exception a command reports as one paragraph: bad input
-    (exit 2) or an I/O failure the file system reported (exit 1); None for anything else."""
-    kind = _user_error_type(exc)
-    if kind is not None:
-        return kind, str(exc), EXIT_BAD_INPUT
+    (:class:`hybridstab.errors.UserError`, an existing output: exit 2), a run that could not go on
+    (:class:`hybridstab.errors.RunError`: exit 1) or an I/O failure the file system reported
+    (exit 1); None for anything else (a bug: its traceback is shown)."""
+    from hybridstab import errors
+
+    if isinstance(exc, (errors.UserError, FileExistsError)) and _is_library_error(exc):
+        return _error_type(exc), str(exc), EXIT_BAD_INPUT
+    if isinstance(exc, errors.RunError):
+        return _error_type(exc), str(exc), EXIT_FAILED
     if isinstance(exc, OSError) and exc.filename is not None:      # the file system said no
         return "io", (f"{exc.filename}: {exc.strerror or exc} (an I/O failure; nothing half-written is left "
                       "under a final name)"), EXIT_FAILED
     return None
+
+
+def _is_library_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is one of the library's own (not a FileExistsError of some other code)."""
+    from hybridstab import errors
+
+    if isinstance(exc, errors.HybridstabError):
+        return True
+    atomic = sys.modules.get("hybridstab.io.atomic")
+    return atomic is not None and isinstance(exc, atomic.ResultExistsError)
 
 
 def echo_json_error(kind: str, message: str, exit_code: int) -> None:

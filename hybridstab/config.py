@@ -33,31 +33,8 @@ from pydantic import (AllowInfNan, BaseModel, ConfigDict, Field, Strict, StrictF
                       ValidationError, field_validator, model_serializer, model_validator)
 
 from .plants import EQUATIONS, Plant, PlantLoadError, get_plant, is_registered, load_plant_file, plant_names
+from .errors import MAX_MESSAGE_CHARS, ConfigError, shorten_message
 from .execution.options import ExecutionOptions
-
-
-#: the longest message a ConfigError carries: whatever the input, an error stays a short paragraph
-MAX_MESSAGE_CHARS = 1000
-
-
-class ConfigError(ValueError):
-    """Invalid user input: the message is one paragraph meant for the user, not a traceback, of at
-    most :data:`MAX_MESSAGE_CHARS` characters (a longer one is cut after its last whole sentence
-    that fits)."""
-
-    def __init__(self, message: str):
-        super().__init__(shorten_message(str(message)))
-
-
-def shorten_message(message: str, limit: int = MAX_MESSAGE_CHARS) -> str:
-    """``message`` when it has at most ``limit`` characters, else its longest prefix of whole
-    sentences (or characters) that fits with a note saying that the rest is left out."""
-    if len(message) <= limit:
-        return message
-    note = " ... (message shortened)"
-    head = message[: limit - len(note)]
-    cut = head.rfind(". ")
-    return (head[: cut + 1] if cut > limit // 4 else head.rstrip()) + note
 
 
 class _ValueProblem(ValueError):

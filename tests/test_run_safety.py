@@ -40,7 +40,7 @@ def test_a_live_run_lock_keeps_force_away_from_its_files(tmp_path, tiny_pendulum
     with run_lock(out):                                  # another live run of the same output
         assert lock_path(out).read_text().strip() == str(os.getpid())
         res = CliRunner().invoke(cli, ["run", str(tiny_pendulum_config), "-o", str(out.parent), "--force"])
-        assert res.exit_code == 2, res.output
+        assert res.exit_code == 1, res.output              # a run that cannot go on, not bad input
         assert f"pid {os.getpid()}" in res.output and "another live hybridstab run" in res.output
         assert partial.read_bytes() == before            # untouched
     assert not lock_path(out).exists()                   # the lock file goes with its run

@@ -21,6 +21,7 @@ from typing import Any, Callable, Sequence, Union
 import numpy as np
 
 from ..config import ConfigError
+from ..errors import ClusterLostError
 from ..points import PointResults
 
 #: seconds between two looks at a stop request while a distributed run waits for tiles
@@ -180,7 +181,7 @@ def _tile_result(future, job: TileJob, tile: Tile) -> PointResults:
         from distributed import KilledWorker
 
         if isinstance(exc, KilledWorker):
-            raise ClusterError(f"{job.name}: a tile of {tile_length(tile)} points killed every worker that ran it "
+            raise ClusterLostError(f"{job.name}: a tile of {tile_length(tile)} points killed every worker that ran it "
                                f"(dask's distributed.scheduler.allowed-failures); the tiles that finished "
                                "are kept, and --resume continues the run.") from None
         raise
@@ -213,4 +214,6 @@ def surveys_at_once(run: Callable[[Any], Any], items: Sequence, *,
 
 
 class ClusterError(ConfigError):
-    """The cluster could not be reached, or could not run a tile (reported with exit code 2)."""
+    """The cluster named by the user cannot be used: no scheduler answers at the address, none
+    with workers, or the dask extra is missing (bad input: exit 2). A cluster that fails during
+    the run is a :class:`~hybridstab.errors.ClusterLostError` (exit 1)."""

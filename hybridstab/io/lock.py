@@ -19,14 +19,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-from ..config import ConfigError
+from ..errors import RunLockedError
 from .atomic import refuse_unreplaceable
 
 LOCK_SUFFIX = ".lock"
-
-
-class RunLockedError(ConfigError):
-    """Another live process holds the run's lock."""
 
 
 def lock_path(output: str | Path) -> Path:

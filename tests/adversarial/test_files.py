@@ -367,7 +367,7 @@ def test_case_21_a_simulated_full_disk_exits_1_and_resume_finishes(tmp_path):
 
 
 def test_case_04_verify_refuses_a_file_whose_run_lock_is_held(tmp_path):
-    """verify FILE while a live run holds FILE's lock: exit 2, one line naming the holder; FILE byte for byte untouched."""
+    """verify FILE while a live run holds FILE's lock: exit 1, one line naming the holder; FILE byte for byte untouched."""
     import h5py
 
     from hybridstab.io.lock import run_lock
@@ -376,7 +376,7 @@ def test_case_04_verify_refuses_a_file_whose_run_lock_is_held(tmp_path):
     before = h5.read_bytes()
     with run_lock(h5):
         res = invoke("verify", h5, "--sample", "2")
-        assert res.exit_code == 2, res.output
+        assert res.exit_code == 1, res.output
         lines = res.output.strip().splitlines()
         assert len(lines) == 1 and f"pid {os.getpid()}" in lines[0] and "another live hybridstab run" in lines[0]
         assert h5.read_bytes() == before
@@ -391,7 +391,7 @@ def test_case_04_verify_refuses_a_file_whose_run_lock_is_held(tmp_path):
 
 
 def test_case_04_a_run_cannot_replace_a_file_while_verify_checks_it(tmp_path, monkeypatch):
-    """While verify checks FILE, run --force of the same output is refused (exit 2), and the stored report is of FILE's own map."""
+    """While verify checks FILE, run --force of the same output is refused (exit 1), and the stored report is of FILE's own map."""
     import h5py
 
     from hybridstab.workflows import verify as verify_module
@@ -411,6 +411,6 @@ def test_case_04_a_run_cannot_replace_a_file_while_verify_checks_it(tmp_path, mo
     res = invoke("verify", h5, "--sample", "2", "-j")
     assert res.exit_code in (0, 1), res.output
     (run,) = attempts
-    assert run.exit_code == 2 and "another live hybridstab run" in run.output, run.output
+    assert run.exit_code == 1 and "another live hybridstab run" in run.output, run.output
     with h5py.File(h5, "r") as f:           # the report sits in the very map it checked
         assert "verify" in f and f.attrs["config_sha256"] == sha and f["basin/outcome"].shape == (3,)
