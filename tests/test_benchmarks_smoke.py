@@ -17,6 +17,7 @@ def _has_cc() -> bool:
     return any(shutil.which(c) for c in ("cc", "gcc"))
 
 
+@pytest.mark.slow                      # builds every C program of the benchmark and runs them all
 @pytest.mark.skipif(not _has_cc(), reason="no C compiler: the benchmark's C reference cannot be built")
 def test_benchmark_runs_on_a_tiny_workload(tmp_path):
     out = tmp_path / "bench.json"
@@ -70,10 +71,23 @@ def test_c_builds_follow_the_cpu():
 
 def test_noise_overhead_benchmark_runs(tmp_path):
     """benchmarks/noise_overhead.py on a tiny workload: it runs both problems, every trajectory
-    takes every step (asserted inside), and it writes its numbers."""
+    takes every step (asserted inside), and the numbers it writes and prints are its timings
+    divided by that step count, n^2 x steps."""
+    n, steps, repeat = 4, 20, 2
     out = tmp_path / "noise.json"
-    proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / "noise_overhead.py"), "--n", "4", "--steps", "20",
-                           "--repeat", "1", "--json", str(out)], cwd=REPO, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / "noise_overhead.py"), "--n", str(n),
+                           "--steps", str(steps), "--repeat", str(repeat), "--json", str(out)],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     log = json.loads(out.read_text())
-    assert set(log["ns_per_step"]) == {"with noise", "without noise"} and log["ratio"] > 0
+    assert (log["n"], log["steps"], log["repeat"], log["coords"]) == (n, steps, repeat, "p1,p2")
+    names = ("with noise", "without noise")
+    assert set(log["seconds"]) == set(log["ns_per_step"]) == set(names)
+    for name in names:
+        runs = log["seconds"][name]
+        assert len(runs) == repeat and all(t > 0 for t in runs), name
+        assert log["ns_per_step"][name] == pytest.approx(1e9 * min(runs) / (n * n * steps), rel=1e-12), name
+        assert f"{name:14s} {log['ns_per_step'][name]:8.1f} ns/step" in proc.stdout, name
+    assert log["ratio"] == pytest.approx(log["ns_per_step"]["with noise"] / log["ns_per_step"]["without noise"],
+                                         rel=1e-12)
+    assert f"ratio noisy / noiseless: {log['ratio']:.2f}" in proc.stdout

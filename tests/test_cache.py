@@ -4,19 +4,27 @@ Both processes use a fresh, private NUMBA_CACHE_DIR, so the first one compiles f
 (the cold start) and the second must find everything in the cache (the warm start). The plant
 is passed to the kernel as a first-class function value, so the kernel's cache entry does not
 depend on which plant runs: the second process runs a different plant than the first.
+Reuse is checked by numba's own cache statistics and by the cache folder: the second process
+rewrites none of the first one's index or code files and adds only its own plant's. The time
+the cache saves is measured by ``benchmarks/cache_start.py``, not asserted here.
 """
 
+import hashlib
 import json
 import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
+
+import pytest
 
 from .conftest import REPO
 
+pytestmark = pytest.mark.slow          # a cold compile of every kernel in a fresh cache
+
 SCRIPT = textwrap.dedent("""
-    import json, sys, time
-    t0 = time.perf_counter()
+    import json, sys
     import numpy as np
     from hybridstab.kernel import engine, run_batch
     from hybridstab.problem import build_problem
@@ -31,7 +39,6 @@ SCRIPT = textwrap.dedent("""
                           "grid": {"axes": {"x1": {"min": -1, "max": 1, "n": 3}}}})
     pb = build_problem(exp)
     res = run_batch(pb, np.zeros((4, 2)))
-    seconds = time.perf_counter() - t0
     import dataclasses
     from hybridstab.kernel import run_trajectory
     lanes = run_batch(dataclasses.replace(pb, kernel="lanes"), np.zeros((4, 2)))
@@ -39,7 +46,7 @@ SCRIPT = textwrap.dedent("""
     stats = {name: (sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()))
              for name, k in (("sweep", engine.sweep.get()), ("sweep_lanes", engine.sweep_lanes.get()),
                              ("trajectory", engine.trajectory.get()), ("rhs_lanes", pb.plant.rhs_lanes.get()))}
-    print(json.dumps({"hits": stats["sweep"][0], "misses": stats["sweep"][1], "seconds": seconds,
+    print(json.dumps({"hits": stats["sweep"][0], "misses": stats["sweep"][1],
                       "stats": stats, "outcomes": res.outcome.tolist(), "lanes": lanes.outcome.tolist()}))
 """)
 
@@ -52,9 +59,17 @@ def _run(cache_dir, plant):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _cache_files(cache_dir: Path) -> dict[str, tuple[int, str]]:
+    """Every file of a numba cache folder (relative path) with its modification time and digest."""
+    return {str(p.relative_to(cache_dir)): (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+            for p in sorted(cache_dir.rglob("*")) if p.is_file()}
+
+
 def test_second_process_hits_the_cache(tmp_path):
     cold = _run(tmp_path, "linear_2d")
+    after_cold = _cache_files(tmp_path)
     warm = _run(tmp_path, "normal_form")
+    after_warm = _cache_files(tmp_path)
     assert cold["misses"] == 1 and cold["hits"] == 0
     assert warm["hits"] == 1 and warm["misses"] == 0
     assert warm["outcomes"] == [1, 1, 1, 1] and warm["lanes"] == warm["outcomes"]
@@ -62,5 +77,11 @@ def test_second_process_hits_the_cache(tmp_path):
     # the lanes right-hand side is the second process's own plant, compiled there for the first time
     for name in ("sweep_lanes", "trajectory"):
         assert cold["stats"][name] == [0, 1] and warm["stats"][name] == [1, 0], name
-    print(f"cold start {cold['seconds']:.1f} s, warm start {warm['seconds']:.1f} s")
-    assert warm["seconds"] < cold["seconds"]
+    names = {Path(f).name.split("-")[0] for f in after_cold}
+    assert {"engine.sweep", "engine.sweep_lanes", "engine.trajectory", "linear.linear_rhs"} <= names
+    assert all(f.endswith((".nbi", ".nbc")) for f in after_warm)
+    # nothing the first process wrote is written again (no kernel compiled twice) ...
+    assert {f: after_warm[f] for f in after_cold} == after_cold
+    # ... and what the second adds is its own plant's code only
+    added = {Path(f).name.split("-")[0] for f in set(after_warm) - set(after_cold)}
+    assert added == {"normal_form.normal_form_rhs", "normal_form.normal_form_rhs_lanes"}

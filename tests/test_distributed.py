@@ -23,6 +23,7 @@ from click.testing import CliRunner
 from .conftest import PAPER_CONFIGS, assert_same_datasets, wait_for_partial_progress, write_yaml
 
 distributed = pytest.importorskip("distributed", reason="the dask extra is installed by README's test command")
+pytestmark = pytest.mark.slow          # worker processes started, killed and restarted
 
 from hybridstab.io.partial import partial_path, read_partial_info  # noqa: E402
 from hybridstab_cli.main import cli  # noqa: E402

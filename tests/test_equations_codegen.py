@@ -352,30 +352,25 @@ def test_broken_module_file_is_regenerated(private_cache):
 
 
 SCRIPT = textwrap.dedent("""
-    import json, sys, time
-    t0 = time.perf_counter()
+    import json
     from hybridstab.plants.equations import cache
     from hybridstab.plants.equations.codegen import generate_source
     from tests.test_equations_codegen import pendulum, spec_text
     import numpy as np
-    t1 = time.perf_counter()
     eq = pendulum()
     generated = []
     def make():
         generated.append(1)
         return generate_source(**eq)
     mod = cache.get_module(spec_text(eq), make)
-    t2 = time.perf_counter()
     rhs, lanes = mod.rhs.get(), mod.rhs_lanes.get()
     out = np.empty(2)
     rhs(0.0, np.array([1.0, 2.0]), np.array([0.5]), np.array([0.1, 0.2, 1.0]), out)
     DX = np.empty((2, 3))
     lanes(np.zeros(3), np.ones((2, 3)), np.zeros(3), np.array([0.1, 0.2, 1.0]), DX)
-    t3 = time.perf_counter()
     stats = {name: (sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values()))
              for name, d in (("rhs", rhs), ("rhs_lanes", lanes))}
-    print(json.dumps({"generated": bool(generated), "stats": stats, "out": out.tolist(),
-                      "imports": t1 - t0, "module": t2 - t1, "compile": t3 - t2}))
+    print(json.dumps({"generated": bool(generated), "stats": stats, "out": out.tolist()}))
 """)
 
 
@@ -395,6 +390,7 @@ def _run(tmp_path):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow                      # two processes, the first compiling in a fresh numba cache
 def test_second_process_loads_module_and_compiled_code_from_the_cache(tmp_path):
     cold = _run(tmp_path)
     warm = _run(tmp_path)
@@ -403,9 +399,6 @@ def test_second_process_loads_module_and_compiled_code_from_the_cache(tmp_path):
     assert warm["stats"] == {"rhs": [1, 0], "rhs_lanes": [1, 0]}
     assert warm["out"] == cold["out"]
     assert len(list((tmp_path / "hs" / "plants").glob("eq_*.py"))) == 1
-    print(f"\ncold: module {cold['module']:.2f} s + compile {cold['compile']:.2f} s; "
-          f"warm: module {warm['module']:.2f} s + load {warm['compile']:.2f} s (imports {warm['imports']:.2f} s)")
-    assert warm["module"] + warm["compile"] < cold["module"] + cold["compile"]
 
 
 WRITER = textwrap.dedent("""
