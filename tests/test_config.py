@@ -1,6 +1,7 @@
 """Config loading: shipped configs validate; every kind of bad input exits 2 naming file and key."""
 
 import copy
+import hashlib
 import json
 
 import pytest
@@ -8,7 +9,7 @@ import yaml
 from click.testing import CliRunner
 
 from hybridstab_cli.main import cli
-from hybridstab.config import load_experiment, parse_override
+from hybridstab.config import experiment_from_yaml_text, load_experiment, parse_override
 
 from .conftest import PAPER_CONFIGS, write_yaml
 
@@ -21,11 +22,39 @@ GOOD = {
 }
 
 
+def _inlined(tree, folder):
+    """``tree`` with every include (a string value naming a .yaml file) replaced by that file's
+    tree, read here with yaml.safe_load and inlined the same way from its own folder."""
+    if isinstance(tree, dict):
+        return {k: _inlined(v, folder) for k, v in tree.items()}
+    if isinstance(tree, str) and tree.endswith(".yaml"):
+        included = (folder / tree).resolve()
+        return _inlined(yaml.safe_load(included.read_text()), included.parent)
+    return tree
+
+
+def _leaves(tree, prefix=()):
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from _leaves(v, (*prefix, k))
+    else:
+        yield prefix, tree
+
+
 @pytest.mark.parametrize("path", sorted(PAPER_CONFIGS.glob("*.yaml")), ids=lambda p: p.name)
 def test_shipped_configs_validate(path):
+    """Each shipped config loads to its resolved text: every value of the file and of its included
+    files, at its place; the hash is that text's SHA-256; the text loads again to the same experiment."""
     loaded = load_experiment(path)
     assert loaded.experiment.name == path.stem
-    assert len(loaded.sha256) == 64
+    assert loaded.sha256 == hashlib.sha256(loaded.yaml_text.encode()).hexdigest()
+    resolved = yaml.safe_load(loaded.yaml_text)
+    for keys, value in _leaves(_inlined(yaml.safe_load(path.read_text()), path.parent)):
+        here = resolved
+        for k in keys:
+            here = here[k]
+        assert here == value, f"{'.'.join(keys)}: {here!r} in the resolved config, {value!r} in the files"
+    assert experiment_from_yaml_text(loaded.yaml_text) == loaded.experiment
 
 
 def test_includes_are_inlined_and_hash_is_of_the_resolved_config(tmp_path):

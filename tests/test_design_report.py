@@ -16,12 +16,10 @@ PAPER = dict(poles=[-0.4, -0.5, -0.6, -0.7], normal=[0.25, -0.25, 0.0833333333, 
 
 @pytest.fixture(scope="module")
 def pendulum_report():
-    return design_report(PENDULUM, {"l1": 0.5, "l2": 0.75, "m1": 2.0, "m2": 1.0}, **PAPER)
-
-
-def test_json_round_trip(pendulum_report):
-    text = json.dumps(pendulum_report, allow_nan=False)
-    assert json.loads(text) == pendulum_report
+    """The report as a reader of its JSON sees it: every check below is of the parsed text (so the
+    report is plain JSON, without NaN, and its numbers survive the trip)."""
+    report = design_report(PENDULUM, {"l1": 0.5, "l2": 0.75, "m1": 2.0, "m2": 1.0}, **PAPER)
+    return json.loads(json.dumps(report, allow_nan=False))
 
 
 def test_linearization_and_gains(pendulum_report):

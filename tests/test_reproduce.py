@@ -61,28 +61,79 @@ def test_report_has_a_row_and_a_section_per_claim(quick):
     assert "results/" in text or "is not committed" in text
 
 
-def test_json_has_numeric_entries(quick):
+def _runs(tree):
+    """Every entry of the JSON tree that records a survey file (``output``, an .h5) and its ``counts``."""
+    if isinstance(tree, dict):
+        if str(tree.get("output", "")).endswith(".h5") and "counts" in tree:
+            yield tree
+        for value in tree.values():
+            yield from _runs(value)
+    elif isinstance(tree, list):
+        for value in tree:
+            yield from _runs(value)
+
+
+def test_json_numbers_are_those_of_the_files_the_runs_wrote(quick):
+    """Each survey's counts and captured fraction in the JSON are those of its HDF5 file, read
+    here with h5py; the trajectory's capture time is its file's last sample; the derived numbers
+    follow from the recorded ones (multiplier = half-map multiplier squared, worst fraction = the
+    smallest row)."""
+    import h5py
+
     claims = quick["doc"]["claims"]
-    for cid in CLAIM_IDS:
-        c = claims[cid]
-        assert c["verdict"] in VERDICTS
-        assert c["commands"] and all(cmd.startswith("hybridstab ") for cmd in c["commands"])
-    numbers = [claims["C1"]["rows"][0]["computed"], claims["C2"]["phase"]["library"]["multiplier"],
-               claims["C5"]["width"]["length"], claims["C5"]["length"]["length"],
-               claims["C6"]["literal_big"]["captured_fraction"],
-               claims["C7"]["width_ratio"], claims["C8"]["late"]["period"], claims["C9"]["paper_row"]["captured_fraction"],
-               claims["C10"]["rows"][0]["captured_fraction"], claims["C11"]["hybrid"]["t_capture"],
-               claims["robustness"]["worst_fraction"], quick["doc"]["meta"]["total_seconds"]]
-    for x in numbers:
-        assert isinstance(x, (int, float)) and math.isfinite(x)
+    runs = list(_runs(claims))
+    assert len(runs) >= 20
+    for run in runs:
+        with h5py.File(run["output"], "r") as f:
+            outcome = f["basin/outcome"]
+            names = [str(n) for n in outcome.attrs["names"]]
+            codes = outcome[()].ravel()
+        assert run["counts"] == {n: int(np.count_nonzero(codes == k)) for k, n in enumerate(names)}, run["output"]
+        assert run["n_points"] == codes.size, run["output"]
+        if "captured_fraction" in run:
+            assert run["captured_fraction"] == run["counts"]["captured"] / codes.size, run["output"]
+    hybrid = claims["C11"]["hybrid"]
+    with h5py.File(hybrid["output"], "r") as f:
+        t = f["trajectory/t"][()]
+        assert str(f.attrs["outcome"]) == hybrid["outcome"] == "captured"
+    assert hybrid["t_capture"] == hybrid["t_end"] == pytest.approx(t[-1], abs=1e-9)
+    phase = claims["C2"]["phase"]["library"]
+    assert 0 < phase["multiplier"] < 1
+    assert phase["multiplier"] == pytest.approx(phase["half_multiplier"] ** 2, rel=1e-9)
+    robust = claims["robustness"]
+    assert robust["worst_fraction"] == min(r["captured_fraction"] for r in robust["rows"])
+    for band in (claims["C5"]["width"], claims["C5"]["length"]):      # one run of points around the centre
+        assert band["runs"] == 1 and band["length"] == pytest.approx(band["hi"] - band["lo"], abs=1e-12)
+        assert band["length"] == pytest.approx((band["n_points"] - 1) * band["spacing"], abs=1e-12)
 
 
-def test_figures_exist(quick):
+def _pixels_of(image, colour) -> int:
+    """How many pixels of an RGB(A) float image have ``colour`` (a matplotlib colour), to 1.5/255."""
+    from matplotlib.colors import to_rgb
+
+    return int(np.count_nonzero(np.all(np.abs(image[..., :3] - to_rgb(colour)) <= 1.5 / 255, axis=-1)))
+
+
+def test_figures_are_images_of_their_data(quick):
+    """Every figure decodes as a PNG with content; the three basin maps side by side show the
+    captured colour on the share of their area that the three surveys captured."""
+    import matplotlib.image as mpimg
+
+    from hybridstab.plots.basin import OUTCOME_COLORS
+
     out = quick["out"]
     for name in ("basin_linear_vs_hybrid.png", "normal_form_phase.png", "double_pendulum_hybrid_trajectory.png",
                  "double_pendulum_literal_trajectory.png", "double_pendulum_barriers_only_trajectory.png"):
-        path = out / name
-        assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        image = mpimg.imread(out / name)
+        assert image.shape[:2][::-1] == _png_size(out / name), name
+        assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 50, f"{name} is (nearly) blank"
+    claims = quick["doc"]["claims"]
+    panels = (claims["C5"]["map_big"], claims["C6"]["literal_big"], claims["C6"]["hybrid_big"])
+    captured = sum(p["counts"]["captured"] for p in panels) / sum(p["n_points"] for p in panels)
+    image = mpimg.imread(out / "basin_linear_vs_hybrid.png")
+    green, grey = _pixels_of(image, OUTCOME_COLORS["captured"]), _pixels_of(image, OUTCOME_COLORS["escaped"])
+    assert green / (green + grey) == pytest.approx(captured, abs=0.005)
+    assert 0 < captured < 1          # both colours are there to count
     text = quick["report"].read_text()
     assert "](basin_linear_vs_hybrid.png)" in text          # linked relative to the report
 
