@@ -10,6 +10,7 @@ import re
 import shutil
 import subprocess
 import sys
+import types
 
 import numpy as np
 import pytest
@@ -62,14 +63,24 @@ def test_bad_dicts_raise_config_errors_naming_the_key():
         hs.load_config([1, 2])
 
 
-def test_survey_counts_are_those_of_hybridstab_run(tmp_path, grid_result):
-    args = ["run", str(HYBRID), "--out", str(tmp_path), "--json", "--no-plot"]
-    for k, v in SMALL.items():
-        args += ["--set", f"{k}={v}"]
+def test_hybridstab_run_and_survey_classify_the_disk_exactly(tmp_path, sample_result):
+    """``hybridstab run`` and ``hs.survey`` on the unit-disk config draw the same points and both
+    classify them as the closed form does: captured exactly inside the unit circle. The CLI's
+    file is read here with h5py."""
+    import h5py
+
+    args = ["run", str(DISK), "--out", str(tmp_path), "--json", "--no-plot",
+            "--set", "sample.method=sobol", "--set", "sample.n=512"]
     res = CliRunner().invoke(cli, args)
     assert res.exit_code == 0, res.output
-    assert json.loads(res.stdout)["counts"] == grid_result.counts
-    assert sum(grid_result.counts.values()) == 30
+    with h5py.File(tmp_path / "unit_disk_sample.h5", "r") as f:
+        x0, outcome = f["samples/x0"][()], f["samples/outcome"][()]
+    inside = x0[:, 0] ** 2 + x0[:, 1] ** 2 < 1.0
+    np.testing.assert_array_equal(outcome == 0, inside)
+    df = sample_result.to_dataframe()
+    np.testing.assert_array_equal(x0, df[["x", "y"]].to_numpy())
+    assert json.loads(res.stdout)["counts"] == sample_result.counts
+    assert sample_result.counts["captured"] == int(np.count_nonzero(inside))
 
 
 def test_open_result_gives_back_the_result(tmp_path, grid_result, sample_result):
@@ -129,14 +140,30 @@ def test_fractions_of_grids_and_samples(grid_result, sample_result):
 
 
 def test_plot_formats_by_suffix(tmp_path, grid_result, sample_result):
-    assert grid_result.plot().axes
-    assert (tmp_path / "a.svg").exists() is False
+    """``plot()`` draws the result's outcomes and counts; with a path it writes the format its
+    suffix names (a parseable SVG, a complete PDF, a PNG showing the disk's two outcome colours)."""
+    import xml.etree.ElementTree as ET
+
+    import matplotlib.image as mpimg
+    from matplotlib.collections import QuadMesh
+    from matplotlib.colors import to_rgb
+
+    from hybridstab.plots.basin import OUTCOME_COLORS
+
+    fig = grid_result.plot()
+    (mesh,) = [c for ax in fig.axes for c in ax.collections if isinstance(c, QuadMesh)]
+    np.testing.assert_array_equal(np.asarray(mesh.get_array()).reshape(5, 6), grid_result.outcome.T)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels[:4] == [f"{name} ({count})" for name, count in grid_result.counts.items()]
     grid_result.plot(tmp_path / "a.svg")
-    assert b"<svg" in (tmp_path / "a.svg").read_bytes()[:2000]
+    assert ET.parse(tmp_path / "a.svg").getroot().tag == "{http://www.w3.org/2000/svg}svg"
     sample_result.plot(tmp_path / "b.pdf")
-    assert (tmp_path / "b.pdf").read_bytes()[:5] == b"%PDF-"
+    pdf = (tmp_path / "b.pdf").read_bytes()
+    assert pdf[:5] == b"%PDF-" and pdf.rstrip().endswith(b"%%EOF")
     sample_result.plot(tmp_path / "c.png")
-    assert (tmp_path / "c.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    image = mpimg.imread(tmp_path / "c.png")[..., :3]
+    for outcome in ("captured", "escaped"):          # the disk's basin and the rest of the square
+        assert np.any(np.all(np.abs(image - to_rgb(OUTCOME_COLORS[outcome])) <= 1.5 / 255, axis=-1)), outcome
     with pytest.raises(ValueError, match="suffix"):
         grid_result.plot(tmp_path / "d.jpeg")
     assert not (tmp_path / "d.jpeg").exists()
@@ -172,7 +199,8 @@ def test_no_api_name_is_shadowed_by_a_submodule():
     assert not modules & set(hs.__all__)
     for name in modules:
         importlib.import_module(f"hybridstab.{name}")
-    assert callable(hs.survey) and callable(hs.load_config) and callable(hs.design_for)
+    shadowed = [name for name in hs.__all__ if isinstance(getattr(hs, name), types.ModuleType)]
+    assert not shadowed, f"API names replaced by submodules: {shadowed}"
     assert importlib.util.find_spec("hybridstab.survey") is None
 
 

@@ -54,8 +54,20 @@ def _expected_rgba(codes, names=OUTCOME_NAMES):
 # files
 # --------------------------------------------------------------------------------------------
 
+def _shown(out):
+    """The cells a basin map draws: all of a 1-D or 2-D grid; of a 3-D or 4-D one the slices at
+    the third axis's indices 0, 1, 3, 4 (5 values) and the fourth's middle index."""
+    if out.ndim <= 2:
+        return out
+    if out.ndim == 4:
+        out = out[..., out.shape[3] // 2]
+    return out[:, :, [0, 1, 3, 4]]
+
+
 @pytest.mark.parametrize("ndim", [1, 2, 3, 4])
 def test_plot_basin_writes_a_valid_png(tmp_path, ndim):
+    """The written PNG shows each outcome's colour on the share of the map its cells have (the
+    grid is evenly spaced, so every cell covers the same number of pixels)."""
     out, axes = _synthetic(ndim)
     path = tmp_path / f"basin{ndim}d.png"
     fixed = {k: 0.0 for k in ["q1", "q2", "p1", "p2"] if k not in axes}
@@ -66,9 +78,12 @@ def test_plot_basin_writes_a_valid_png(tmp_path, ndim):
     assert data[:8] == PNG_SIGNATURE
     img = mpimg.imread(path)
     assert img.ndim == 3 and img.shape[2] in (3, 4)
-    assert img.shape[0] > 100 and img.shape[1] > 100
     if ndim == 1:
         assert img.shape[1] > 2 * img.shape[0]  # a strip
+    pixels = np.array([np.count_nonzero(np.all(np.abs(img[..., :3] - to_rgba(OUTCOME_COLORS[name])[:3]) <= 1.5 / 255,
+                                                axis=-1)) for name in OUTCOME_NAMES])
+    cells = np.bincount(_shown(out).ravel(), minlength=4)
+    np.testing.assert_allclose(pixels / pixels.sum(), cells / cells.sum(), atol=0.004)
     # nothing but the result left in the directory (the temporary file was moved into place)
     assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]
     assert (os.stat(path).st_mode & 0o444) == 0o444

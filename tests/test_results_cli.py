@@ -1,5 +1,6 @@
 """HDF5 layout and round trip; the run/show commands end to end; determinism across threads."""
 
+import dataclasses
 import json
 
 import h5py
@@ -49,6 +50,13 @@ def test_hdf5_layout_matches_the_contract(tmp_path, tiny_result):
     assert [p.name for p in tmp_path.iterdir()] == ["tiny.h5"]      # no temporary left behind
 
 
+def _flipped(result):
+    """``result`` with every per-point field reversed along both grid axes: a different, still
+    consistent result on the same grid."""
+    fields = {f.name: getattr(result.points, f.name)[::-1, ::-1].copy() for f in dataclasses.fields(result.points)}
+    return dataclasses.replace(result, points=dataclasses.replace(result.points, **fields))
+
+
 def test_round_trip_and_no_overwrite(tmp_path, tiny_result):
     _, result = tiny_result
     path = write_result(tmp_path / "r.h5", result)
@@ -60,7 +68,15 @@ def test_round_trip_and_no_overwrite(tmp_path, tiny_result):
     with pytest.raises(ResultExistsError):
         write_result(path, result)
     assert path.read_bytes() == before
-    write_result(path, result, force=True)
+    # --force replaces the file with the new result: h5py reads the new arrays, not the old ones
+    other = _flipped(result)
+    assert not np.array_equal(other.final_state, result.final_state)
+    write_result(path, other, force=True)
+    with h5py.File(path, "r") as f:
+        np.testing.assert_array_equal(f["basin/outcome"][()], other.outcome)
+        np.testing.assert_array_equal(f["basin/final_state"][()], other.final_state)
+        np.testing.assert_array_equal(f["basin/steps"][()], other.steps)
+    assert [p.name for p in tmp_path.iterdir()] == ["r.h5"]
 
 
 def test_failed_write_leaves_existing_file_intact(tmp_path, tiny_result, monkeypatch):
