@@ -222,7 +222,6 @@ def start_bar(bar: Progress, done: int, total: int) -> None:
 @user_errors
 def show_command(file, as_json):
     """Print the summary of a stored result FILE.h5 (or of a partial one, FILE.h5.partial)."""
-    from hybridstab.config import ConfigError
     from hybridstab.io.partial import is_partial_file, partial_path
     from hybridstab.io.results import read_result
 

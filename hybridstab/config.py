@@ -33,7 +33,7 @@ from pydantic import (AllowInfNan, BaseModel, ConfigDict, Field, Strict, StrictF
                       ValidationError, field_validator, model_serializer, model_validator)
 
 from .plants import EQUATIONS, Plant, PlantLoadError, get_plant, is_registered, load_plant_file, plant_names
-from .errors import MAX_MESSAGE_CHARS, ConfigError, shorten_message
+from .errors import ConfigError
 from .execution.options import ExecutionOptions
 
 

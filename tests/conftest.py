@@ -111,3 +111,20 @@ def tiny_pendulum_config(tmp_path) -> Path:
     tree["integrator"]["t_max"] = 5.0
     tree["grid"]["axes"] = {"q1": {"min": 2.9, "max": 3.3, "n": 5}, "q2": {"min": 2.9, "max": 3.3, "n": 4}}
     return write_yaml(tmp_path / "tiny.yaml", tree)
+
+
+def run_doc_example(page: Path, heading: str, tmp_path: Path, monkeypatch):
+    """Run the first ```python block under ``## heading`` of ``page`` (README.md or a docs page)
+    as a doctest in ``tmp_path`` (with a copy of configs/); the doctest runner, for its counts."""
+    import doctest
+    import re
+    import shutil
+
+    block = re.search(rf"## {re.escape(heading)}\n.*?```python\n(.*?)```", page.read_text(), re.S)
+    assert block, f"{page.name} has no python block under '## {heading}'"
+    shutil.copytree(REPO / "configs", tmp_path / "configs")
+    monkeypatch.chdir(tmp_path)
+    test = doctest.DocTestParser().get_doctest(block.group(1), {}, page.stem, str(page.relative_to(REPO)), 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner.run(test)
+    return runner

@@ -3,11 +3,8 @@ results, the xarray and pandas views, figures, design, and README's example as a
 
 from __future__ import annotations
 
-import doctest
 import json
 import math
-import re
-import shutil
 import subprocess
 import sys
 import types
@@ -20,7 +17,7 @@ from click.testing import CliRunner
 import hybridstab as hs
 from hybridstab_cli.main import cli
 
-from .conftest import PAPER_CONFIGS, REPO
+from .conftest import PAPER_CONFIGS, REPO, run_doc_example
 
 HYBRID = PAPER_CONFIGS / "double_pendulum_hybrid.yaml"
 DISK = REPO / "configs" / "examples" / "unit_disk_sample.yaml"
@@ -177,14 +174,7 @@ def test_design_for_and_bound():
 
 
 def test_readme_example_runs_as_a_doctest(tmp_path, monkeypatch):
-    text = (REPO / "README.md").read_text()
-    block = re.search(r"## Python API\n.*?```python\n(.*?)```", text, re.S)
-    assert block, "README has no Python API example"
-    shutil.copytree(REPO / "configs", tmp_path / "configs")
-    monkeypatch.chdir(tmp_path)
-    test = doctest.DocTestParser().get_doctest(block.group(1), {}, "README", "README.md", 0)
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    runner.run(test)
+    runner = run_doc_example(REPO / "README.md", "Python API", tmp_path, monkeypatch)
     assert runner.failures == 0 and runner.tries >= 6
     assert (tmp_path / "results" / "api_example.h5").exists()
 

@@ -14,7 +14,7 @@ import yaml
 from click.testing import CliRunner
 
 from hybridstab_cli.main import cli
-from hybridstab.workflows.reproduce import CLAIM_IDS, VERDICTS, default_report_path
+from hybridstab.workflows.reproduce import CLAIM_IDS, default_report_path
 from hybridstab.workflows.reproduce.claims import interval_around
 from hybridstab.workflows.reproduce.steps import fmt_value
 

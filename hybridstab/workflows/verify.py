@@ -29,7 +29,6 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from ..config import ConfigError, excerpt, experiment_from_mapping, safe_load_unique

@@ -13,7 +13,7 @@ import pytest
 
 import hybridstab as hs
 
-from ..conftest import PAPER_CONFIGS, REPO
+from ..conftest import PAPER_CONFIGS, REPO, run_doc_example
 
 HYBRID = PAPER_CONFIGS / "double_pendulum_hybrid.yaml"
 TINY = {"grid.axes.q1.n": 3, "grid.axes.q2.n": 3, "integrator.t_max": 2.0}
@@ -222,22 +222,13 @@ def test_case_29d_time_to_capture_has_the_plant_time_unit(tmp_path):
 
 def test_case_29a_documented_xarray_plot_has_the_basin_figure_orientation(tmp_path, monkeypatch):
     """docs/python-api.md's xarray block runs as a doctest and its plot puts the first grid axis across, as result.plot() does."""
-    import doctest
-    import shutil
-
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot
 
-    text = (REPO / "docs" / "python-api.md").read_text()
-    block = re.search(r"## xarray: dimensions, coordinates, units\n.*?```python\n(.*?)```", text, re.S)
-    assert block, "docs/python-api.md has no xarray example"
-    shutil.copytree(REPO / "configs", tmp_path / "configs")
-    monkeypatch.chdir(tmp_path)
-    test = doctest.DocTestParser().get_doctest(block.group(1), {}, "python-api", "docs/python-api.md", 0)
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    runner.run(test)
+    runner = run_doc_example(REPO / "docs" / "python-api.md", "xarray: dimensions, coordinates, units", tmp_path,
+                             monkeypatch)
     pyplot.close("all")
     assert runner.failures == 0 and runner.tries >= 8
     figure = hs.open_result(tmp_path / "results" / "api_doc_example.h5").plot()
