@@ -75,7 +75,7 @@ def integrate(problem, x0, n_steps=None, record=False):
     N = x.shape[1]
     tgt = p.target[:, None]
     levels, controls, k = p.levels, p.controls, p.levels.shape[0]
-    wrapm = (p.wrap_mask.astype(bool) & bool(p.wrap))[:, None]
+    wrapm = (p.angle_mask.astype(bool) & bool(p.wrap))[:, None]
     sine = (p.angle_mask.astype(bool) & (p.feature_kind == 1))
     dt = p.dt
 

@@ -201,7 +201,8 @@ def write_input(path: Path, problem, x0: np.ndarray) -> None:
             int(p.wrap), p.dt, p.enter_r2, p.exit_r2, p.capture_r2, p.escape_r2,
             int(getattr(p, "hold_steps", -1)), len(p.params)]
     arr = np.concatenate([np.array(vals, dtype=np.float64), p.params, p.target, p.normal, p.gains,
-                          p.lower, p.upper, p.wrap_mask.astype(np.float64),
+                          # ref.c reads a wrap mask and a sine-feature mask: both are the angle mask
+                          p.lower, p.upper, p.angle_mask.astype(np.float64),
                           p.angle_mask.astype(np.float64), p.levels, p.controls,
                           np.ascontiguousarray(x0, dtype=np.float64).ravel()])
     with open(path, "wb") as f:

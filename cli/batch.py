@@ -55,7 +55,7 @@ def _fmt(value, spec: str) -> str:
 
 
 def format_batch_table(rows) -> str:
-    from hybridstab.kernel import OUTCOME_NAMES
+    from hybridstab.outcomes import OUTCOME_NAMES
 
     head = ["name", "points", "captured frac", "interval", *OUTCOME_NAMES, "wall s", "status", "output"]
     table = []

@@ -13,7 +13,7 @@ from .signals import EXIT_SIGINT
 
 
 def format_sweep_table(sweep) -> str:
-    from hybridstab.kernel import OUTCOME_NAMES
+    from hybridstab.outcomes import OUTCOME_NAMES
     from hybridstab.workflows.sweep import value_label
 
     sampled = any(r.captured is not None for r in sweep.rows)

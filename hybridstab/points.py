@@ -12,6 +12,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .outcomes import OUTCOME_NAMES
+
 
 @dataclass(frozen=True)
 class PointField:
@@ -26,7 +28,7 @@ class PointField:
 
 
 POINT_FIELDS: tuple[PointField, ...] = (
-    PointField("outcome", np.int8, -1, False, "outcome code (captured, bounded, escaped, diverged)"),
+    PointField("outcome", np.int8, -1, False, f"outcome code ({', '.join(OUTCOME_NAMES)})"),
     PointField("time_to_capture", np.float64, np.nan, False, "time to capture (NaN unless captured)"),
     PointField("final_state", np.float64, np.nan, True, "state when the trajectory ended"),
     PointField("final_mode", np.int32, -1, False,

@@ -28,7 +28,7 @@ class Problem:
     params: np.ndarray
     target: np.ndarray
     wrap: bool
-    wrap_mask: np.ndarray
+    #: uint8, 1 on angle coordinates: wrapped when ``wrap``, and where sine features take sin
     angle_mask: np.ndarray
     normal: np.ndarray
     levels: np.ndarray
@@ -62,14 +62,17 @@ class Problem:
     def has_noise(self) -> bool:
         return bool(np.any(self.sigma > 0))
 
-    def kernel_args(self) -> tuple:
-        """The problem packed for the kernels (``engine.PROBLEM_TYPE``: ``engine.sweep``,
-        ``sweep_lanes`` and ``trajectory`` take it as one argument after x0)."""
-        return (self.params, self.target, self.wrap_mask, self.angle_mask, int(self.wrap), self.normal,
-                self.levels, self.controls, self.rule, self.gains, self.feature_kind, int(self.has_linear),
-                self.enter_r2, self.exit_r2, self.dt, self.n_steps, self.capture_r2, self.escape_r2,
-                self.lower, self.upper, self.sigma, int(self.has_noise), int(self.seed), int(self.hold_steps),
-                np.ascontiguousarray(self.targets.reshape(-1, self.target.shape[0]), dtype=np.float64))
+    def kernel_args(self) -> engine.KernelProblem:
+        """The problem as the kernels read it (``engine.sweep``, ``sweep_lanes`` and ``trajectory``
+        take it as one argument after x0)."""
+        return engine.KernelProblem(
+            params=self.params, target=self.target, angle_mask=self.angle_mask, wrap=int(self.wrap),
+            normal=self.normal, levels=self.levels, controls=self.controls, rule=self.rule, gains=self.gains,
+            feature_kind=self.feature_kind, has_linear=int(self.has_linear), enter_r2=self.enter_r2,
+            exit_r2=self.exit_r2, dt=self.dt, n_steps=self.n_steps, capture_r2=self.capture_r2,
+            escape_r2=self.escape_r2, lower=self.lower, upper=self.upper, sigma=self.sigma,
+            has_noise=int(self.has_noise), seed=int(self.seed), hold_steps=int(self.hold_steps),
+            targets=np.ascontiguousarray(self.targets.reshape(-1, self.target.shape[0]), dtype=np.float64))
 
 
 def _f(values) -> np.ndarray:
@@ -163,7 +166,6 @@ def build_problem(exp: Experiment) -> Problem:
     for name, (lo, hi) in exp.classify.bounds.items():
         j = plant.state_names.index(name)
         lower[j], upper[j] = lo, hi
-    mask = plant.angle_mask()
     sigma = np.zeros(n)
     for name, value in exp.noise.sigma_by_state(plant.state_names).items():
         sigma[plant.state_names.index(name)] = value
@@ -174,8 +176,7 @@ def build_problem(exp: Experiment) -> Problem:
         params=plant.param_array(exp.plant.params),
         target=_f(targets.states[0]),
         wrap=exp.controller.wrap_angles,
-        wrap_mask=mask,
-        angle_mask=mask,
+        angle_mask=plant.angle_mask(),
         normal=normal if normal is not None else np.zeros(n),
         levels=_f(bar.levels) if bar else np.zeros(0),
         controls=_f(bar.controls) if bar else np.zeros(0),

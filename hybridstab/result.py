@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .arguments import figure_path_argument, flag_argument, path_argument
-from .kernel.engine import OUTCOME_NAMES
+from .outcomes import OUTCOME_NAMES
 from .points import PointResults
 from .sampling import Fraction, SampleDesign, fraction_of
 

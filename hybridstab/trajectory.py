@@ -47,7 +47,8 @@ import numpy as np
 
 from . import __version__
 from .config import ConfigError, LoadedConfig, excerpt
-from .kernel import OUTCOME_NAMES, run_trajectory
+from .kernel import run_trajectory
+from .outcomes import OUTCOME_NAMES
 from .problem import Problem, build_problem
 
 __all__ = ["ModeRuns", "TrajectoryRecord", "mode_label", "mode_runs", "parse_x0", "read_trajectory",

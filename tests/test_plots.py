@@ -11,7 +11,8 @@ from matplotlib.collections import QuadMesh
 from matplotlib.colors import to_rgba
 
 from hybridstab.io import atomic
-from hybridstab.plots.basin import OUTCOME_COLORS, OUTCOME_NAMES, basin_figure, cell_edges, plot_basin
+from hybridstab.outcomes import OUTCOME_NAMES
+from hybridstab.plots.basin import OUTCOME_COLORS, basin_figure, cell_edges, plot_basin
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 UNITS = {"q1": "rad", "q2": "rad", "p1": "rad/s", "p2": "rad/s"}

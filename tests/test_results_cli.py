@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from hybridstab_cli.main import cli
 from hybridstab.config import experiment_from_yaml_text, load_experiment
-from hybridstab.kernel import OUTCOME_NAMES
+from hybridstab.outcomes import OUTCOME_NAMES
 from hybridstab.io.results import ResultExistsError, read_result, write_result
 from hybridstab.surveying import make_grid, run_survey
 

@@ -20,7 +20,7 @@ from click.testing import CliRunner
 
 from hybridstab_cli.main import cli
 from hybridstab.config import load_experiment
-from hybridstab.kernel import OUTCOME_NAMES
+from hybridstab.outcomes import OUTCOME_NAMES
 from hybridstab.io.partial import PartialFile, partial_path, read_partial_info
 from hybridstab.workflows.run import run_to_file
 from hybridstab.surveying import tile_spans

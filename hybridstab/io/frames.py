@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernel.engine import OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
 from ..points import POINT_FIELDS
 from ..result import fraction_table, time_unit
 from .netcdf import COMPUTED_ATTRS, CONVENTIONS, flag_attrs, mode_flags, time_attrs, udunits

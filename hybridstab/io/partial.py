@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import __version__
 from ..config import ConfigError
-from ..kernel import OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
 from ..points import POINT_FIELDS, PointResults
 from .atomic import atomic_hdf5
 

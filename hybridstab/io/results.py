@@ -34,7 +34,7 @@ import h5py
 import numpy as np
 
 from .. import __version__
-from ..kernel import OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
 from ..points import FIELD_NAMES, PointResults
 from ..result import fraction_table, time_unit
 from ..surveying import SurveyResult

@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..config import MAX_CONFIG_BYTES, ConfigError
-from ..kernel import OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
 from ..points import POINT_FIELDS
 
 #: per-point variables a stored group may hold, by name

@@ -12,7 +12,8 @@ import numpy as np
 
 from ..points import PointResults
 from . import engine
-from .engine import BOUNDED, CAPTURED, DIVERGED, ESCAPED, OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
+from .engine import BOUNDED, CAPTURED, DIVERGED, ESCAPED
 
 
 def lane_chunks(n_points: int, lanes: int = engine.LANES) -> int:
@@ -157,5 +158,5 @@ def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> T
                       switches=int(info_i[2]), steps=k, t_capture=float(info_f[0]), target=int(info_i[4]))
 
 
-__all__ = ["PointResults", "Trajectory", "load_kernel", "run_batch", "run_trajectory", "OUTCOME_NAMES",
+__all__ = ["PointResults", "Trajectory", "load_kernel", "run_batch", "run_trajectory",
            "CAPTURED", "BOUNDED", "ESCAPED", "DIVERGED", "engine"]

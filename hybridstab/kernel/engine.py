@@ -27,14 +27,22 @@ Without barriers (K = 0) and with a linear law, the linear law acts everywhere (
 Without either, u = 0. Modes are updated from the state at the start of each step and the
 control is held over the step.
 
-Outcome codes: 0 captured (in the linear patch with r2 < capture_r2, or held in it for hold_steps
-steps when that rule is chosen), 1 bounded (horizon reached),
-2 escaped (|x - target|^2 > escape_r2 or a coordinate outside [lower, upper]), 3 diverged (NaN/Inf).
+Outcome codes (:class:`hybridstab.outcomes.Outcome`): 0 captured (in the linear patch with
+r2 < capture_r2, or held in it for hold_steps steps when that rule is chosen), 1 bounded (horizon
+reached), 2 escaped (|x - target|^2 > escape_r2 or a coordinate outside [lower, upper]), 3 diverged
+(NaN/Inf).
+
+The problem
+-----------
+Every kernel takes the problem as one :data:`KernelProblem` record (built by
+``hybridstab.problem.Problem.kernel_args``) and reads its fields by name (``p.dt``,
+``p.enter_r2``, ...); :data:`PROBLEM_FIELDS` defines them once, with their numba types.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
@@ -42,21 +50,61 @@ from llvmlite import ir
 from numba.core.extending import intrinsic
 
 from ..jit import lazy_njit
+from ..outcomes import Outcome
 from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
 # fdlibm's sin / cos kernel coefficients, for ``sincos_turn`` (fixed numbers: that the cache does
 # not watch the file they are written in does not matter)
 from ..plants.double_pendulum import _C1, _C2, _C3, _C4, _C5, _C6, _S1, _S2, _S3, _S4, _S5, _S6
 
-CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
+# the outcome codes as plain integers, the constants the compiled kernel holds (fixed numbers: that
+# the cache does not watch the file they are defined in does not matter)
+CAPTURED = int(Outcome.CAPTURED)
+BOUNDED = int(Outcome.BOUNDED)
+ESCAPED = int(Outcome.ESCAPED)
+DIVERGED = int(Outcome.DIVERGED)
 #: the outcome a point keeps when a stop request ends its batch before its trajectory does
 NOT_FINISHED = -1
 #: a kernel looks at its stop flag every this many steps of a trajectory (``integrate``) or of a
 #: chunk's lanes (``sweep_lanes``): a few milliseconds of work, a branch that costs nothing
 STOP_POLL_MASK = 1023
-OUTCOME_NAMES = ("captured", "bounded", "escaped", "diverged")
 RULE_NEAREST, RULE_LOWER, RULE_UPPER = 0, 1, 2
 FEATURES_IDENTITY, FEATURES_SINE = 0, 1
 TWO_PI = 2.0 * math.pi
+
+_f1 = float64[::1]
+_u1 = uint8[::1]
+
+#: the problem as the kernels read it: (field, numba type), in ``KernelProblem``'s order
+PROBLEM_FIELDS = (
+    ("params", _f1),            # the plant's parameters
+    ("target", _f1),            # the controller's target
+    ("angle_mask", _u1),        # 1 on angle coordinates: wrapped in d(x) when ``wrap``, sine features
+    ("wrap", int64),            # 1: angle coordinates of d(x) wrapped into [-pi, pi)
+    ("normal", _f1),            # n of the switching function h = n . d(x)
+    ("levels", _f1),            # l_0 < ... < l_{K-1}
+    ("controls", _f1),          # the control of each barrier patch
+    ("rule", int64),            # RULE_NEAREST / RULE_LOWER / RULE_UPPER
+    ("gains", _f1),             # the linear law's gains
+    ("feature_kind", int64),    # FEATURES_IDENTITY / FEATURES_SINE
+    ("has_linear", int64),      # 1: there is a linear patch
+    ("enter_r2", float64),      # the linear patch is entered when r2 < enter_r2 ...
+    ("exit_r2", float64),       # ... and left when r2 > exit_r2
+    ("dt", float64),            # the RK4 step
+    ("n_steps", int64),         # the horizon, in steps
+    ("capture_r2", float64),
+    ("escape_r2", float64),
+    ("lower", _f1),             # the box every coordinate must stay in
+    ("upper", _f1),
+    ("sigma", _f1),             # additive noise per coordinate
+    ("has_noise", int64),       # 1: some sigma is not 0
+    ("seed", int64),            # of every point's random stream
+    ("hold_steps", int64),      # capture after this many steps in the linear patch (-1: by capture_r2)
+    ("targets", float64[:, ::1]),  # the extra targets, shape (m, n)
+)
+#: the problem's arrays and numbers in one record, read by name inside the kernels
+KernelProblem = namedtuple("KernelProblem", [name for name, _ in PROBLEM_FIELDS])
+#: its numba type
+PROBLEM_TYPE = types.NamedTuple([kind for _, kind in PROBLEM_FIELDS], KernelProblem)
 
 
 @intrinsic
@@ -223,23 +271,23 @@ def wrap_angle(a):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def deviation(x, target, wrap_mask, wrap, out):
-    """out = x - target, angle coordinates wrapped into [-pi, pi) when ``wrap``."""
+def deviation(x, p, out):
+    """out = x - p.target, angle coordinates wrapped into [-pi, pi) when ``p.wrap``."""
     for j in range(x.shape[0]):
-        d = x[j] - target[j]
-        if wrap and wrap_mask[j]:
+        d = x[j] - p.target[j]
+        if p.wrap and p.angle_mask[j]:
             d = wrap_angle(d)
         out[j] = d
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def switching_coordinates(x, target, wrap_mask, wrap, normal, d):
-    """(h, r2) = (normal . d, |d|^2) with d = deviation(x) written into ``d``."""
-    deviation(x, target, wrap_mask, wrap, d)
+def switching_coordinates(x, p, d):
+    """(h, r2) = (p.normal . d, |d|^2) with d = deviation(x) written into ``d``."""
+    deviation(x, p, d)
     h = 0.0
     r2 = 0.0
     for j in range(x.shape[0]):
-        h += normal[j] * d[j]
+        h += p.normal[j] * d[j]
         r2 += d[j] * d[j]
     return h, r2
 
@@ -339,79 +387,74 @@ def rk4_step(rhs, t, x, u, params, dt, k1, k2, k3, k4, tmp):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def classify_state(x, target, escape_r2, lower, upper):
+def classify_state(x, p):
     """DIVERGED if x is not finite, ESCAPED if outside the bounds, else -1."""
     r2 = 0.0
     for j in range(x.shape[0]):
         if not math.isfinite(x[j]):
             return DIVERGED
-        if x[j] < lower[j] or x[j] > upper[j]:
+        if x[j] < p.lower[j] or x[j] > p.upper[j]:
             return ESCAPED
-        r2 += (x[j] - target[j]) ** 2
-    if r2 > escape_r2:
+        r2 += (x[j] - p.target[j]) ** 2
+    if r2 > p.escape_r2:
         return ESCAPED
     return -1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def automaton_decide(h, r2, step, mode, linear_since, levels, rule, has_linear, enter_r2, exit_r2, dt, n_steps,
-                     capture_r2, hold_steps):
+def automaton_decide(h, r2, step, mode, linear_since, p):
     """The automaton at the start of step ``step`` for a state inside the bounds with switching
     coordinates (h, r2): updates the mode, applies the capture rule (``hold_steps < 0``: in the
     linear patch with r2 < capture_r2; else in it for hold_steps consecutive steps, the time to
     capture being the start of that stay; open loop, mode -1: r2 < capture_r2) and the horizon. Returns
     (verdict, mode, linear_since, switches added, time to capture); verdict -1 means "take the
     step", otherwise it is the outcome code and the trajectory ends."""
-    mode, ns = next_mode(mode, h, r2, levels, has_linear, enter_r2, exit_r2, rule)
-    if mode == levels.shape[0]:
+    mode, ns = next_mode(mode, h, r2, p.levels, p.has_linear, p.enter_r2, p.exit_r2, p.rule)
+    if mode == p.levels.shape[0]:
         if linear_since < 0:
             linear_since = step
-        if hold_steps < 0:
-            if r2 < capture_r2:
-                return CAPTURED, mode, linear_since, ns, step * dt
-        elif step - linear_since >= hold_steps:
-            return CAPTURED, mode, linear_since, ns, linear_since * dt
+        if p.hold_steps < 0:
+            if r2 < p.capture_r2:
+                return CAPTURED, mode, linear_since, ns, step * p.dt
+        elif step - linear_since >= p.hold_steps:
+            return CAPTURED, mode, linear_since, ns, linear_since * p.dt
     else:
         linear_since = -1
-        if mode < 0 and r2 < capture_r2:      # open loop: the classical basin of the target
-            return CAPTURED, mode, linear_since, ns, step * dt
-    if step >= n_steps:
+        if mode < 0 and r2 < p.capture_r2:    # open loop: the classical basin of the target
+            return CAPTURED, mode, linear_since, ns, step * p.dt
+    if step >= p.n_steps:
         return BOUNDED, mode, linear_since, ns, np.nan
     return -1, mode, linear_since, ns, np.nan
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def automaton_step(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels,
-                   controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
-                   capture_r2, escape_r2, lower, upper, hold_steps):
+def automaton_step(x, d, step, mode, linear_since, p):
     """The automaton at the start of step ``step``, state ``x`` (``d`` is scratch for x - target):
     classify the state, then ``automaton_decide``. Returns (verdict, mode, linear_since, switches
     added, time to capture, control to hold over the step)."""
-    status = classify_state(x, target, escape_r2, lower, upper)
+    status = classify_state(x, p)
     if status >= 0:
         return status, mode, linear_since, 0, np.nan, 0.0
-    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
-    verdict, mode, linear_since, ns, tc = automaton_decide(h, r2, step, mode, linear_since, levels, rule,
-                                                           has_linear, enter_r2, exit_r2, dt, n_steps,
-                                                           capture_r2, hold_steps)
+    h, r2 = switching_coordinates(x, p, d)
+    verdict, mode, linear_since, ns, tc = automaton_decide(h, r2, step, mode, linear_since, p)
     if verdict >= 0:
         return verdict, mode, linear_since, ns, tc, 0.0
-    return -1, mode, linear_since, ns, tc, control_value(mode, x, d, target, angle_mask, gains, feature_kind,
-                                                         controls)
+    return -1, mode, linear_since, ns, tc, control_value(mode, x, d, p.target, p.angle_mask, p.gains,
+                                                         p.feature_kind, p.controls)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def extra_target_hit_lane(X, i, targets, wrap_mask, wrap):
-    """(k, r2): the extra target nearest to lane (column) i of X (row k - 1 of ``targets``, shape
-    (m, n); the first of equals) and its squared distance |x - target|^2, angles wrapped when
-    ``wrap``; (-1, inf) without extra targets."""
+def extra_target_hit_lane(X, i, p):
+    """(k, r2): the extra target nearest to lane (column) i of X (row k - 1 of ``p.targets``,
+    shape (m, n); the first of equals) and its squared distance |x - target|^2, angles wrapped
+    when ``p.wrap``; (-1, inf) without extra targets."""
     best = -1
     best_r2 = np.inf
-    for k in range(targets.shape[0]):
+    for k in range(p.targets.shape[0]):
         r2 = 0.0
         for j in range(X.shape[0]):
-            dv = X[j, i] - targets[k, j]
-            if wrap and wrap_mask[j]:
+            dv = X[j, i] - p.targets[k, j]
+            if p.wrap and p.angle_mask[j]:
                 dv = wrap_angle(dv)
             r2 += dv * dv
         if r2 < best_r2:
@@ -420,22 +463,17 @@ def extra_target_hit_lane(X, i, targets, wrap_mask, wrap):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def step_verdict(x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels,
-                 controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps,
-                 capture_r2, escape_r2, lower, upper, hold_steps, targets):
+def step_verdict(x, d, step, mode, linear_since, p):
     """``automaton_step``, then the extra targets (``classify.targets``): a state inside the bounds
     that the automaton did not capture is captured by the nearest extra target within
     capture_r2 (checked at the horizon too). Returns automaton_step's tuple and the index of the
-    capturing target (0 the controller's, k >= 1 row k - 1 of ``targets``, -1 none)."""
-    verdict, mode, linear_since, ns, tc, u0 = automaton_step(
-        x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
-        gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
-        hold_steps)
+    capturing target (0 the controller's, k >= 1 row k - 1 of ``p.targets``, -1 none)."""
+    verdict, mode, linear_since, ns, tc, u0 = automaton_step(x, d, step, mode, linear_since, p)
     which = 0 if verdict == CAPTURED else -1
-    if targets.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
-        hit, r2 = extra_target_hit_lane(x.reshape((x.shape[0], 1)), 0, targets, wrap_mask, wrap)
-        if r2 < capture_r2:
-            return CAPTURED, mode, linear_since, ns, step * dt, 0.0, hit
+    if p.targets.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
+        hit, r2 = extra_target_hit_lane(x.reshape((x.shape[0], 1)), 0, p)
+        if r2 < p.capture_r2:
+            return CAPTURED, mode, linear_since, ns, step * p.dt, 0.0, hit
     return verdict, mode, linear_since, ns, tc, u0, which
 
 
@@ -494,22 +532,19 @@ def add_noise_lanes(X, sigma, sqdt, rng, active):
 
 
 @njit(cache=True, error_model="numpy")
-def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule,
-              gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
-              escape_r2, lower, upper, sigma, has_noise, rng_state, hold_steps, targets, rec_x, rec_mode, rec_u,
-              stop):
-    """Integrate one trajectory from x (updated in place to the final state).
+def integrate(rhs, x, p, rng_state, rec_x, rec_mode, rec_u, stop):
+    """Integrate one trajectory of problem ``p`` from x (updated in place to the final state).
 
     ``stop`` (one byte) is looked at every :data:`STOP_POLL_MASK` + 1 steps: when it is set the
     trajectory ends at once with outcome :data:`NOT_FINISHED` (the caller discards it).
 
-    Noise (``has_noise``): after each RK4 step, x_j += sigma_j sqrt(dt) N(0, 1) (Euler-Maruyama for
-    additive noise), the normals drawn from the trajectory's own stream ``rng_state``.
-    Capture: with ``hold_steps < 0``, in the linear patch with r2 < capture_r2; with
-    ``hold_steps >= 0``, in the linear patch for hold_steps consecutive steps (the rule that makes
-    sense under noise), the time to capture being the start of that final stay.
+    Noise (``p.has_noise``): after each RK4 step, x_j += sigma_j sqrt(dt) N(0, 1) (Euler-Maruyama
+    for additive noise), the normals drawn from the trajectory's own stream ``rng_state``.
+    Capture: with ``p.hold_steps < 0``, in the linear patch with r2 < capture_r2; with
+    ``p.hold_steps >= 0``, in the linear patch for hold_steps consecutive steps (the rule that
+    makes sense under noise), the time to capture being the start of that final stay.
 
-    Extra targets (rows of ``targets``): see ``step_verdict``.
+    Extra targets (rows of ``p.targets``): see ``step_verdict``.
 
     Returns (outcome, time to capture or NaN, final mode, number of switches, steps taken,
     capturing target: 0 the controller's, k >= 1 extra target k, -1 not captured). The
@@ -527,20 +562,17 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     tmp = np.empty(n)
     u = np.zeros(1)
     record = rec_x.shape[0] > 0
-    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
-    mode = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
+    h, r2 = switching_coordinates(x, p, d)
+    mode = initial_mode(h, r2, p.levels, p.has_linear, p.enter_r2, p.rule)
     switches = 0
     outcome = BOUNDED
     t_capture = np.nan
     step = 0
-    linear_since = 0 if mode == levels.shape[0] else -1
-    sqdt = math.sqrt(dt)
+    linear_since = 0 if mode == p.levels.shape[0] else -1
+    sqdt = math.sqrt(p.dt)
     which = -1
     while True:
-        verdict, mode, linear_since, ns, tc, u0, which = step_verdict(
-            x, d, step, mode, linear_since, target, wrap_mask, angle_mask, wrap, normal, levels, controls,
-            rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2,
-            lower, upper, hold_steps, targets)
+        verdict, mode, linear_since, ns, tc, u0, which = step_verdict(x, d, step, mode, linear_since, p)
         switches += ns
         if verdict >= 0:
             outcome = verdict
@@ -554,9 +586,9 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
                 rec_x[step, j] = x[j]
             rec_mode[step] = mode
             rec_u[step] = u[0]
-        rk4_step(rhs, step * dt, x, u, params, dt, k1, k2, k3, k4, tmp)
-        if has_noise:
-            rng_state = add_noise(x, sigma, sqdt, rng_state)
+        rk4_step(rhs, step * p.dt, x, u, p.params, p.dt, k1, k2, k3, k4, tmp)
+        if p.has_noise:
+            rng_state = add_noise(x, p.sigma, sqdt, rng_state)
         step += 1
     if record:
         for j in range(n):
@@ -566,14 +598,6 @@ def integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, level
     return outcome, t_capture, mode, switches, step, which
 
 
-_f1 = float64[::1]
-_u1 = uint8[::1]
-
-_PROBLEM_TYPES = (_f1, _f1, _u1, _u1, int64, _f1, _f1, _f1, int64, _f1, int64, int64, float64, float64,
-                  float64, int64, float64, float64, _f1, _f1, _f1, int64, int64, int64, float64[:, ::1])
-
-#: the problem's arrays and numbers, packed in one tuple (``Problem.kernel_args``'s order)
-PROBLEM_TYPE = types.Tuple(_PROBLEM_TYPES)
 #: the types of the per-point outputs (the fields of ``hybridstab.points.POINT_FIELDS``, in order)
 OUTPUTS_TYPE = types.Tuple((int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1]))
 
@@ -581,7 +605,7 @@ SWEEP_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, _u1, *OUT
 
 
 @lazy_njit(SWEEP_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep(rhs, x0, problem, first_index, stop, outcome, t_capture, final_state, final_mode, switches, steps,
+def sweep(rhs, x0, p, first_index, stop, outcome, t_capture, final_state, final_mode, switches, steps,
           target_index):
     """Integrate every row of ``x0`` (shape (N, n)) in parallel and write per-point results.
 
@@ -589,17 +613,16 @@ def sweep(rhs, x0, problem, first_index, stop, outcome, t_capture, final_state, 
     When another thread sets ``stop[0]``, the trajectories end within a poll and the points not
     finished get outcome :data:`NOT_FINISHED` (or keep what the caller put there).
 
-    ``problem`` packs the problem's arrays and numbers (``PROBLEM_TYPE``), unpacked here once.
-    (The outputs stay separate arguments: packed in a tuple and unpacked before the ``prange``
-    loop, the writes to final_mode, switches, steps and target_index were lost in numba 0.68's
-    parallel lowering; those arrays kept their uninitialized bytes.)
+    ``p`` is the problem (a ``KernelProblem``). (The outputs stay separate arguments: packed in a
+    tuple and unpacked before the ``prange`` loop, the writes to final_mode, switches, steps and
+    target_index were lost in numba 0.68's parallel lowering; those arrays kept their
+    uninitialized bytes.)
 
     Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
     captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
     (RK4 steps taken), ``target_index`` (the capturing target, -1 none). Each point is independent
     of the others, so results do not depend on the number of threads.
     """
-    (params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise, seed, hold_steps, targets) = problem
     n_points, n = x0.shape
     no_rec_x = np.empty((0, n))
     no_rec_i = np.empty(0, dtype=np.int32)
@@ -608,11 +631,8 @@ def sweep(rhs, x0, problem, first_index, stop, outcome, t_capture, final_state, 
         if stop_requested(stop):
             continue
         x = x0[i].copy()
-        o, tc, m, s, k, w = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
-                                      controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
-                                      dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
-                                      stream_seed(seed, first_index + i), hold_steps, targets,
-                                      no_rec_x, no_rec_i, no_rec_u, stop)
+        o, tc, m, s, k, w = integrate(rhs, x, p, stream_seed(p.seed, first_index + i), no_rec_x, no_rec_i,
+                                      no_rec_u, stop)
         if o == NOT_FINISHED:
             continue
         outcome[i] = o
@@ -632,7 +652,7 @@ TRAJECTORY_SIGNATURE = void(
 
 
 @lazy_njit(TRAJECTORY_SIGNATURE, error_model="numpy")
-def trajectory(rhs, x0, problem, index, rec_x, rec_mode, rec_u, info_i, info_f):
+def trajectory(rhs, x0, p, index, rec_x, rec_mode, rec_u, info_i, info_f):
     """One recorded trajectory from ``x0``: states (n_steps + 1, n), modes and controls per step.
 
     With noise it draws from the stream of grid point ``index`` (as ``sweep`` would).
@@ -641,12 +661,8 @@ def trajectory(rhs, x0, problem, index, rec_x, rec_mode, rec_u, info_i, info_f):
     (time to capture).
     Rows after the last step taken are left untouched.
     """
-    (params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise, seed, hold_steps, targets) = problem
     x = x0.copy()
-    o, tc, m, s, k, w = integrate(rhs, x, params, target, wrap_mask, angle_mask, wrap, normal, levels,
-                                  controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2,
-                                  dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise,
-                                  stream_seed(seed, index), hold_steps, targets, rec_x, rec_mode, rec_u,
+    o, tc, m, s, k, w = integrate(rhs, x, p, stream_seed(p.seed, index), rec_x, rec_mode, rec_u,
                                   np.zeros(1, dtype=np.uint8))
     info_i[0] = o
     info_i[1] = m
@@ -667,9 +683,10 @@ def trajectory(rhs, x0, problem, index, rec_x, rec_mode, rec_u, info_i, info_f):
 # (signature RHS_LANES_SIGNATURE), whose loop over lanes the compiler vectorizes when the plant's
 # arithmetic is branch-free (the double pendulum's sin/cos is written for that). When a lane's
 # trajectory ends, the lane is refilled with the next trajectory of its chunk, so lanes stay busy
-# however different the trajectories' lengths (early exits left ~45% of the lanes idle on the paper
-# surveys before). Every rhs_lanes computes exactly what the plant's rhs computes, so the results
-# are bitwise those of ``sweep``, whatever the lanes, chunks or threads.
+# however different the trajectories' lengths (on the paper surveys, lanes that wait for the
+# longest trajectory of a fixed block would be ~45% idle). Every rhs_lanes computes exactly what the
+# plant's rhs computes, so the results are bitwise those of ``sweep``, whatever the lanes, chunks
+# or threads.
 
 #: lanes per chunk: the lane loops pay a fixed cost per pass (LLVM's run-time overlap checks of the
 #: ~10 arrays they touch), so wider is faster while the chunk's lanes are busy; measured on the
@@ -679,7 +696,7 @@ LANES = 128
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, raw, status):
+def observe_lanes(X, p, H, R2, raw, status):
     """``classify_state`` and ``switching_coordinates`` of every lane (column) of X at once, in
     the same arithmetic, written branch-free over lanes so the loops vectorize: status[i] is
     DIVERGED / ESCAPED / -1 exactly as classify_state (the first offending coordinate decides),
@@ -692,11 +709,11 @@ def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H
         R2[i] = 0.0
         status[i] = -1
     for j in range(n):
-        tj = target[j]
-        nj = normal[j]
-        wj = wrap and wrap_mask[j] != 0
-        lo = lower[j]
-        up = upper[j]
+        tj = p.target[j]
+        nj = p.normal[j]
+        wj = p.wrap and p.angle_mask[j] != 0
+        lo = p.lower[j]
+        up = p.upper[j]
         for i in range(L):
             xv = X[j, i]
             st = status[i]
@@ -709,7 +726,7 @@ def observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H
             H[i] += nj * dv
             R2[i] += dv * dv
     for i in range(L):
-        status[i] = ESCAPED if status[i] < 0 and raw[i] > escape_r2 else status[i]
+        status[i] = ESCAPED if status[i] < 0 and raw[i] > p.escape_r2 else status[i]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -729,24 +746,23 @@ def patch_bounds(mode, levels):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def decide_lanes(H, R2, status, active, step, mode, since, sw, U, lo, hi, levels, controls, rule, has_linear,
-                 enter_r2, exit_r2, n_steps, capture_r2, may_decide, done):
+def decide_lanes(H, R2, status, active, step, mode, since, sw, U, lo, hi, p, may_decide, done):
     """The automaton's common step for every lane at once, branch-free so the loop vectorizes.
 
     Every active lane takes its step (``step[i] += 1``). A lane is *decided* here (``done[i] =
     1``) when its step is certain to be ``automaton_decide``'s plain case: its state is inside
     the bounds (status -1), it is in a barrier patch (mode < K) and does not enter the linear
-    patch (not (has_linear and r2 < enter_r2)), or runs open loop (mode -1, K = 0) away from the
+    patch (not (p.has_linear and r2 < p.enter_r2)), or runs open loop (mode -1, K = 0) away from the
     target (r2 >= capture_r2), the horizon is not reached (step < n_steps), and ``may_decide``
     (no extra targets to look at). automaton_decide then sets linear_since = -1 and keeps the
     mode, and so its control, while lo[i] <= h <= hi[i] (``patch_bounds`` of the lane's mode,
     which the caller keeps up to date): nothing else to write. The rare decided lane whose h left
     its patch's bounds is walked to its new patch by ``next_mode`` itself (switches counted,
-    control ``controls[new]``, bounds renewed). Every other active lane (an exit, the linear
+    control ``p.controls[new]``, bounds renewed). Every other active lane (an exit, the linear
     patch, a capture, the horizon, extra targets) is left with done[i] = 0 to the per-lane code;
     an idle lane gets done[i] = 1."""
     L = H.shape[0]
-    k = levels.shape[0]
+    k = p.levels.shape[0]
     moved = 0
     for i in range(L):
         on = active[i] != 0
@@ -754,29 +770,29 @@ def decide_lanes(H, R2, status, active, step, mode, since, sw, U, lo, hi, levels
         step[i] = st
         md = mode[i]
         r2 = R2[i]
-        plain = (status[i] < 0) & (st < n_steps) & (md < k) & may_decide
-        plain = plain & (not (has_linear & (r2 < enter_r2))) & (not ((md < 0) & (r2 < capture_r2)))
+        plain = (status[i] < 0) & (st < p.n_steps) & (md < k) & may_decide
+        plain = plain & (not (p.has_linear & (r2 < p.enter_r2))) & (not ((md < 0) & (r2 < p.capture_r2)))
         decided = plain & on
         stays = (H[i] >= lo[i]) & (H[i] <= hi[i])
         since[i] = -1 if decided else since[i]
         done[i] = (1 if stays else 2) if decided else (0 if on else 1)
         moved += decided & (not stays)
     if moved > 0:
-        move_lanes(H, R2, mode, sw, U, lo, hi, levels, controls, rule, has_linear, enter_r2, exit_r2, done)
+        move_lanes(H, R2, mode, sw, U, lo, hi, p, done)
 
 
 @njit(cache=True, error_model="numpy")
-def move_lanes(H, R2, mode, sw, U, lo, hi, levels, controls, rule, has_linear, enter_r2, exit_r2, done):
+def move_lanes(H, R2, mode, sw, U, lo, hi, p, done):
     """``decide_lanes``'s rare case, out of line so its loop stays small: the lanes with done[i]
     == 2 walk to their new barrier patch by ``next_mode`` (switches counted, control
-    ``controls[new]``, patch bounds renewed) and are done."""
+    ``p.controls[new]``, patch bounds renewed) and are done."""
     for i in range(H.shape[0]):
         if done[i] == 2:
-            new, ns = next_mode(mode[i], H[i], R2[i], levels, has_linear, enter_r2, exit_r2, rule)
+            new, ns = next_mode(mode[i], H[i], R2[i], p.levels, p.has_linear, p.enter_r2, p.exit_r2, p.rule)
             mode[i] = new
             sw[i] += ns
-            U[i] = controls[new]
-            lo[i], hi[i] = patch_bounds(new, levels)
+            U[i] = p.controls[new]
+            lo[i], hi[i] = patch_bounds(new, p.levels)
             done[i] = 1
 
 
@@ -812,63 +828,54 @@ def rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active):
 
 
 @njit(cache=True, error_model="numpy")
-def begin_point(x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains,
-                feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
-                hold_steps, targets):
-    """Start point ``p`` as ``integrate`` does: x = x0[p], its initial mode, then the automaton at
-    step 0. Returns ``step_verdict``'s (verdict, mode, linear_since, switches, time to capture,
-    control, capturing target). Kept out of line: it runs once per point, and out of the lanes
-    kernel's hot loop."""
+def begin_point(x0, point, x, d, p):
+    """Start point ``point`` as ``integrate`` does: x = x0[point], its initial mode, then the
+    automaton at step 0. Returns ``step_verdict``'s (verdict, mode, linear_since, switches, time
+    to capture, control, capturing target). Kept out of line: it runs once per point, and out of
+    the lanes kernel's hot loop."""
     for j in range(x.shape[0]):
-        x[j] = x0[p, j]
-    h, r2 = switching_coordinates(x, target, wrap_mask, wrap, normal, d)
-    mode = initial_mode(h, r2, levels, has_linear, enter_r2, rule)
-    since = 0 if mode == levels.shape[0] else -1
-    return step_verdict(x, d, 0, mode, since, target, wrap_mask, angle_mask, wrap, normal, levels, controls,
-                        rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2,
-                        escape_r2, lower, upper, hold_steps, targets)
+        x[j] = x0[point, j]
+    h, r2 = switching_coordinates(x, p, d)
+    mode = initial_mode(h, r2, p.levels, p.has_linear, p.enter_r2, p.rule)
+    since = 0 if mode == p.levels.shape[0] else -1
+    return step_verdict(x, d, 0, mode, since, p)
 
 
 @njit(cache=True, error_model="numpy")
-def refill_lanes(x0, queue, stride, idle, lanes, automaton, first_index, outputs):
+def refill_lanes(x0, queue, stride, idle, lanes, p, first_index, outputs):
     """Fill every idle lane with the next points ``queue, queue + stride, ...`` of x0 (a point
     that ends before its first step is written out at once and the next one taken). Returns the
     new (queue, number of idle lanes). Out of line, so the hot loop of ``sweep_lanes`` stays
     small: written inline it slowed every step by ~20% even when it never ran. ``lanes`` packs
     the chunk's lane state (X, x, d, U, active, point, step, mode, since, sw, rng, and the patch
-    bounds lo, hi of ``decide_lanes``), ``automaton`` what the automaton's start needs
-    (the problem without params, sigma and has_noise), ``outputs`` the per-point outputs."""
+    bounds lo, hi of ``decide_lanes``), ``p`` is the problem, ``outputs`` the per-point outputs."""
     (X, x, d, U, active, point, step, mode, since, sw, rng, lo, hi) = lanes
-    (target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps, targets) = automaton
     outcome, t_capture, final_state, final_mode, switches, steps, target_index = outputs
     n_points, n = x0.shape
     for i in range(active.shape[0]):
         while active[i] == 0 and queue < n_points:
-            p = queue
+            pt = queue
             queue += stride
-            verdict, md, sn, ns, tc, u0, which = begin_point(
-                x0, p, x, d, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains,
-                feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper,
-                hold_steps, targets)
+            verdict, md, sn, ns, tc, u0, which = begin_point(x0, pt, x, d, p)
             for j in range(n):
                 X[j, i] = x[j]
             if verdict >= 0:                  # ends before its first step
-                outcome[p] = verdict
-                t_capture[p] = tc
+                outcome[pt] = verdict
+                t_capture[pt] = tc
                 for j in range(n):
-                    final_state[p, j] = x[j]
-                final_mode[p] = md
-                switches[p] = ns
-                steps[p] = 0
-                target_index[p] = which
+                    final_state[pt, j] = x[j]
+                final_mode[pt] = md
+                switches[pt] = ns
+                steps[pt] = 0
+                target_index[pt] = which
                 continue
-            point[i] = p
+            point[i] = pt
             step[i] = 0
             mode[i] = md
-            lo[i], hi[i] = patch_bounds(md, levels)
+            lo[i], hi[i] = patch_bounds(md, p.levels)
             since[i] = sn
             sw[i] = ns
-            rng[i] = stream_seed(seed, first_index + p)
+            rng[i] = stream_seed(p.seed, first_index + pt)
             U[i] = u0
             active[i] = 1
             idle -= 1
@@ -882,9 +889,9 @@ SWEEP_LANES_SIGNATURE = void(RHS_LANES_TYPE, float64[:, ::1], PROBLEM_TYPE, int6
 
 
 @lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outcome, t_capture, final_state,
+def sweep_lanes(rhs_lanes, x0, p, first_index, lanes, n_chunks, stop, outcome, t_capture, final_state,
                 final_mode, switches, steps, target_index):
-    """``sweep``'s contract (same packed problem, outputs and ``stop`` flag, plus ``lanes`` and ``n_chunks``): the
+    """``sweep``'s contract (same problem, outputs and ``stop`` flag, plus ``lanes`` and ``n_chunks``): the
     points are dealt into ``n_chunks`` interleaved chunks (chunk c: points c, c + n_chunks, ...,
     a sample of the whole grid, so chunks of one survey take similar times) run in parallel, each
     through ``lanes`` lanes, a lane refilled with the chunk's next point when its trajectory ends.
@@ -892,14 +899,13 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
     automaton at step 0 (``automaton_step`` on its state). Each point draws noise from its own
     stream, as in sweep, so the results do not depend on the chunks, the lanes or the threads.
 
-    (The chunk's loop is written inside the prange body, not in a function of its own: called
-    as a function with its ~35 array arguments it ran 1.6x slower, the reference counting of
-    the arrays across the inlined helpers no longer pruned.)"""
-    (params, target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, sigma, has_noise, seed, hold_steps, targets) = problem
+    (The chunk's loop is written inside the prange body, not in a function of its own: as a
+    function taking the chunk's ~35 arrays it runs 1.6x slower, because numba's reference-count
+    pruning does not remove the counting of those arrays across the inlined helpers.)"""
     n_points, n = x0.shape
-    k = levels.shape[0]
-    n_extra = targets.shape[0]
-    sqdt = math.sqrt(dt)
+    k = p.levels.shape[0]
+    n_extra = p.targets.shape[0]
+    sqdt = math.sqrt(p.dt)
     n_chunks = max(1, min(n_chunks, n_points))
     if n_points == 0:
         return
@@ -940,17 +946,15 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
                 break                             # points in the lanes and the queue stay unfinished
             if idle > 0 and queue < n_points:
                 queue, idle = refill_lanes(
-                    x0, queue, n_chunks, idle, (X, x, d, U, active, point, step, mode, since, sw, rng, LO, HI),
-                    (target, wrap_mask, angle_mask, wrap, normal, levels, controls, rule, gains, feature_kind, has_linear, enter_r2, exit_r2, dt, n_steps, capture_r2, escape_r2, lower, upper, seed, hold_steps, targets),
+                    x0, queue, n_chunks, idle, (X, x, d, U, active, point, step, mode, since, sw, rng, LO, HI), p,
                     first_index, (outcome, t_capture, final_state, final_mode, switches, steps, target_index))
             if idle == lanes:
                 break
-            rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active)
-            if has_noise:
-                add_noise_lanes(X, sigma, sqdt, rng, active)
-            observe_lanes(X, target, wrap_mask, wrap, normal, escape_r2, lower, upper, H, R2, RAW, status)
-            decide_lanes(H, R2, status, active, step, mode, since, sw, U, LO, HI, levels, controls, rule, has_linear,
-                         enter_r2, exit_r2, n_steps, capture_r2, n_extra == 0, done)
+            rk4_lanes(rhs_lanes, step, X, U, p.params, p.dt, K1, K2, K3, K4, T, tt, active)
+            if p.has_noise:
+                add_noise_lanes(X, p.sigma, sqdt, rng, active)
+            observe_lanes(X, p, H, R2, RAW, status)
+            decide_lanes(H, R2, status, active, step, mode, since, sw, U, LO, HI, p, n_extra == 0, done)
             for i in range(lanes):
                 if done[i] != 0:
                     continue
@@ -959,32 +963,31 @@ def sweep_lanes(rhs_lanes, x0, problem, first_index, lanes, n_chunks, stop, outc
                 if status[i] >= 0:
                     verdict, ns, tc = status[i], 0, np.nan
                 else:
-                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, levels, rule, has_linear,
-                                                               enter_r2, exit_r2, dt, n_steps, capture_r2, hold_steps)
+                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, p)
                     which = 0 if verdict == CAPTURED else -1
                     if n_extra > 0 and (verdict < 0 or verdict == BOUNDED):
-                        hit, hr2 = extra_target_hit_lane(X, i, targets, wrap_mask, wrap)
-                        if hr2 < capture_r2:
-                            verdict, tc, which = CAPTURED, step[i] * dt, hit
+                        hit, hr2 = extra_target_hit_lane(X, i, p)
+                        if hr2 < p.capture_r2:
+                            verdict, tc, which = CAPTURED, step[i] * p.dt, hit
                 if verdict < 0:
                     mode[i] = md
-                    LO[i], HI[i] = patch_bounds(md, levels)
+                    LO[i], HI[i] = patch_bounds(md, p.levels)
                     since[i] = sn
                     sw[i] += ns
                     if md == k:                   # the linear law needs the state itself
                         for j in range(n):
                             x[j] = X[j, i]
-                        deviation(x, target, wrap_mask, wrap, d)
-                    U[i] = control_value(md, x, d, target, angle_mask, gains, feature_kind, controls)
+                        deviation(x, p, d)
+                    U[i] = control_value(md, x, d, p.target, p.angle_mask, p.gains, p.feature_kind, p.controls)
                     continue
-                p = point[i]
-                outcome[p] = verdict
-                t_capture[p] = tc
+                pt = point[i]
+                outcome[pt] = verdict
+                t_capture[pt] = tc
                 for j in range(n):
-                    final_state[p, j] = X[j, i]
-                final_mode[p] = md
-                switches[p] = sw[i] + ns
-                steps[p] = step[i]
-                target_index[p] = which
+                    final_state[pt, j] = X[j, i]
+                final_mode[pt] = md
+                switches[pt] = sw[i] + ns
+                steps[pt] = step[i]
+                target_index[pt] = which
                 active[i] = 0
                 idle += 1

@@ -6,8 +6,8 @@ attached to an Agg canvas, so nothing here touches pyplot's global state or the 
 
 Public API
 ----------
-``OUTCOME_NAMES``   default outcome names, in code order (0..3).
-``OUTCOME_COLORS``  the fixed categorical colour of each outcome name.
+``OUTCOME_COLORS``  the fixed categorical colour of each outcome name (the names, in code
+                    order, are :data:`hybridstab.outcomes.OUTCOME_NAMES`).
 ``cell_edges(values)``  cell boundaries centred on grid points (for ``pcolormesh``).
 ``basin_figure(outcome, axes, ...) -> Figure``  the map, not written anywhere (tests, notebooks).
 ``plot_basin(path, outcome, axes, ...) -> Path``  the map, written atomically as a PNG.
@@ -30,21 +30,22 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from ..outcomes import OUTCOME_NAMES, Outcome
 from .output import save_png
 
-__all__ = ["OUTCOME_COLORS", "OUTCOME_NAMES", "basin_figure", "cell_edges", "plot_basin"]
-
-OUTCOME_NAMES: tuple[str, ...] = ("captured", "bounded", "escaped", "diverged")
+__all__ = ["OUTCOME_COLORS", "basin_figure", "cell_edges", "plot_basin"]
 
 # Colour-blind-friendly (Okabe-Ito green and orange, a quiet grey-blue, a dark red), chosen so the
 # four also differ clearly in lightness: the usual bulk ("escaped") is the light background, the
 # interesting "captured" region a saturated mid-dark green, "diverged" the darkest.
-OUTCOME_COLORS: dict[str, str] = {
-    "captured": "#009E73",  # bluish green
-    "bounded": "#E69F00",   # amber / orange
-    "escaped": "#C9D3DD",   # light grey-blue
-    "diverged": "#8E1B1B",  # dark red
+_OUTCOME_COLOR = {
+    Outcome.CAPTURED: "#009E73",  # bluish green
+    Outcome.BOUNDED: "#E69F00",   # amber / orange
+    Outcome.ESCAPED: "#C9D3DD",   # light grey-blue
+    Outcome.DIVERGED: "#8E1B1B",  # dark red
 }
+#: the colour of each outcome, by name, in code order
+OUTCOME_COLORS: dict[str, str] = {outcome.label: _OUTCOME_COLOR[outcome] for outcome in Outcome}
 # for outcome names outside the contract: further Okabe-Ito colours, by code
 _FALLBACK_COLORS = ("#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
 #: with several targets, the basin of target k is drawn as category "captured: <name>" in colour k

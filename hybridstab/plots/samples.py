@@ -14,12 +14,13 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from .basin import CAPTURED_BY, OUTCOME_COLORS, OUTCOME_NAMES, TARGET_COLORS, outcomes_by_target
+from ..outcomes import OUTCOME_NAMES, Outcome
+from .basin import CAPTURED_BY, OUTCOME_COLORS, TARGET_COLORS, outcomes_by_target
 
 #: at most this many points are drawn (an evenly spaced subset of indices; the bars use all)
 MAX_DRAWN = 20000
 #: the basin maps' light "escaped" (a background there) is too faint for scattered points
-SCATTER_COLORS = {"escaped": "#7F8FA6"}
+SCATTER_COLORS = {Outcome.ESCAPED.label: "#7F8FA6"}
 
 
 def _category_colors(names) -> list[str]:

@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
+from ..outcomes import Outcome
 from .output import save_figure, save_png
 from ..trajectory import TrajectoryRecord
 
@@ -129,7 +130,7 @@ def _draw_plane(ax, rec: TrajectoryRecord, colors, xlim, ylim, *, lw, show_grid=
         ax.add_patch(Rectangle((g0, h0), g1 - g0, h1 - h0, fill=False, ec="0.6", lw=0.8, ls=":", zorder=1))
     colored_line(ax, x, y, rec.mode, colors, lw=lw)
     ax.plot([x[0]], [y[0]], **_START_STYLE)
-    if rec.outcome_name != "captured" and np.isfinite(rec.x[-1, :2]).all():
+    if rec.outcome != Outcome.CAPTURED and np.isfinite(rec.x[-1, :2]).all():
         ax.plot([x[-1]], [y[-1]], **_END_STYLE)
     ax.plot([tx], [ty], **_TARGET_STYLE)
     ax.set_xlim(*xlim)
@@ -228,7 +229,7 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
     if grid_box is not None:
         handles.append(Line2D([], [], color="0.6", lw=0.8, ls=":", label="survey grid of the config"))
     handles.append(Line2D([], [], label="start x0", **_START_STYLE))
-    if rec.outcome_name != "captured":
+    if rec.outcome != Outcome.CAPTURED:
         handles.append(Line2D([], [], label=f"end ({rec.outcome_name})", **_END_STYLE))
     handles.append(Line2D([], [], label="target", **_TARGET_STYLE))
     top.legend(handles=handles, loc="outside right center", fontsize="small", frameon=False)
@@ -292,11 +293,11 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
             ax.axvline(rec.t_capture, color="#009E73", lw=0.9, ls=":")
 
     # title: readable without the config
-    if rec.outcome_name == "captured":
+    if rec.outcome == Outcome.CAPTURED:
         verdict = f"captured at t = {_fmt(rec.t_capture)}"
-    elif rec.outcome_name == "escaped":
+    elif rec.outcome == Outcome.ESCAPED:
         verdict = f"escaped at t = {_fmt(t[-1])} (left the bounds)"
-    elif rec.outcome_name == "bounded":
+    elif rec.outcome == Outcome.BOUNDED:
         verdict = f"bounded, not captured by the horizon t = {_fmt(t[-1])}"
     else:
         verdict = f"diverged at t = {_fmt(t[-1])}"

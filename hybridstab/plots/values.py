@@ -152,8 +152,9 @@ def outcome_and_time_figure(result) -> Figure:
     ``hybridstab plot`` for a 2-D survey in which anything was captured."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
-    from .basin import (OUTCOME_NAMES, _colors_for, _legend_handles, _map_panel, _percent, outcomes_by_target,
-                        result_targets, target_coordinates, target_marks)
+    from ..outcomes import OUTCOME_NAMES
+    from .basin import (_colors_for, _legend_handles, _map_panel, _percent, outcomes_by_target, result_targets,
+                        target_coordinates, target_marks)
 
     grid = result.grid
     if len(grid.names) != 2:

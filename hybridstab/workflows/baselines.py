@@ -40,7 +40,7 @@ import yaml
 
 from .. import __version__
 from ..config import ConfigError, excerpt, load_experiment, read_text_file, safe_load_unique, yaml_problem
-from ..kernel import OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
 FORMAT = "hybridstab-baselines/1"

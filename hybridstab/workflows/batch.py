@@ -28,7 +28,7 @@ import h5py
 
 from .. import __version__
 from ..config import ConfigError, load_experiment
-from ..kernel import OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
 from ..io.partial import PARTIAL_FORMAT, PartialResultError, partial_path
 from ..io.results import ResultExistsError, read_result, read_stored_identity
 from ..io.atomic import atomic_write_text

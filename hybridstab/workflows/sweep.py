@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 from ..config import ConfigError, excerpt, load_experiment, safe_load_unique
-from ..kernel import OUTCOME_NAMES
+from ..outcomes import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
 
 _KEY = re.compile(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*")

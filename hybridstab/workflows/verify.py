@@ -34,7 +34,8 @@ import numpy as np
 from ..config import ConfigError, excerpt, experiment_from_mapping, safe_load_unique
 from ..io.atomic import atomic_hdf5
 from ..io.lock import run_lock
-from ..kernel import OUTCOME_NAMES, run_batch
+from ..kernel import run_batch
+from ..outcomes import OUTCOME_NAMES
 from ..problem import build_problem
 from ..result import SurveyResult
 from ..sampling import wilson

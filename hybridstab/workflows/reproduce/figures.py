@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from ...plots.basin import OUTCOME_COLORS, OUTCOME_NAMES, cell_edges
+from ...outcomes import OUTCOME_NAMES
+from ...plots.basin import OUTCOME_COLORS, cell_edges
 from ...plots.output import save_png
 
 
