@@ -41,6 +41,19 @@ def test_the_kernel_record_holds_every_field_under_its_problem_name():
     assert kp.targets.shape == (0, 2)
 
 
+def test_the_numbers_record_holds_the_problem_numbers_under_their_names():
+    """``numbers_of`` (what the per-step helpers read) copies every number field to its own name."""
+    from numba import njit
+
+    kp = _hybrid_problem().kernel_args()
+    num = njit(lambda p: engine.numbers_of(p))(kp)
+    arrays = {name for name, kind in engine.PROBLEM_FIELDS if "array" in str(kind)}
+    assert set(num._fields) == set(kp._fields) - arrays
+    assert {"enter_r2", "exit_r2", "dt", "capture_r2", "escape_r2"} <= set(num._fields)
+    for name in num._fields:
+        assert getattr(num, name) == getattr(kp, name), name
+
+
 @pytest.mark.parametrize("kernel", ["sweep", "sweep_lanes"])
 def test_the_kernels_refuse_the_fields_as_a_bare_tuple(kernel):
     """Only the named record fits the kernels' signature: an unnamed tuple of the same values, which

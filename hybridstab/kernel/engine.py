@@ -36,7 +36,13 @@ The problem
 -----------
 Every kernel takes the problem as one :data:`KernelProblem` record (built by
 ``hybridstab.problem.Problem.kernel_args``) and reads its fields by name (``p.dt``,
-``p.enter_r2``, ...); :data:`PROBLEM_FIELDS` defines them once, with their numba types.
+``p.enter_r2``, ...); :data:`PROBLEM_FIELDS` defines them once, with their numba types. The
+inlined helpers that run every step of a trajectory (``step_verdict`` and below) take the arrays
+they read and ``num``, the record of the problem's numbers (:data:`KernelNumbers`,
+``numbers_of(p)``), which they read by name (``num.dt``): numba counts the references to every
+array of a tuple each time it passes the tuple into an inlined function, and passing the whole
+problem down the automaton's nested helpers made the reference kernel ~20% slower per step; a
+record of numbers costs nothing to pass.
 """
 
 from __future__ import annotations
@@ -105,6 +111,23 @@ PROBLEM_FIELDS = (
 KernelProblem = namedtuple("KernelProblem", [name for name, _ in PROBLEM_FIELDS])
 #: its numba type
 PROBLEM_TYPE = types.NamedTuple([kind for _, kind in PROBLEM_FIELDS], KernelProblem)
+_NUMBER_FIELDS = tuple((name, kind) for name, kind in PROBLEM_FIELDS if not isinstance(kind, types.Array))
+#: the problem's numbers (the fields of KernelProblem that are not arrays), read by name: ``num.dt``
+KernelNumbers = namedtuple("KernelNumbers", [name for name, _ in _NUMBER_FIELDS])
+NUMBERS_TYPE = types.NamedTuple([kind for _, kind in _NUMBER_FIELDS], KernelNumbers)
+_NUMBER_POSITIONS = tuple(KernelProblem._fields.index(name) for name in KernelNumbers._fields)
+
+
+@intrinsic
+def numbers_of(typingctx, p):
+    """The KernelNumbers of the KernelProblem ``p`` (its number fields, copied by position)."""
+    sig = NUMBERS_TYPE(p)
+
+    def codegen(context, builder, signature, args):
+        values = [builder.extract_value(args[0], i) for i in _NUMBER_POSITIONS]
+        return context.make_tuple(builder, NUMBERS_TYPE, values)
+
+    return sig, codegen
 
 
 @intrinsic
@@ -271,23 +294,23 @@ def wrap_angle(a):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def deviation(x, p, out):
-    """out = x - p.target, angle coordinates wrapped into [-pi, pi) when ``p.wrap``."""
+def deviation(x, target, angle_mask, num, out):
+    """out = x - target, angle coordinates wrapped into [-pi, pi) when ``num.wrap``."""
     for j in range(x.shape[0]):
-        d = x[j] - p.target[j]
-        if p.wrap and p.angle_mask[j]:
+        d = x[j] - target[j]
+        if num.wrap and angle_mask[j]:
             d = wrap_angle(d)
         out[j] = d
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def switching_coordinates(x, p, d):
-    """(h, r2) = (p.normal . d, |d|^2) with d = deviation(x) written into ``d``."""
-    deviation(x, p, d)
+def switching_coordinates(x, target, angle_mask, normal, num, d):
+    """(h, r2) = (normal . d, |d|^2) with d = deviation(x) written into ``d``."""
+    deviation(x, target, angle_mask, num, d)
     h = 0.0
     r2 = 0.0
     for j in range(x.shape[0]):
-        h += p.normal[j] * d[j]
+        h += normal[j] * d[j]
         r2 += d[j] * d[j]
     return h, r2
 
@@ -387,74 +410,75 @@ def rk4_step(rhs, t, x, u, params, dt, k1, k2, k3, k4, tmp):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def classify_state(x, p):
-    """DIVERGED if x is not finite, ESCAPED if outside the bounds, else -1."""
+def classify_state(x, target, lower, upper, num):
+    """DIVERGED if x is not finite, ESCAPED if outside [lower, upper] or num.escape_r2, else -1."""
     r2 = 0.0
     for j in range(x.shape[0]):
         if not math.isfinite(x[j]):
             return DIVERGED
-        if x[j] < p.lower[j] or x[j] > p.upper[j]:
+        if x[j] < lower[j] or x[j] > upper[j]:
             return ESCAPED
-        r2 += (x[j] - p.target[j]) ** 2
-    if r2 > p.escape_r2:
+        r2 += (x[j] - target[j]) ** 2
+    if r2 > num.escape_r2:
         return ESCAPED
     return -1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def automaton_decide(h, r2, step, mode, linear_since, p):
+def automaton_decide(h, r2, step, mode, linear_since, levels, num):
     """The automaton at the start of step ``step`` for a state inside the bounds with switching
     coordinates (h, r2): updates the mode, applies the capture rule (``hold_steps < 0``: in the
     linear patch with r2 < capture_r2; else in it for hold_steps consecutive steps, the time to
     capture being the start of that stay; open loop, mode -1: r2 < capture_r2) and the horizon. Returns
     (verdict, mode, linear_since, switches added, time to capture); verdict -1 means "take the
     step", otherwise it is the outcome code and the trajectory ends."""
-    mode, ns = next_mode(mode, h, r2, p.levels, p.has_linear, p.enter_r2, p.exit_r2, p.rule)
-    if mode == p.levels.shape[0]:
+    mode, ns = next_mode(mode, h, r2, levels, num.has_linear, num.enter_r2, num.exit_r2, num.rule)
+    if mode == levels.shape[0]:
         if linear_since < 0:
             linear_since = step
-        if p.hold_steps < 0:
-            if r2 < p.capture_r2:
-                return CAPTURED, mode, linear_since, ns, step * p.dt
-        elif step - linear_since >= p.hold_steps:
-            return CAPTURED, mode, linear_since, ns, linear_since * p.dt
+        if num.hold_steps < 0:
+            if r2 < num.capture_r2:
+                return CAPTURED, mode, linear_since, ns, step * num.dt
+        elif step - linear_since >= num.hold_steps:
+            return CAPTURED, mode, linear_since, ns, linear_since * num.dt
     else:
         linear_since = -1
-        if mode < 0 and r2 < p.capture_r2:    # open loop: the classical basin of the target
-            return CAPTURED, mode, linear_since, ns, step * p.dt
-    if step >= p.n_steps:
+        if mode < 0 and r2 < num.capture_r2:  # open loop: the classical basin of the target
+            return CAPTURED, mode, linear_since, ns, step * num.dt
+    if step >= num.n_steps:
         return BOUNDED, mode, linear_since, ns, np.nan
     return -1, mode, linear_since, ns, np.nan
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def automaton_step(x, d, step, mode, linear_since, p):
+def automaton_step(x, d, step, mode, linear_since, target, angle_mask, normal, levels, controls, gains, lower,
+                   upper, num):
     """The automaton at the start of step ``step``, state ``x`` (``d`` is scratch for x - target):
     classify the state, then ``automaton_decide``. Returns (verdict, mode, linear_since, switches
     added, time to capture, control to hold over the step)."""
-    status = classify_state(x, p)
+    status = classify_state(x, target, lower, upper, num)
     if status >= 0:
         return status, mode, linear_since, 0, np.nan, 0.0
-    h, r2 = switching_coordinates(x, p, d)
-    verdict, mode, linear_since, ns, tc = automaton_decide(h, r2, step, mode, linear_since, p)
+    h, r2 = switching_coordinates(x, target, angle_mask, normal, num, d)
+    verdict, mode, linear_since, ns, tc = automaton_decide(h, r2, step, mode, linear_since, levels, num)
     if verdict >= 0:
         return verdict, mode, linear_since, ns, tc, 0.0
-    return -1, mode, linear_since, ns, tc, control_value(mode, x, d, p.target, p.angle_mask, p.gains,
-                                                         p.feature_kind, p.controls)
+    return -1, mode, linear_since, ns, tc, control_value(mode, x, d, target, angle_mask, gains, num.feature_kind,
+                                                         controls)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def extra_target_hit_lane(X, i, p):
-    """(k, r2): the extra target nearest to lane (column) i of X (row k - 1 of ``p.targets``,
-    shape (m, n); the first of equals) and its squared distance |x - target|^2, angles wrapped
-    when ``p.wrap``; (-1, inf) without extra targets."""
+def extra_target_hit_lane(X, i, targets, angle_mask, num):
+    """(k, r2): the extra target nearest to lane (column) i of X (row k - 1 of ``targets``, shape
+    (m, n); the first of equals) and its squared distance |x - target|^2, angles wrapped when
+    ``num.wrap``; (-1, inf) without extra targets."""
     best = -1
     best_r2 = np.inf
-    for k in range(p.targets.shape[0]):
+    for k in range(targets.shape[0]):
         r2 = 0.0
         for j in range(X.shape[0]):
-            dv = X[j, i] - p.targets[k, j]
-            if p.wrap and p.angle_mask[j]:
+            dv = X[j, i] - targets[k, j]
+            if num.wrap and angle_mask[j]:
                 dv = wrap_angle(dv)
             r2 += dv * dv
         if r2 < best_r2:
@@ -463,17 +487,19 @@ def extra_target_hit_lane(X, i, p):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def step_verdict(x, d, step, mode, linear_since, p):
+def step_verdict(x, d, step, mode, linear_since, target, angle_mask, normal, levels, controls, gains, lower, upper,
+                 targets, num):
     """``automaton_step``, then the extra targets (``classify.targets``): a state inside the bounds
     that the automaton did not capture is captured by the nearest extra target within
     capture_r2 (checked at the horizon too). Returns automaton_step's tuple and the index of the
     capturing target (0 the controller's, k >= 1 row k - 1 of ``p.targets``, -1 none)."""
-    verdict, mode, linear_since, ns, tc, u0 = automaton_step(x, d, step, mode, linear_since, p)
+    verdict, mode, linear_since, ns, tc, u0 = automaton_step(x, d, step, mode, linear_since, target, angle_mask,
+                                                             normal, levels, controls, gains, lower, upper, num)
     which = 0 if verdict == CAPTURED else -1
-    if p.targets.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
-        hit, r2 = extra_target_hit_lane(x.reshape((x.shape[0], 1)), 0, p)
-        if r2 < p.capture_r2:
-            return CAPTURED, mode, linear_since, ns, step * p.dt, 0.0, hit
+    if targets.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
+        hit, r2 = extra_target_hit_lane(x.reshape((x.shape[0], 1)), 0, targets, angle_mask, num)
+        if r2 < num.capture_r2:
+            return CAPTURED, mode, linear_since, ns, step * num.dt, 0.0, hit
     return verdict, mode, linear_since, ns, tc, u0, which
 
 
@@ -562,7 +588,8 @@ def integrate(rhs, x, p, rng_state, rec_x, rec_mode, rec_u, stop):
     tmp = np.empty(n)
     u = np.zeros(1)
     record = rec_x.shape[0] > 0
-    h, r2 = switching_coordinates(x, p, d)
+    num = numbers_of(p)
+    h, r2 = switching_coordinates(x, p.target, p.angle_mask, p.normal, num, d)
     mode = initial_mode(h, r2, p.levels, p.has_linear, p.enter_r2, p.rule)
     switches = 0
     outcome = BOUNDED
@@ -572,7 +599,9 @@ def integrate(rhs, x, p, rng_state, rec_x, rec_mode, rec_u, stop):
     sqdt = math.sqrt(p.dt)
     which = -1
     while True:
-        verdict, mode, linear_since, ns, tc, u0, which = step_verdict(x, d, step, mode, linear_since, p)
+        verdict, mode, linear_since, ns, tc, u0, which = step_verdict(
+            x, d, step, mode, linear_since, p.target, p.angle_mask, p.normal, p.levels, p.controls, p.gains, p.lower,
+            p.upper, p.targets, num)
         switches += ns
         if verdict >= 0:
             outcome = verdict
@@ -835,10 +864,12 @@ def begin_point(x0, point, x, d, p):
     the lanes kernel's hot loop."""
     for j in range(x.shape[0]):
         x[j] = x0[point, j]
-    h, r2 = switching_coordinates(x, p, d)
+    num = numbers_of(p)
+    h, r2 = switching_coordinates(x, p.target, p.angle_mask, p.normal, num, d)
     mode = initial_mode(h, r2, p.levels, p.has_linear, p.enter_r2, p.rule)
     since = 0 if mode == p.levels.shape[0] else -1
-    return step_verdict(x, d, 0, mode, since, p)
+    return step_verdict(x, d, 0, mode, since, p.target, p.angle_mask, p.normal, p.levels, p.controls, p.gains,
+                        p.lower, p.upper, p.targets, num)
 
 
 @njit(cache=True, error_model="numpy")
@@ -910,6 +941,7 @@ def sweep_lanes(rhs_lanes, x0, p, first_index, lanes, n_chunks, stop, outcome, t
     if n_points == 0:
         return
     for c in prange(n_chunks):
+        num = numbers_of(p)
         X = np.empty((n, lanes))
         K1 = np.empty((n, lanes))
         K2 = np.empty((n, lanes))
@@ -963,10 +995,10 @@ def sweep_lanes(rhs_lanes, x0, p, first_index, lanes, n_chunks, stop, outcome, t
                 if status[i] >= 0:
                     verdict, ns, tc = status[i], 0, np.nan
                 else:
-                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, p)
+                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, p.levels, num)
                     which = 0 if verdict == CAPTURED else -1
                     if n_extra > 0 and (verdict < 0 or verdict == BOUNDED):
-                        hit, hr2 = extra_target_hit_lane(X, i, p)
+                        hit, hr2 = extra_target_hit_lane(X, i, p.targets, p.angle_mask, num)
                         if hr2 < p.capture_r2:
                             verdict, tc, which = CAPTURED, step[i] * p.dt, hit
                 if verdict < 0:
@@ -977,7 +1009,7 @@ def sweep_lanes(rhs_lanes, x0, p, first_index, lanes, n_chunks, stop, outcome, t
                     if md == k:                   # the linear law needs the state itself
                         for j in range(n):
                             x[j] = X[j, i]
-                        deviation(x, p, d)
+                        deviation(x, p.target, p.angle_mask, num, d)
                     U[i] = control_value(md, x, d, p.target, p.angle_mask, p.gains, p.feature_kind, p.controls)
                     continue
                 pt = point[i]
