@@ -102,25 +102,19 @@ def cc() -> str | None:
 
 
 def cpu_flags() -> set[str]:
-    """The instruction-set flags of this CPU (``/proc/cpuinfo``; empty where there is none)."""
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("flags"):
-                    return set(line.split(":", 1)[1].split())
-    except OSError:
-        pass
-    return set()
+    """The instruction-set features of this CPU (:func:`hybridstab.jit.host_cpu_features`)."""
+    from hybridstab.jit import host_cpu_features
+
+    return set(host_cpu_features())
 
 
 def cpu_model() -> str:
     """This CPU's model name (``/proc/cpuinfo``), and numba's name for it."""
-    name = "unknown CPU"
     try:
-        with open("/proc/cpuinfo") as fh:
-            name = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), name)
-    except OSError:
-        pass
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:                     # no /proc (not Linux): the model stays unnamed
+        lines = []
+    name = next((line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")), "unknown CPU")
     try:
         import llvmlite.binding as ll
 

@@ -1251,7 +1251,7 @@ def _target_params(exp: Experiment) -> set[str]:
             try:
                 used |= parse_expression(v, list(exp.plant.params)).names
             except ExpressionError:
-                pass
+                continue                      # target_table reports the expression
     return used
 
 

@@ -7,10 +7,18 @@ from __future__ import annotations
 import numba
 from numba import njit
 
-__all__ = ["lazy_njit", "prefer_full_width_vectors"]
+__all__ = ["host_cpu_features", "lazy_njit", "prefer_full_width_vectors"]
 
 #: LLVM's tuning flag that keeps the loop vectorizer at 256 bits on AVX-512 CPUs (Skylake-SP and later)
 _PREFER_256 = "prefer-256-bit"
+
+
+def host_cpu_features() -> frozenset[str]:
+    """The instruction-set features of the CPU this process runs on, as LLVM names them
+    (``avx2``, ``fma``, ``avx512f``, ...): the machine's own, whatever ``NUMBA_CPU_FEATURES`` says."""
+    import llvmlite.binding as ll
+
+    return frozenset(name for name, on in ll.get_host_cpu_features().items() if on)
 
 
 def prefer_full_width_vectors() -> str | None:
@@ -34,9 +42,9 @@ def prefer_full_width_vectors() -> str | None:
 
     if numba.config.CPU_FEATURES is not None or "_toplevel_target_context" in vars(cpu_target):
         return None
-    features = codegen.get_host_cpu_features()
-    if "+avx512f" not in features.split(","):
+    if "avx512f" not in host_cpu_features():
         return None
+    features = codegen.get_host_cpu_features()
     numba.config.CPU_FEATURES = f"{features},-{_PREFER_256}"
     return numba.config.CPU_FEATURES
 

@@ -75,12 +75,9 @@ def test_survey_has_the_stored_bits(name):
 
 def _blas_kinds() -> list[str]:
     """OpenBLAS kernel families this CPU can run (each selects other BLAS/LAPACK code paths)."""
-    flags = set()
-    with open("/proc/cpuinfo") as fh:
-        for line in fh:
-            if line.startswith("flags"):
-                flags = set(line.split(":", 1)[1].split())
-                break
+    from hybridstab.jit import host_cpu_features
+
+    flags = host_cpu_features()
     kinds = ["Prescott"]
     if "avx" in flags:
         kinds.append("Sandybridge")
@@ -111,7 +108,6 @@ print(json.dumps(out))
 """
 
 
-@pytest.mark.skipif(not Path("/proc/cpuinfo").exists(), reason="needs /proc/cpuinfo to choose BLAS kernels")
 def test_kernel_inputs_do_not_depend_on_the_blas_kernels():
     """The arrays the kernel takes (gains from poles, the normal from the linearization, ...) have
     the same bits whichever OpenBLAS kernels (and numpy SIMD paths) compute them."""

@@ -37,7 +37,8 @@ def _kernel_devices() -> dict[int, str]:
             devices[os.makedev(int(major), int(minor))] = fstype
     for root, fstype in (("/proc", "proc"), ("/sys", "sysfs")):
         try:
-            devices.setdefault(os.stat(root).st_dev, fstype)
-        except OSError:
-            pass
+            device = os.stat(root).st_dev
+        except OSError:                 # not mounted here: nothing to refuse under it
+            continue
+        devices.setdefault(device, fstype)
     return devices
