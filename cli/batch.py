@@ -97,7 +97,7 @@ def batch_command(configs, out_dir, force, overrides, threads, as_json, quiet, n
     the cluster (configs' own execution: blocks are not used by a batch).
     """
     from hybridstab.execution.cluster import open_backend
-    from hybridstab.execution.options import execution_for
+    from hybridstab.config import execution_for
     from hybridstab.workflows.batch import run_batch_configs
     from hybridstab.surveying import set_threads
 

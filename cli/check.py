@@ -40,7 +40,7 @@ def check_command(configs, baselines_file, update, resolution, threads, junit_fi
     --junit FILE and --figures DIR leave a report and the failing entries' figures for CI.
     """
     from hybridstab.execution.cluster import open_backend
-    from hybridstab.execution.options import execution_for
+    from hybridstab.config import execution_for
     from hybridstab.workflows.baselines import load_baselines, measure_all, select
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError

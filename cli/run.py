@@ -103,7 +103,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     timings = {"cli_start": clock - STARTED}
     from hybridstab.config import load_experiment
     from hybridstab.execution.cluster import open_backend
-    from hybridstab.execution.options import execution_for
+    from hybridstab.config import execution_for
     from hybridstab.workflows.run import run_to_file
     from hybridstab.surveying import initial_conditions
 

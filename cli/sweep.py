@@ -66,7 +66,7 @@ def sweep_command(config, vary, resolution, out_dir, overrides, threads, as_json
     combinations run at once on the cluster.
     """
     from hybridstab.execution.cluster import open_backend
-    from hybridstab.execution.options import execution_for
+    from hybridstab.config import execution_for
     from hybridstab.workflows.sweep import prepare_sweep, run_sweep, write_sweep
 
     output_folder(out_dir)

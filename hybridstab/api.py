@@ -62,7 +62,7 @@ def survey(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None 
     on stderr elsewhere). ``None`` (the default) shows it in a notebook (:func:`in_notebook`) or
     when stderr is a terminal; ``True`` always, ``False`` never (nothing is printed)."""
     from .execution.cluster import open_backend
-    from .execution.options import execution_for
+    from .config import execution_for
     from .surveying import run_survey
 
     threads = positive_int_argument(threads, "survey: threads")

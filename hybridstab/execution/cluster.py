@@ -9,7 +9,7 @@ import threading
 from typing import Iterator
 
 from .backends import ClusterError, DaskBackend, LocalBackend
-from .options import ExecutionOptions
+from ..config import ExecutionOptions
 
 INSTALL_HINT = "pip install 'hybridstab[dask]'"
 

@@ -242,7 +242,7 @@ def test_case_10_baselines_and_plant_python_on_kernel_fs_refused(tmp_path):
 
 def test_case_10_config_read_stops_at_the_size_limit(tmp_path, monkeypatch):
     """A file that grows past the size limit after its size was checked is refused after reading at most limit + 1 bytes."""
-    import hybridstab.config as config_module
+    import hybridstab.config.reading as config_module
 
     path = tmp_path / "big.yaml"
     path.write_text("a: " + "x" * 5000 + "\n")
@@ -266,8 +266,8 @@ def test_case_08_local_cluster_capped_at_workers_per_core(monkeypatch):
     """local:N beyond 4 workers per core is refused (ConfigError naming the flag and the cap); the environment variable raises the cap."""
     import os
 
-    from hybridstab.execution.options import (LOCAL_WORKERS_PER_CORE, MAX_LOCAL_WORKERS_ENV, ExecutionOptions,
-                                              execution_for)
+    from hybridstab.config.execution import (LOCAL_WORKERS_PER_CORE, MAX_LOCAL_WORKERS_ENV, ExecutionOptions,
+                                             execution_for)
 
     cap = LOCAL_WORKERS_PER_CORE * (os.cpu_count() or 1)
     monkeypatch.delenv(MAX_LOCAL_WORKERS_ENV, raising=False)

@@ -9,7 +9,10 @@ from __future__ import annotations
 import os
 import re
 
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, StrictFloat, StrictInt, ValidationError, field_validator,
+                      model_validator)
+
+from ..errors import ConfigError
 
 #: ``local`` or ``local:N``: a LocalCluster of N worker processes (default: one per core)
 LOCAL_CLUSTER = re.compile(r"^local(?::([1-9][0-9]{0,3}))?$")
@@ -126,10 +129,6 @@ def execution_for(block: ExecutionOptions | None, scheduler: str | None = None,
                   cluster: str | None = None) -> ExecutionOptions:
     """Where to run: a config's ``execution:`` block with the ``--scheduler`` / ``--cluster``
     flags over it (a flag wins); a bad flag is a ConfigError naming it."""
-    from pydantic import ValidationError
-
-    from ..config import ConfigError
-
     base = block or ExecutionOptions()
     try:
         return base.overridden(scheduler, cluster)

@@ -1,0 +1,280 @@
+"""Checks of a validated experiment against its plant (coordinates, parameters, sizes, grid
+refinement) and evaluation of its targets."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+from pydantic import ValidationError
+
+from ..plants import EQUATIONS, Plant
+from .keypaths import _get
+from .messages import excerpt
+from .schema import REFINE_DIMS, SAFE_NAME, SAFE_NAME_RULE, Experiment, PlantConfig, equation_spec, resolve_plant
+
+
+def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
+    """Cross-field checks that need the plant: (key path, message) pairs."""
+    plant = exp.plant_model
+    names = plant.state_names
+    known = ", ".join(names)
+    errors: list[tuple[str, str]] = []
+    ctrl = exp.controller
+    if not plant.control_names and (ctrl.linear is not None or ctrl.barriers is not None):
+        key = "controller.linear" if ctrl.linear is not None else "controller.barriers"
+        errors.append((key, f"plant {plant.name} has no control input, so it takes no controller; remove "
+                            "controller.linear and controller.barriers (an uncontrolled survey classifies the "
+                            "flow's own basins)"))
+    errors += _param_problems(exp, plant)
+    if not errors:
+        merged = {**plant.default_params, **exp.plant.params}
+        errors += [("plant.params", m) for m in plant.check_params(merged)]
+    if exp.target is not None and len(exp.target) != plant.n_states:
+        errors.append(("target", f"expected {plant.n_states} values ({known}), got {len(exp.target)}"))
+    errors += unknown_coordinates(exp.model_dump(), plant)
+    if exp.grid is not None:
+        for axis, spec in exp.grid.axes.items():
+            problem = _axis_name_problem(axis)
+            if problem is not None:
+                errors.append(problem)
+                continue
+            if spec.along is not None:
+                if axis in names:
+                    errors.append((f"grid.axes.{axis}", "an axis with along: needs a name that is not a state coordinate"))
+                for k in spec.along:
+                    if k in names and k in exp.grid.axes and exp.grid.axes[k].along is None:
+                        errors.append((f"grid.axes.{axis}.along.{k}", "is also a swept coordinate axis"))
+                if not any(v != 0 for v in spec.along.values()):
+                    errors.append((f"grid.axes.{axis}.along", "expected a nonzero direction"))
+        for k in exp.grid.fixed:
+            if k in names and k in exp.grid.axes:
+                errors.append((f"grid.fixed.{k}", "is also a swept axis; a coordinate is either swept or fixed"))
+        errors += _check_refine(exp)
+    if exp.sample is not None:
+        for k in exp.sample.fixed:
+            if k in names and k in exp.sample.region:
+                errors.append((f"sample.fixed.{k}", "is also sampled (in sample.region); a coordinate is either "
+                                                    "sampled or fixed"))
+    for k, (lo, hi) in exp.classify.bounds.items():
+        if k in names and not hi > lo:
+            errors.append((f"classify.bounds.{k}", f"expected [low, high] with high > low, got [{lo}, {hi}]"))
+    if exp.noise.active and exp.classify.hold_time is None and exp.controller.linear is not None:
+        errors.append(("classify.hold_time", "with noise, exact capture cannot happen: set hold_time, the time a "
+                                             "trajectory must stay in the linear patch to count as captured"))
+    lin, bar = exp.controller.linear, exp.controller.barriers
+    if lin is not None and lin.gains is not None and len(lin.gains) != plant.n_states:
+        errors.append(("controller.linear.gains", f"expected {plant.n_states} gains ({known}), got {len(lin.gains)}"))
+    if lin is not None and lin.poles is not None and len(lin.poles) != plant.n_states:
+        errors.append(("controller.linear.poles", f"expected {plant.n_states} poles, got {len(lin.poles)}"))
+    if bar is not None and bar.normal != "auto" and len(bar.normal) != plant.n_states:
+        errors.append(("controller.barriers.normal", f"expected {plant.n_states} components ({known}) or auto, "
+                                                     f"got {len(bar.normal)}"))
+    for name, values in exp.classify.targets.items():
+        if len(values) != plant.n_states:
+            errors.append((f"classify.targets.{name}", f"expected {plant.n_states} values ({known}), "
+                                                        f"got {len(values)}"))
+    return errors
+
+
+def unknown_coordinates(tree: Mapping, plant: Plant) -> list[tuple[str, str]]:
+    """(key path, message) for each name in ``tree`` (the config's keys, validated or not) that must
+    be a state coordinate of ``plant`` and is not: the axes of ``grid.axes`` (but those with an
+    ``along:`` direction, and dataset names, which have their own message), their ``along`` keys,
+    ``grid.fixed``, ``sample.region``, ``sample.fixed``, ``classify.bounds`` and ``noise.sigma``."""
+    from ..io.netcdf import reserved_variable_names
+    from ..names import unknown_name_hint
+
+    names = plant.state_names
+
+    def section(*path: str) -> Mapping:
+        node = _get(tree, path) if isinstance(tree, dict) else None
+        return node if isinstance(node, dict) else {}
+
+    checked: list[tuple[str, Any, str]] = []          # (key, name, what else the name could be)
+    for axis, spec in section("grid", "axes").items():
+        along = spec.get("along") if isinstance(spec, dict) else None
+        if along is None and axis not in reserved_variable_names() and _axis_name_problem(str(axis)) is None:
+            checked.append((f"grid.axes.{axis}", axis, "; an axis named otherwise needs a direction (along: {...})"))
+        elif isinstance(along, dict):
+            checked += [(f"grid.axes.{axis}.along.{k}", k, "") for k in along]
+    for path in (("grid", "fixed"), ("sample", "region"), ("sample", "fixed"), ("classify", "bounds"),
+                 ("noise", "sigma")):
+        checked += [(".".join((*path, str(k))), k, "") for k in section(*path)]
+    return [(key, f"{excerpt(name, 60)} is not a state coordinate of {plant.name} "
+                  f"({unknown_name_hint(str(name), names)}){alternative}")
+            for key, name, alternative in checked if name not in names]
+
+
+def _huge_integer_keys(tree: Any) -> list[tuple[tuple, int]]:
+    """(key path, bit length) of every integer in ``tree`` beyond the range of doubles: no config
+    value can be one, and text conversions of a 5000-digit integer fail (Python limits them)."""
+    found = []
+    stack: list[tuple[tuple, Any]] = [((), tree)]
+    while stack:
+        path, node = stack.pop()
+        if isinstance(node, dict):
+            stack.extend(((*path, k), v) for k, v in node.items())
+        elif isinstance(node, (list, tuple)):
+            stack.extend(((*path, i), v) for i, v in enumerate(node))
+        elif isinstance(node, int) and not isinstance(node, bool) and node.bit_length() > 1024:
+            found.append((path, node.bit_length()))
+    return sorted(found, key=lambda item: tuple(map(str, item[0])))
+
+
+def _unknown_coordinates_of_tree(tree: dict) -> list[tuple[str, str]]:
+    """:func:`unknown_coordinates` of a tree that failed validation, when its plant can be built
+    (else none: the plant's own errors come first)."""
+    try:
+        plant = resolve_plant(PlantConfig.model_validate(tree.get("plant")))
+    except (ValidationError, ValueError):
+        return []
+    return unknown_coordinates(tree, plant)
+
+
+def _param_problems(exp: Experiment, plant: Plant) -> list[tuple[str, str]]:
+    """Parameters set in ``plant.params`` that the plant has not (a built-in plant), or that nothing
+    uses (an equation plant: its ``params`` declare and set them at once, so a misspelt name would
+    declare a new parameter that no equation reads), with a did-you-mean."""
+    from ..names import unknown_name_hint
+
+    known = plant.param_names
+    what = "unknown parameter of {plant}"
+    if exp.plant.model == EQUATIONS:
+        from ..plants.equations.plant import PlantSpecError, used_params
+
+        try:
+            known = sorted(used_params(equation_spec(exp.plant)) | _target_params(exp))
+        except PlantSpecError:
+            return []                 # the plant's own error is reported when it is built
+        what = "no equation, equilibrium or classify.targets value of the plant uses a parameter {name!r}"
+    return [(f"plant.params.{k}", f"{what.format(plant=plant.name, name=k)} ({unknown_name_hint(k, known)})")
+            for k in exp.plant.params if k not in known]
+
+
+def _target_params(exp: Experiment) -> set[str]:
+    """The parameters the expressions of ``classify.targets`` use (refused ones are skipped here:
+    :func:`target_table` reports them)."""
+    from ..plants.equations.expressions import ExpressionError, parse_expression
+
+    used: set[str] = set()
+    for values in exp.classify.targets.values():
+        for v in values:
+            try:
+                used |= parse_expression(v, list(exp.plant.params)).names
+            except ExpressionError:
+                continue                      # target_table reports the expression
+    return used
+
+
+def _axis_name_problem(axis: str) -> tuple[str, str] | None:
+    """(key path, message) when ``axis`` cannot name a swept axis, else None: the name becomes a
+    variable of the result file's ``/basin`` and ``/axes``, so it must be a :data:`SAFE_NAME` and
+    not one of the writer's own variables."""
+    from ..io.netcdf import reserved_variable_names
+
+    what = "the axis becomes a variable of the result file (/basin/NAME), so its name must be " + SAFE_NAME_RULE
+    if not axis:
+        return "grid.axes", f"an axis has an empty name; {what}, e.g. across"
+    if not SAFE_NAME.fullmatch(axis):
+        return "grid.axes", f"axis name {excerpt(axis, 40)} is not allowed: {what}"
+    if axis in reserved_variable_names():
+        return (f"grid.axes.{axis}", f"{axis!r} names a dataset of the result file (/basin/{axis}); an axis needs "
+                                     "another name (rename the state or the line axis)")
+    return None
+
+
+def _check_refine(exp: Experiment) -> list[tuple[str, str]]:
+    """``grid.refine`` against the rest: 1- to 3-D grids, final n - 1 divisible by 2^levels, no noise."""
+    grid = exp.grid
+    if grid.refine is None:
+        return []
+    k = grid.refine.levels
+    step = 2 ** k
+    if len(grid.axes) not in REFINE_DIMS:
+        return [("grid.refine", f"refinement works on 1-, 2- and 3-D grids, this one has {len(grid.axes)} axes "
+                                "(a 4-D region is better sampled: use sample:)")]
+    errors = []
+    for axis, spec in grid.axes.items():
+        if (spec.n - 1) % step:
+            lo = max(step + 1, (spec.n - 1) // step * step + 1)
+            hi = ((spec.n - 1) // step + 1) * step + 1
+            near = f"{lo} or {hi}" if lo != hi and lo < spec.n else f"{hi}"
+            errors.append((f"grid.axes.{axis}.n", f"with grid.refine.levels = {k}, n is the final resolution and "
+                                                  f"n - 1 must be divisible by 2^{k} = {step} (the coarse lattice "
+                                                  f"takes every {step}th point), got n = {spec.n}; e.g. n = {near}"))
+    if exp.noise.active:
+        errors.append(("grid.refine", "refinement cannot be combined with noise: under noise a point's outcome is "
+                                      "random (its stream is chosen by its flat index, for contiguous tiles), so "
+                                      "agreeing corners say nothing about the points between them; remove "
+                                      "grid.refine or set noise.sigma to 0"))
+    return errors
+
+
+def state_defaults(exp: Experiment) -> Mapping[str, float]:
+    """Target value of every state coordinate (the plant's equilibrium, e.g. the pendulum's upright
+    state, unless ``target`` is set)."""
+    plant = exp.plant_model
+    target = exp.target if exp.target is not None else list(plant.upright(plant.param_array(exp.plant.params)))
+    return dict(zip(plant.state_names, map(float, target)))
+
+
+class TargetError(ValueError):
+    """A target that cannot be evaluated: ``key`` the dotted config key, ``text`` the message."""
+
+    def __init__(self, key: str, text: str):
+        super().__init__(text)
+        self.key, self.text = key, text
+
+
+@dataclass(frozen=True)
+class TargetTable:
+    """The states a trajectory can be captured by: row 0 the controller's target, then
+    ``classify.targets`` (one listed equal to row 0 lends it its name and is not repeated)."""
+
+    names: tuple[str, ...]
+    states: np.ndarray           # (m, n_states)
+
+    @property
+    def extra(self) -> np.ndarray:
+        """Rows after the controller's target, as the kernel takes them."""
+        return np.ascontiguousarray(self.states[1:], dtype=np.float64)
+
+
+def target_table(exp: Experiment) -> TargetTable:
+    """Evaluate the targets of ``exp`` (TargetError naming the key when one fails)."""
+    from ..plants.equations.expressions import ExpressionError, evaluate, parse_expression
+    from ..plants.equations.plant import PlantSpecError
+
+    plant = exp.plant_model
+    key = "target" if exp.target is not None else "plant.equilibrium"
+    try:
+        main = np.array(list(state_defaults(exp).values()), dtype=float)
+    except PlantSpecError as exc:
+        raise TargetError(f"plant.{exc.key}", exc.describe("", "plant").lstrip(": ")) from None
+    if not np.all(np.isfinite(main)):
+        raise TargetError(key, f"key {key}: the target must be finite, got {main.tolist()}.")
+    params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
+    names, rows = ["target"], [main]
+    for name, values in exp.classify.targets.items():
+        row = []
+        for j, v in enumerate(values):
+            k = f"classify.targets.{name}.{j}"
+            try:
+                row.append(float(evaluate(parse_expression(v, list(params)), params)))
+            except ExpressionError as exc:
+                raise TargetError(k, exc.describe("", k).lstrip(": ")) from None
+            if not math.isfinite(row[-1]):
+                raise TargetError(k, f"key {k}: expected a finite value, got {row[-1]}.")
+        row = np.array(row)
+        if np.array_equal(row, main) and names[0] == "target":
+            names[0] = name
+            continue
+        names.append(name)
+        rows.append(row)
+    if len(set(names)) != len(names):
+        raise TargetError("classify.targets", "key classify.targets: the controller's target is called 'target'; "
+                                              "give the listed targets other names.")
+    return TargetTable(tuple(names), np.array(rows, dtype=float).reshape(len(rows), plant.n_states))
