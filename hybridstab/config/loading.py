@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from ..errors import ConfigError
 from ..plants import EQUATIONS, PlantLoadError, is_registered
 from .checks import TargetError, _check_against_plant, _huge_integer_keys, _unknown_coordinates_of_tree, target_table
+from .equilibria import TargetWarning, target_problems
 from .execution import ExecutionOptions
 from .keypaths import _get, _set, _Sources
 from .messages import _dotted, _format_validation, excerpt
@@ -225,8 +226,6 @@ def validate_tree(tree: Any, sources: _Sources) -> Experiment:
         table = target_table(exp)
     except TargetError as exc:
         raise ConfigError(f"{sources.origin(tuple(exc.key.split('.')))}: {exc.text}") from None
-    from ..equilibria import TargetWarning, target_problems
-
     problems = [(f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}.", refused)
                 for k, m, refused in target_problems(exp, table)]
     if any(refused for _, refused in problems):

@@ -257,7 +257,7 @@ def test_case_15_open_loop_listed_target_that_is_not_an_equilibrium_warned(tmp_p
     """A classify.targets entry of an uncontrolled survey that is not an equilibrium gives one warning line."""
     import yaml
 
-    from hybridstab.equilibria import TargetWarning
+    from hybridstab.config import TargetWarning
 
     tree = _oscillator(equilibrium=[0, 0])
     tree["classify"]["targets"] = {"a": [1, 0]}

@@ -31,6 +31,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..plants import EQUATIONS
+from .schema import EquilibriumSolve, equation_spec
+
 #: the largest accepted |F_i(x)| / scale_i (scale_i: :func:`term_scale`)
 RELATIVE_TOLERANCE = 1e-6
 #: the relative perturbation of each input in :func:`term_scale`
@@ -98,7 +101,7 @@ def residual_problem(field: Field, x: Sequence[float], params: Sequence[float],
 def equation_field(exprs, states: Sequence[str], param_names: Sequence[str], control: str | None) -> Field:
     """F(x, u = 0) at t = 0 of parsed equations, evaluated by the expression interpreter (no
     compiled code); SingularPoint when an equation cannot be evaluated."""
-    from .plants.equations.expressions import ExpressionError, evaluate
+    from ..plants.equations.expressions import ExpressionError, evaluate
 
     def field(x: np.ndarray, params: np.ndarray) -> np.ndarray:
         values = {**dict(zip(states, map(float, x))), **dict(zip(param_names, map(float, params))), "t": 0.0}
@@ -132,11 +135,9 @@ _CLOSED_LOOP = ("the linear law u = gains . (x - target) vanishes at the target,
 
 
 def target_problems(exp, table) -> list[tuple[str, str, bool]]:
-    """(key, message, refused) for each target of ``exp`` (its :class:`~hybridstab.config.TargetTable`
+    """(key, message, refused) for each target of ``exp`` (its :class:`~hybridstab.config.checks.TargetTable`
     ``table``) that should be an equilibrium and is not; ``refused`` False for the ones only
     warned about (see the module docstring)."""
-    from .config import EQUATIONS, EquilibriumSolve, equation_spec
-
     plant = exp.plant_model
     if not plant.autonomous:
         return []
@@ -144,7 +145,7 @@ def target_problems(exp, table) -> list[tuple[str, str, bool]]:
     open_loop = exp.controller.linear is None and exp.controller.barriers is None
     equations = exp.plant.model == EQUATIONS
     if equations:
-        from .plants.equations.plant import parse_equations
+        from ..plants.equations.plant import parse_equations
 
         field = equation_field(parse_equations(equation_spec(exp.plant)), plant.state_names, plant.param_names,
                                exp.plant.control)
