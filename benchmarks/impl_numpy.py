@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from hybridstab.plants.double_pendulum import (_C1, _C2, _C3, _C4, _C5, _C6, _INV_PIO2, _PIO2_1, _PIO2_2,
-                                               _PIO2_2T, _S1, _S2, _S3, _S4, _S5, _S6)
+from hybridstab.plants.double_pendulum import _INV_PIO2, _PIO2_1, _PIO2_2, _PIO2_2T
+from hybridstab.sincos_coefficients import C1, C2, C3, C4, C5, C6, S1, S2, S3, S4, S5, S6
 
 CAPTURED, BOUNDED, ESCAPED, DIVERGED = 0, 1, 2, 3
 
@@ -37,10 +37,10 @@ def sincos(x):
     kf = np.floor(x * _INV_PIO2 + 0.5)
     r = ((x - kf * _PIO2_1) - kf * _PIO2_2) - kf * _PIO2_2T
     z = r * r
-    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    s = r + z * r * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
     hz = 0.5 * z
     w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    c = w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))))
     q = np.nan_to_num(kf).astype(np.int64) & 3
     odd = (q & 1) == 1
     ss = np.where(odd, c, s)

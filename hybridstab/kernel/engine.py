@@ -60,7 +60,7 @@ from ..outcomes import Outcome
 from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
 # fdlibm's sin / cos kernel coefficients, for ``sincos_turn`` (fixed numbers: that the cache does
 # not watch the file they are written in does not matter)
-from ..plants.double_pendulum import _C1, _C2, _C3, _C4, _C5, _C6, _S1, _S2, _S3, _S4, _S5, _S6
+from ..sincos_coefficients import C1, C2, C3, C4, C5, C6, S1, S2, S3, S4, S5, S6
 
 # the outcome codes as plain integers, the constants the compiled kernel holds (fixed numbers: that
 # the cache does not watch the file they are defined in does not matter)
@@ -242,10 +242,10 @@ def sincos_turn(u):
     kf = math.floor(4.0 * u + 0.5)
     r = (4.0 * u - kf) * _HALF_PI
     z = r * r
-    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    s = r + z * r * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
     hz = 0.5 * z
     w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    c = w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))))
     q = np.int64(kf) & 3
     odd = (q & 1) == 1
     ss = c if odd else s

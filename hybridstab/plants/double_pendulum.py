@@ -26,6 +26,9 @@ import numpy as np
 from numba import njit
 
 from .base import RHS_LANES_SIGNATURE, RHS_SIGNATURE, Plant, lazy_njit
+# fdlibm's kernel polynomials' coefficients (fixed numbers: that the cache does not watch the file
+# they are written in does not matter)
+from ..sincos_coefficients import C1, C2, C3, C4, C5, C6, S1, S2, S3, S4, S5, S6
 
 PARAM_NAMES = ("l1", "l2", "m1", "m2")
 DEFAULT_PARAMS = {"l1": 0.5, "l2": 0.75, "m1": 2.0, "m2": 1.0}
@@ -44,12 +47,7 @@ def accelerations(s1, c1, s2, c2, p1, p2, alpha, l1, l2, mu):
     return num1 / (l1 * den), num2 / (l2 * den)
 
 
-# fdlibm's __kernel_sin / __kernel_cos coefficients (|x| <= pi/4, polynomial error <= 2^-58) and
 # pi/2 in three parts for the Cody-Waite reduction (e_rem_pio2.c)
-_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
-_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
-_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
-_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
 _PIO2_1, _PIO2_2, _PIO2_2T = 1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624879595063154e-21
 _INV_PIO2 = 6.36619772367581382433e-01
 
@@ -65,10 +63,10 @@ def sincos(x):
     kf = math.floor(x * _INV_PIO2 + 0.5)
     r = ((x - kf * _PIO2_1) - kf * _PIO2_2) - kf * _PIO2_2T
     z = r * r
-    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    s = r + z * r * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
     hz = 0.5 * z
     w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    c = w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))))
     q = np.int64(kf) & 3
     odd = (q & 1) == 1
     ss = c if odd else s
