@@ -98,7 +98,7 @@ def phase_command(config, overrides, png, force, as_json):
     cycle: the command says so, draws the portrait without it, and exits 0.
     """
     from hybridstab.config import load_experiment
-    from hybridstab.design.normal_form_study import normal_form_pair, phase_portrait_data
+    from hybridstab.workflows.normal_form_study import normal_form_pair, phase_portrait_data
     from hybridstab.plots.phase import phase_caption, plot_phase
 
     loaded = load_experiment(config, overrides)

@@ -14,8 +14,8 @@ from hybridstab_cli.main import cli
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.design import barrier_cycle, half_map, saddle_node_threshold, table1_bound
 from hybridstab.kernel import engine, run_trajectory
-from hybridstab.design.normal_form_study import (normal_form_pair, phase_portrait_data,
-                                                 point_to_region_distance, study_return_map, trapping_region)
+from hybridstab.design.phase_portrait import point_to_region_distance, trapping_region
+from hybridstab.workflows.normal_form_study import normal_form_pair, phase_portrait_data, study_return_map
 from hybridstab.plots.phase import phase_figure
 from hybridstab.problem import build_problem
 
@@ -151,9 +151,9 @@ def test_not_a_normal_form_pair_is_a_config_error(overrides, message):
 
 
 def test_phase_command_writes_the_figure(tmp_path, portrait, monkeypatch):
-    import hybridstab.design.normal_form_study as plots_phase
+    import hybridstab.workflows.normal_form_study as normal_form_study
 
-    monkeypatch.setattr(plots_phase, "phase_portrait_data", lambda exp: portrait)   # computed once (fixture)
+    monkeypatch.setattr(normal_form_study, "phase_portrait_data", lambda exp: portrait)   # computed once (fixture)
     png = tmp_path / "nf.png"
     res = CliRunner().invoke(cli, ["phase", str(NORMAL_FORM), "--out", str(png), "--json"], catch_exceptions=False)
     assert res.exit_code == 0, res.output
@@ -208,3 +208,21 @@ def test_trapping_region_absent_or_not_trapping_is_reported():
     reg = trapping_region(normal_form_pair(exp))
     assert reg.exists and not reg.trapping       # c/e = 4: a cycle exists, but R is not trapping
     assert barrier_cycle(LAM, 4.0, attraction=False).exists
+
+
+def test_points_in_polygon_agrees_with_matplotlib_paths(portrait):
+    """The design library's crossing test against matplotlib's ``Path.contains_points`` (an independent
+    implementation) on the trapping region R and on a non-convex star, for points away from the edges."""
+    from matplotlib.path import Path as MplPath
+
+    from hybridstab.design.phase_portrait import points_in_polygon
+
+    rng = np.random.default_rng(3)
+    angles = np.linspace(0.0, 2 * np.pi, 11)[:-1]
+    star = np.stack([np.cos(angles), np.sin(angles)], axis=1) * np.where(np.arange(10) % 2, 0.4, 1.0)[:, None]
+    for polygon in (portrait.region.polygon, star):
+        lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+        pts = rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), size=(4000, 2))
+        expected = MplPath(polygon).contains_points(pts)
+        assert 0 < expected.sum() < len(pts)
+        np.testing.assert_array_equal(points_in_polygon(pts, polygon), expected)

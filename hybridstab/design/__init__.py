@@ -9,6 +9,8 @@ Plain numpy arrays, floats and plant objects in; arrays, floats and frozen datac
 - ``table1_bound``: Table I (Theorem 2.1); ``cycle_threshold`` / ``barrier_cycle``: the actual
   threshold of a symmetric barrier pair and its cycle (beyond the paper).
 - ``design_report``: all of it as a JSON-serializable dict.
+- ``phase_portrait``: one barrier pair of the normal form in config units, its trapping region
+  (Corollary 2.1) and the records of the §II portrait.
 """
 
 from .barrier_cycle import (BarrierCycle, CycleThreshold, barrier_cycle, cycle_threshold, half_map,

@@ -1,5 +1,5 @@
 """The Fig. 1-like phase portrait of the §II normal form with one barrier pair (``hybridstab phase``):
-drawing only; the numbers come from :mod:`hybridstab.design.normal_form_study`."""
+drawing only; the numbers come from :mod:`hybridstab.workflows.normal_form_study`."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon
 
-from ..design.normal_form_study import PhasePortrait, library_half_map
+from ..design.phase_portrait import PhasePortrait
 from .output import save_figure
 from .trajectory import colored_line
 
@@ -152,8 +152,8 @@ def phase_figure(pp: PhasePortrait) -> Figure:
     s = pp.study
     lo_u = -(reg.a1 / e) if reg.exists else (pp.unstable_u if pp.unstable_u is not None else -0.9 * p.c_over_e)
     uu = np.linspace(max(lo_u - 0.35 * abs(lo_u), -p.c_over_e + 1e-3), 0.3, 400)
-    half_lib = np.array([library_half_map(u, p) for u in uu])
-    lib = np.array([library_half_map(hv, p) if math.isfinite(hv) else np.nan for hv in half_lib])
+    half_lib = np.array([p.half_map(u) for u in uu])
+    lib = np.array([p.half_map(hv) if math.isfinite(hv) else np.nan for hv in half_lib])
     lib[~np.isfinite(lib)] = np.nan
     half_lib[~np.isfinite(half_lib)] = np.nan
     axr.plot(uu, uu, color="0.6", lw=0.9, ls=":", label="u (fixed points on this line)")

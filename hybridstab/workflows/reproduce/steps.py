@@ -218,7 +218,7 @@ def run_trajectory_step(ctx: Context, config: str, x0: Sequence[float], override
 
 def run_phase_step(ctx: Context, config: str, overrides: Sequence[str] = ()) -> dict:
     """``hybridstab phase CONFIG --force``: the normal-form portrait ``DIR/<name>_phase.png`` and its numbers."""
-    from ...design.normal_form_study import normal_form_pair, phase_portrait_data
+    from ..normal_form_study import normal_form_pair, phase_portrait_data
     from ...plots.phase import plot_phase
 
     loaded = load_experiment(ctx.config(config), list(overrides))

@@ -1,5 +1,6 @@
-"""The normal form of paper §II with one symmetric barrier pair: the numerics of a Fig. 1-like portrait
-(drawn by :mod:`hybridstab.plots.phase`).
+"""The normal form of paper §II with one symmetric barrier pair: the simulations and numbers of a
+Fig. 1-like portrait (records and closed forms in :mod:`hybridstab.design.phase_portrait`, drawn by
+:mod:`hybridstab.plots.phase`).
 
 System (eq. (1)) ``x_i' = lambda_i (x_i - c_mode)`` on the plant ``normal_form`` (state (x1, x2),
 target the origin), one barrier pair on ``h = normal . x = k (x2 - x1)`` with levels ``+-l`` and
@@ -24,14 +25,9 @@ What is computed (:func:`phase_portrait_data`):
 * uniqueness evidence: P on a grid over the segment s+ of L+ (sign changes of P(u) - u, range of
   the slope of P) and iterates of the simulated P from several starting points, all of which
   must converge to the same limit;
-* the trapping region R of Corollary 2.1, bounded by W+ (the -c trajectory from (0, e) to L-),
-  the segment s- of L- from its end to (0, -e), W- (the +c trajectory from (0, -e) to L+) and the
-  segment s+ of L+ back to (0, e), from the closed-form flows x_i(t) = c + e^{lambda_i t}(x_i(0) - c).
-  R is reported as trapping when the half map sends s+ into itself (checked on samples).
-  Invariance is a statement about hybrid states: a start in the flow tube of s+ in the -c patch
-  (or of s- in the +c patch) stays in R, but R also contains points whose *other* patch carries
-  them across W+ or W- before their first switch (e.g. (2.65, 2.35) in the +c patch for c/e = 7):
-  :func:`check_region` measures both readings.
+* the trapping region R of Corollary 2.1 from the closed-form flows
+  (:func:`hybridstab.design.phase_portrait.trapping_region`) and its forward invariance by
+  simulation (:func:`check_region`), in the two readings that module's docstring describes.
 
 Below the threshold c/e < b_sn there is no bounded orbit through the barriers (every orbit of the
 half map decreases until it escapes): the portrait is drawn without a cycle and says so.
@@ -41,71 +37,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 
 import numpy as np
-from matplotlib.path import Path as MplPath
 from scipy.optimize import brentq
 
 from ..config import ConfigError, Experiment
+from ..design import barrier_cycle, barrier_pair_normal_form, normal_form, saddle_node_threshold, table1_bound
+from ..design.phase_portrait import (NormalFormPair, PhasePortrait, RegionCheck, ReturnMapStudy, TrappingRegion,
+                                     points_in_polygon, point_to_region_distance, trapping_region, tube_point)
 from ..kernel import engine, run_trajectory
-from ..problem import Problem, build_problem
+from ..problem import Problem, build_problem, linearization, resolve_normal
 
-__all__ = ["NormalFormPair", "PhasePortrait", "RegionCheck", "ReturnMapStudy", "TrappingRegion", "automaton_cycle",
-           "check_region", "default_sample_points", "normal_form_pair", "phase_portrait_data",
-           "point_to_region_distance", "simulated_passage", "simulated_return_map",
-           "study_return_map", "trapping_region", "tube_point"]
-
-
-
-# --------------------------------------------------------------------------------------------
-# the pair in normal-form units
-# --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class NormalFormPair:
-    """One symmetric barrier pair of the ``normal_form`` plant (see module docstring).
-
-    ``upper_patch`` / ``lower_patch``: patch index entered at L+ (control -c) / at L- (control +c).
-    """
-
-    name: str
-    lambda1: float
-    lambda2: float
-    e: float
-    c: float
-    k: float
-    upper_patch: int
-    lower_patch: int
-
-    @property
-    def lam(self) -> float:
-        return self.lambda1 / self.lambda2
-
-    @property
-    def c_over_e(self) -> float:
-        return self.c / self.e
-
-    def on_upper(self, u: float) -> np.ndarray:
-        """The point of L+ with x1 = e u."""
-        return np.array([self.e * u, self.e * (u + 1.0)])
-
-    def on_lower(self, w: float) -> np.ndarray:
-        """The point of L- with x1 = e w."""
-        return np.array([self.e * w, self.e * (w - 1.0)])
-
-    def flow(self, x0, c_mode: float, t) -> np.ndarray:
-        """Closed-form flow of eq. (1): x_i(t) = c + e^{lambda_i t} (x_i(0) - c); t scalar or 1-D."""
-        t = np.asarray(t, dtype=np.float64)[..., None]
-        lam = np.array([self.lambda1, self.lambda2])
-        return c_mode + np.exp(lam * t) * (np.asarray(x0, dtype=np.float64) - c_mode)
+__all__ = ["automaton_cycle", "check_region", "default_sample_points", "normal_form_pair", "phase_portrait_data",
+           "simulated_passage", "simulated_return_map", "study_return_map"]
 
 
 def normal_form_pair(exp: Experiment) -> NormalFormPair:
     """The pair of ``exp``, or a ConfigError saying why ``exp`` is not a §II normal-form portrait."""
-    from . import barrier_pair_normal_form, normal_form
-    from ..problem import linearization
-
     where = f"{exp.name}: the phase portrait needs"
     if exp.plant.model != "normal_form":
         raise ConfigError(f"{where} plant normal_form (paper §II, eq. (1)), got plant {exp.plant.model!r}.")
@@ -125,8 +73,6 @@ def normal_form_pair(exp: Experiment) -> NormalFormPair:
     if not np.allclose(nf.matrix, np.eye(2), rtol=0, atol=1e-12):
         raise ConfigError(f"{where} normal-form coordinates equal to the state (internal check failed).")
     if bar.normal == "auto":
-        from ..problem import resolve_normal
-
         normal = resolve_normal(exp)
     else:
         normal = np.asarray(bar.normal, dtype=float)
@@ -157,6 +103,7 @@ def _section_problem(problem: Problem, pair: NormalFormPair) -> Problem:
     far = 1e4 * max(pair.c, pair.e)
     return dataclasses.replace(problem, rule=engine.RULE_NEAREST, lower=np.full(2, -np.inf),
                                upper=np.full(2, np.inf), escape_r2=far * far)
+
 
 
 # --------------------------------------------------------------------------------------------
@@ -227,38 +174,6 @@ def simulated_return_map(problem: Problem, pair: NormalFormPair, u: float):
     return second[0][0] / pair.e, -w, first[1] + second[1]
 
 
-@dataclass(frozen=True, eq=False)
-class ReturnMapStudy:
-    """Simulated return map on L+ (u in units of e) against the design library.
-
-    ``u_grid``, ``P_sim``: samples of P over the segment; ``P_lib``: H o H from ``design.half_map``;
-    ``half_sim`` / ``half_lib``: the half maps; ``sign_changes`` of P - u on the grid; ``slope_range``
-    (min, max) of the finite-difference slope of P_sim on the grid; ``starts`` / ``limits`` /
-    ``iterations``: iterates of the simulated P; ``fixed_point`` (root of P_sim - u), ``multiplier``
-    (central difference), ``period`` (return time at the fixed point), all from simulation.
-    """
-
-    u_grid: np.ndarray
-    P_sim: np.ndarray
-    P_lib: np.ndarray
-    half_sim: np.ndarray
-    half_lib: np.ndarray
-    sign_changes: int
-    slope_range: tuple[float, float]
-    starts: np.ndarray
-    limits: np.ndarray
-    iterations: np.ndarray
-    fixed_point: float | None
-    multiplier: float | None
-    half_multiplier: float | None
-    period: float | None
-
-
-def library_half_map(u: float, pair: NormalFormPair) -> float:
-    from . import half_map
-
-    return half_map(float(u), pair.c_over_e, pair.lam)
-
 
 def study_return_map(problem: Problem, pair: NormalFormPair, u_lo: float, u_hi: float, *, n_grid: int = 25,
                      n_starts: int = 7, tol: float = 1e-11, max_iter: int = 4000,
@@ -269,8 +184,8 @@ def study_return_map(problem: Problem, pair: NormalFormPair, u_lo: float, u_hi: 
     rows = [simulated_return_map(sp, pair, u) for u in u_grid]
     P_sim = np.array([r[0] for r in rows])
     half_sim = np.array([r[1] for r in rows])
-    half_lib = np.array([library_half_map(u, pair) for u in u_grid])
-    P_lib = np.array([library_half_map(hv, pair) if math.isfinite(hv) else -math.inf for hv in half_lib])
+    half_lib = np.array([pair.half_map(u) for u in u_grid])
+    P_lib = np.array([pair.half_map(hv) if math.isfinite(hv) else -math.inf for hv in half_lib])
     G = P_sim - u_grid
     ok = np.isfinite(G)
     sgn = np.sign(G[ok])
@@ -334,122 +249,10 @@ def automaton_cycle(problem: Problem, pair: NormalFormPair, x0=(0.0, 0.0), t_max
     return (tr.x[j - 1, 0] + s * (tr.x[j, 0] - tr.x[j - 1, 0])) / pair.e
 
 
+
 # --------------------------------------------------------------------------------------------
-# trapping region
+# forward invariance of the trapping region
 # --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True, eq=False)
-class TrappingRegion:
-    """R of Corollary 2.1 (see module docstring); ``polygon`` (N, 2) closed counter-clockwise or not.
-
-    ``a1``: W+ reaches L- at (a1, a1 - e); R exists when a1 > 0. ``trapping``: the half map sends
-    s+ = {e (u, u + 1): -a1/e <= u <= 0} into itself (checked on samples with the library's map).
-    """
-
-    polygon: np.ndarray
-    w_plus: np.ndarray
-    w_minus: np.ndarray
-    a1: float
-    exists: bool
-    trapping: bool
-
-
-def _flight_to(pair: NormalFormPair, x0, c_mode: float, h_end: float, t_cap: float = 200.0):
-    """Time for the closed-form flow from x0 to reach x2 - x1 = h_end (None if it never does)."""
-    def g(t):
-        p = pair.flow(x0, c_mode, t)
-        return float(p[1] - p[0] - h_end)
-
-    g0 = g(0.0)
-    t = 1e-3 / pair.lambda2
-    while t < t_cap / pair.lambda2:
-        gt = g(t)
-        if not math.isfinite(gt):
-            return None
-        if gt * g0 < 0:
-            return brentq(g, 0.0, t, xtol=1e-15, rtol=4 * np.finfo(float).eps)
-        t *= 1.5
-    return None
-
-
-def trapping_region(pair: NormalFormPair, n: int = 300) -> TrappingRegion:
-    """R of Corollary 2.1 from the closed-form flows (see ``TrappingRegion``)."""
-    e, c = pair.e, pair.c
-    t_plus = _flight_to(pair, [0.0, e], -c, -e)
-    t_minus = _flight_to(pair, [0.0, -e], c, e)
-    if t_plus is None or t_minus is None:
-        empty = np.zeros((0, 2))
-        return TrappingRegion(empty, empty, empty, math.nan, False, False)
-    w_plus = pair.flow([0.0, e], -c, np.linspace(0.0, t_plus, n))
-    w_minus = pair.flow([0.0, -e], c, np.linspace(0.0, t_minus, n))
-    a1 = float(w_plus[-1, 0])
-    exists = a1 > 0 and w_minus[-1, 0] < 0
-    polygon = np.vstack([w_plus, [[0.0, -e]], w_minus, [[0.0, e]]])
-    trapping = False
-    if exists:
-        us = np.linspace(-a1 / e, 0.0, 65)
-        hs = np.array([library_half_map(u, pair) for u in us])
-        trapping = bool(np.all(np.isfinite(hs)) and hs.min() >= -a1 / e - 1e-9 and hs.max() <= 1e-9)
-    return TrappingRegion(polygon=polygon, w_plus=w_plus, w_minus=w_minus, a1=a1, exists=bool(exists),
-                          trapping=trapping)
-
-
-def point_to_region_distance(points, polygon) -> np.ndarray:
-    """Euclidean distance of each point to the closed polygon (0 inside)."""
-    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
-    poly = np.asarray(polygon, dtype=np.float64)
-    inside = MplPath(poly, closed=False).contains_points(pts, radius=0.0)
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    out = np.zeros(len(pts))
-    todo = np.flatnonzero(~inside)
-    ab = b - a
-    ab2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
-    for start in range(0, todo.size, 512):
-        sel = todo[start:start + 512]
-        p = pts[sel][:, None, :]
-        s = np.clip(np.sum((p - a) * ab, axis=2) / ab2, 0.0, 1.0)
-        q = a + s[..., None] * ab
-        out[sel] = np.sqrt(np.min(np.sum((p - q) ** 2, axis=2), axis=1))
-    return out
-
-
-def tube_point(pair: NormalFormPair, side: str, u: float, frac: float) -> np.ndarray:
-    """A point of a flow tube: from the point of s+ with x1 = e u (``side='upper'``, patch -c) or of
-    s- with x1 = -e u (``side='lower'``, patch +c), flown for ``frac`` of its passage time."""
-    if side == "upper":
-        x0, cm, h_end = pair.on_upper(u), -pair.c, -pair.e
-    else:
-        x0, cm, h_end = -pair.on_upper(u), pair.c, pair.e
-    t_pass = _flight_to(pair, x0, cm, h_end)
-    if t_pass is None:
-        raise ValueError(f"the point u = {u} of the {side} line never reaches the other line")
-    return pair.flow(x0, cm, float(frac) * t_pass)
-
-
-@dataclass(frozen=True)
-class RegionCheck:
-    """Forward invariance of R (Corollary 2.1) by simulation, in two readings.
-
-    *Tubes*: starts in the flow tube of s+ (patch -c) or s- (patch +c), each in its tube's patch:
-    the hybrid states the corollary is about. ``tube_worst_steps`` is the largest distance outside
-    R divided by the largest RK4 step length of that run (<= 1: "within one step", the overshoot of
-    a switch). *Any point*: uniform starts in R with the patch the config's ``initial_patch`` rule
-    gives; ``any_leaving`` of them leave R by more than one step, at most by ``any_worst_distance``;
-    ``any_all_bounded``: all of them still end "bounded" (on the cycle) at the horizon.
-    """
-
-    n_tube: int
-    tube_worst_steps: float
-    tube_starts_inside: bool
-    n_any: int
-    any_leaving: int
-    any_worst_steps: float
-    any_worst_distance: float
-    any_all_bounded: bool
-    horizon: float
-    rule: str
-
 
 def _excursion(tr, polygon) -> tuple[float, float]:
     step = float(np.max(np.linalg.norm(np.diff(tr.x, axis=0), axis=1))) if tr.steps > 0 else 0.0
@@ -476,12 +279,11 @@ def check_region(problem: Problem, pair: NormalFormPair, region: TrappingRegion,
             inside &= bool(point_to_region_distance(x, polygon)[0] <= 1e-9 * max(pair.c, pair.e))
             tr = run_trajectory(pr, x)
             worst_tube = max(worst_tube, _excursion(tr, polygon)[1])
-    path = MplPath(polygon)
     lo, hi = polygon.min(axis=0), polygon.max(axis=0)
     starts = []
     while len(starts) < n_any:
         q = rng.uniform(lo, hi, size=(4 * n_any, 2))
-        starts.extend(q[path.contains_points(q)][: n_any - len(starts)])
+        starts.extend(q[points_in_polygon(q, polygon)][: n_any - len(starts)])
     leaving, worst_steps, worst_d, bounded = 0, 0.0, 0.0, True
     for x in starts:
         tr = run_trajectory(base, np.asarray(x))
@@ -496,86 +298,10 @@ def check_region(problem: Problem, pair: NormalFormPair, region: TrappingRegion,
                              engine.RULE_UPPER: "upper"}[int(problem.rule)])
 
 
+
 # --------------------------------------------------------------------------------------------
 # everything the figure shows
 # --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True, eq=False)
-class PhasePortrait:
-    """Numbers and curves of the portrait (units of the config; ``cycle_u`` etc. in units of e)."""
-
-    pair: NormalFormPair
-    bound: float
-    threshold: float
-    cycle_exists: bool
-    cycle_u: float | None            # library fixed point on L+ (x1 / e)
-    cycle_period: float | None       # library period, config time units
-    cycle_multiplier: float | None
-    cycle_half_multiplier: float | None
-    unstable_u: float | None         # the saddle partner: orbits entering L+ left of it escape
-    cycle_curve: np.ndarray | None   # one period from the fixed point (fine-step run_trajectory)
-    cycle_modes: np.ndarray | None
-    study: ReturnMapStudy | None
-    automaton_u: np.ndarray          # long-run L+ crossings of one continuous fixed-step run (u)
-    region: TrappingRegion
-    region_check: RegionCheck | None
-    samples: list                    # Trajectory objects of the sample runs
-    dt: float
-
-    def summary(self) -> dict:
-        """JSON-ready numbers (non-finite values become None)."""
-        return _json_clean(self._summary())
-
-    def _summary(self) -> dict:
-        p, s = self.pair, self.study
-        sim = None
-        if s is not None:
-            sim = {
-                "fixed_point_u": s.fixed_point, "fixed_point": None if s.fixed_point is None else
-                [float(v) for v in p.on_upper(s.fixed_point)],
-                "period": s.period, "multiplier": s.multiplier, "half_multiplier": s.half_multiplier,
-                "sign_changes_of_P_minus_u": s.sign_changes, "slope_range": list(s.slope_range),
-                "iterate_starts_u": s.starts.tolist(), "iterate_limits_u": [None if not math.isfinite(v) else float(v)
-                                                                          for v in s.limits],
-                "iterations": s.iterations.tolist(),
-                "max_half_map_error_vs_library": float(np.nanmax(np.abs(s.half_sim - s.half_lib)))
-                if np.isfinite(s.half_sim).any() else None,
-                "segment_u": [float(s.u_grid[0]), float(s.u_grid[-1])],
-            }
-        return {
-            "name": p.name, "lambda1": p.lambda1, "lambda2": p.lambda2, "lambda": p.lam, "e": p.e, "c": p.c,
-            "c_over_e": p.c_over_e, "table1_bound": self.bound, "threshold": self.threshold,
-            "cycle_exists": self.cycle_exists,
-            "library": None if not self.cycle_exists else {
-                "fixed_point_u": self.cycle_u, "fixed_point": [float(v) for v in p.on_upper(self.cycle_u)],
-                "period": self.cycle_period, "multiplier": self.cycle_multiplier,
-                "half_multiplier": self.cycle_half_multiplier, "unstable_fixed_point_u": self.unstable_u},
-            "simulation": sim,
-            "automaton_cycle": None if (self.cycle_u is None or self.automaton_u.size == 0) else {
-                "returns": int(self.automaton_u.size),
-                "offset_min": float(self.automaton_u.min() - self.cycle_u),
-                "offset_max": float(self.automaton_u.max() - self.cycle_u)},
-            "trapping_region": {"exists": self.region.exists, "trapping": self.region.trapping,
-                                "a1": None if not math.isfinite(self.region.a1) else self.region.a1,
-                                "check": None if self.region_check is None else
-                                dataclasses.asdict(self.region_check)},
-            "dt": self.dt,
-        }
-
-
-def _json_clean(obj):
-    if isinstance(obj, dict):
-        return {k: _json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
 
 def default_sample_points(pair: NormalFormPair) -> list[np.ndarray]:
     """A handful of starts: the origin, points inside and outside the strip, one that escapes."""
@@ -592,8 +318,6 @@ def default_sample_points(pair: NormalFormPair) -> list[np.ndarray]:
 def phase_portrait_data(exp: Experiment, *, simulate: bool = True, sample_points=None,
                         sample_time: float | None = None) -> PhasePortrait:
     """Compute everything for :func:`phase_figure` (``simulate=False`` skips the return-map study)."""
-    from . import barrier_cycle, saddle_node_threshold, table1_bound
-
     pair = normal_form_pair(exp)
     problem = build_problem(exp)
     lam, b = pair.lam, pair.c_over_e
