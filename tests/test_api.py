@@ -145,7 +145,7 @@ def test_plot_formats_by_suffix(tmp_path, grid_result, sample_result):
     from matplotlib.collections import QuadMesh
     from matplotlib.colors import to_rgb
 
-    from hybridstab.plots.basin import OUTCOME_COLORS
+    from hybridstab.plots.style import OUTCOME_COLORS
 
     fig = grid_result.plot()
     (mesh,) = [c for ax in fig.axes for c in ax.collections if isinstance(c, QuadMesh)]

@@ -7,7 +7,7 @@ import pytest
 
 from hybridstab.kernel import engine, run_trajectory
 from hybridstab.outcomes import OUTCOME_NAMES, Outcome
-from hybridstab.plots.basin import OUTCOME_COLORS
+from hybridstab.plots.style import OUTCOME_COLORS
 from hybridstab.points import POINT_FIELDS
 
 from .conftest import linear_tree, problem

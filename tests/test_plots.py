@@ -12,7 +12,8 @@ from matplotlib.colors import to_rgba
 
 from hybridstab.io import atomic
 from hybridstab.outcomes import OUTCOME_NAMES
-from hybridstab.plots.basin import OUTCOME_COLORS, basin_figure, cell_edges, plot_basin
+from hybridstab.plots.basin import basin_figure, cell_edges, plot_basin
+from hybridstab.plots.style import OUTCOME_COLORS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 UNITS = {"q1": "rad", "q2": "rad", "p1": "rad/s", "p2": "rad/s"}

@@ -119,7 +119,7 @@ def test_figures_are_images_of_their_data(quick):
     captured colour on the share of their area that the three surveys captured."""
     import matplotlib.image as mpimg
 
-    from hybridstab.plots.basin import OUTCOME_COLORS
+    from hybridstab.plots.style import OUTCOME_COLORS
 
     out = quick["out"]
     for name in ("basin_linear_vs_hybrid.png", "normal_form_phase.png", "double_pendulum_hybrid_trajectory.png",

@@ -6,8 +6,6 @@ attached to an Agg canvas, so nothing here touches pyplot's global state or the 
 
 Public API
 ----------
-``OUTCOME_COLORS``  the fixed categorical colour of each outcome name (the names, in code
-                    order, are :data:`hybridstab.outcomes.OUTCOME_NAMES`).
 ``cell_edges(values)``  cell boundaries centred on grid points (for ``pcolormesh``).
 ``basin_figure(outcome, axes, ...) -> Figure``  the map, not written anywhere (tests, notebooks).
 ``plot_basin(path, outcome, axes, ...) -> Path``  the map, written atomically as a PNG.
@@ -30,27 +28,14 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from ..outcomes import OUTCOME_NAMES, Outcome
+from ..outcomes import OUTCOME_NAMES
 from .output import save_png
+from .style import CAPTURED_BY, OUTCOME_COLORS, TARGET_COLORS, outcomes_by_target, quantity_label
 
-__all__ = ["OUTCOME_COLORS", "basin_figure", "cell_edges", "plot_basin"]
+__all__ = ["basin_figure", "cell_edges", "plot_basin"]
 
-# Colour-blind-friendly (Okabe-Ito green and orange, a quiet grey-blue, a dark red), chosen so the
-# four also differ clearly in lightness: the usual bulk ("escaped") is the light background, the
-# interesting "captured" region a saturated mid-dark green, "diverged" the darkest.
-_OUTCOME_COLOR = {
-    Outcome.CAPTURED: "#009E73",  # bluish green
-    Outcome.BOUNDED: "#E69F00",   # amber / orange
-    Outcome.ESCAPED: "#C9D3DD",   # light grey-blue
-    Outcome.DIVERGED: "#8E1B1B",  # dark red
-}
-#: the colour of each outcome, by name, in code order
-OUTCOME_COLORS: dict[str, str] = {outcome.label: _OUTCOME_COLOR[outcome] for outcome in Outcome}
 # for outcome names outside the contract: further Okabe-Ito colours, by code
 _FALLBACK_COLORS = ("#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
-#: with several targets, the basin of target k is drawn as category "captured: <name>" in colour k
-TARGET_COLORS = ("#009E73", "#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
-CAPTURED_BY = "captured: "
 
 _TARGET_STYLE = dict(marker="*", markersize=15, markerfacecolor="black", markeredgecolor="white",
                      markeredgewidth=1.3, linestyle="none", zorder=5)
@@ -99,28 +84,17 @@ def _colors_for(names: Sequence[str]) -> list[str]:
     return colors
 
 
-def outcomes_by_target(outcome, target_index, target_names: Sequence[str]):
-    """(codes, names): the outcome map with ``captured`` split by the capturing target, codes
-    0..m-1 for "captured: <name>" of each of the m targets, then the other outcomes."""
-    outcome = np.asarray(outcome)
-    m = len(target_names)
-    codes = np.where(outcome == 0, np.asarray(target_index), outcome.astype(np.int64) + m - 1)
-    names = tuple(CAPTURED_BY + n for n in target_names) + tuple(OUTCOME_NAMES[1:])
-    return codes.astype(np.int8), names
-
-
 def _fmt(v: float) -> str:
     return f"{float(v):.4g}"
 
 
-def _label(name: str, units: Mapping[str, str] | None) -> str:
-    unit = (units or {}).get(name, "")
-    return f"{name} [{unit}]" if unit else name
+def _unit(name: str, units: Mapping[str, str] | None) -> str:
+    return (units or {}).get(name, "")
 
 
 def _value_text(name: str, value: float, units: Mapping[str, str] | None, span: float = 0.0) -> str:
     """``"p1 = 0.1 rad/s"``; a value within 1e-9 of ``span`` from zero (linspace rounding) prints 0."""
-    unit = (units or {}).get(name, "")
+    unit = _unit(name, units)
     if abs(value) <= 1e-9 * span:
         value = 0.0
     return f"{name} = {_fmt(value)}" + (f" {unit}" if unit else "")
@@ -250,8 +224,8 @@ def _map_panel(ax, data2d, xname, yname, xv, yv, cmap, norm, units, marks, slice
         _veil_inferred(ax, xe, ye, computed2d)
     ax.set_xlim(xe[0], xe[-1])
     ax.set_ylim(ye[0], ye[-1])
-    ax.set_xlabel(_label(xname, units))
-    ax.set_ylabel(_label(yname, units))
+    ax.set_xlabel(quantity_label(xname, _unit(xname, units)))
+    ax.set_ylabel(quantity_label(yname, _unit(yname, units)))
     if _equal_aspect(xname, yname, xv, yv, units):
         ax.set_aspect("equal")
     return _draw_targets(ax, marks, (xname, yname), (xe, ye), sliced, fixed)
@@ -358,7 +332,7 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
         ax.set_xlim(xe[0], xe[-1])
         ax.set_ylim(0.0, 1.0)
         ax.set_yticks([])
-        ax.set_xlabel(_label(names[0], units))
+        ax.set_xlabel(quantity_label(names[0], _unit(names[0], units)))
         drawn |= _draw_targets(ax, marks, (names[0],), (xe,), {}, fixed, y_strip=0.5)
         return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn, computed)
 

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..outcomes import OUTCOME_NAMES, Outcome
-from .basin import CAPTURED_BY, OUTCOME_COLORS, TARGET_COLORS, outcomes_by_target
+from .style import CAPTURED_BY, OUTCOME_COLORS, TARGET_COLORS, outcomes_by_target
 
 #: at most this many points are drawn (an evenly spaced subset of indices; the bars use all)
 MAX_DRAWN = 20000

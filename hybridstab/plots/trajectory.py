@@ -26,6 +26,7 @@ from matplotlib.patches import Circle, Rectangle
 
 from ..outcomes import Outcome
 from .output import save_figure, save_png
+from .style import quantity_label
 from ..trajectory import TrajectoryRecord
 
 __all__ = ["LINEAR_COLOR", "OPEN_LOOP_COLOR", "mode_colors", "plot_trajectory", "save_png",
@@ -77,10 +78,6 @@ def mode_colors(controls) -> dict[int, str]:
 
 def _fmt(v: float, digits: int = 4) -> str:
     return f"{float(v):.{digits}g}"
-
-
-def _label(name: str, unit: str) -> str:
-    return f"{name} [{unit}]" if unit else name
 
 
 def colored_line(ax, xs, ys, modes, colors, *, lw=1.6, zorder=3):
@@ -136,8 +133,8 @@ def _draw_plane(ax, rec: TrajectoryRecord, colors, xlim, ylim, *, lw, show_grid=
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel(_label(rec.state_names[0], rec.state_units[0]))
-    ax.set_ylabel(_label(rec.state_names[1], rec.state_units[1]))
+    ax.set_xlabel(quantity_label(rec.state_names[0], rec.state_units[0]))
+    ax.set_ylabel(quantity_label(rec.state_names[1], rec.state_units[1]))
 
 
 def _main_window(rec: TrajectoryRecord, grid_box):

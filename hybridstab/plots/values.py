@@ -18,6 +18,7 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 
 from .basin import cell_edges
+from .style import outcomes_by_target, quantity_label
 
 #: what a value map can show: (per-point field, colour-bar label, log scale)
 QUANTITIES = {
@@ -25,10 +26,6 @@ QUANTITIES = {
     "switches": ("switches", "mode switches", False),
 }
 _MISSING = "0.85"
-
-
-def _label(name: str, unit: str) -> str:
-    return f"{name} [{unit}]" if unit else name
 
 
 def _norm(values: np.ndarray, log: bool):
@@ -51,7 +48,7 @@ def _values(result, what: str) -> tuple[np.ndarray, str, bool]:
     if what == "time":
         from ..result import time_unit
 
-        label = _label(label, time_unit(result.config_yaml))
+        label = quantity_label(label, time_unit(result.config_yaml))
     values = np.asarray(getattr(result.points, field), dtype=np.float64)
     if getattr(result, "refine", None) is not None:       # an inferred point has no value
         values = np.where(result.refine.computed, values, np.nan)
@@ -91,8 +88,8 @@ def _plane_map(fig, ax, grid, plane: np.ndarray, label: str, log: bool, scale: n
                          cmap=cmap, norm=_norm(plane if scale is None else scale, log), shading="flat",
                          rasterized=True)
     fig.colorbar(mesh, ax=ax, label=label + (" (log scale)" if log else ""))
-    ax.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
-    ax.set_ylabel(_label(grid.names[1], units[grid.names[1]]))
+    ax.set_xlabel(quantity_label(grid.names[0], units[grid.names[0]]))
+    ax.set_ylabel(quantity_label(grid.names[1], units[grid.names[1]]))
 
 
 def value_figure(result, what: str = "time") -> Figure:
@@ -117,15 +114,15 @@ def value_figure(result, what: str = "time") -> Figure:
         mappable = ax.scatter(xs[have], ys[have], s=size, c=values[have], cmap=cmap, norm=norm, linewidths=0,
                               rasterized=True)
         units = dict(zip(design.names, design.units))
-        ax.set_xlabel(_label(design.names[0], units[design.names[0]]))
-        ax.set_ylabel(_label(design.names[1], units[design.names[1]]) if design.dim > 1 else "sample index")
+        ax.set_xlabel(quantity_label(design.names[0], units[design.names[0]]))
+        ax.set_ylabel(quantity_label(design.names[1], units[design.names[1]]) if design.dim > 1 else "sample index")
         note = f"{n} sampled points" + (f", projection of {design.dim} coordinates" if design.dim > 2 else "")
     else:
         grid = design
         units = dict(zip(grid.names, grid.units))
         if len(grid.names) == 1:
             ax.plot(grid.values[0], values, "o-", ms=3, lw=1.0, color="#0072B2")
-            ax.set_xlabel(_label(grid.names[0], units[grid.names[0]]))
+            ax.set_xlabel(quantity_label(grid.names[0], units[grid.names[0]]))
             ax.set_ylabel(label)
             if log:
                 ax.set_yscale("log")
@@ -153,7 +150,7 @@ def outcome_and_time_figure(result) -> Figure:
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
     from ..outcomes import OUTCOME_NAMES
-    from .basin import (_colors_for, _legend_handles, _map_panel, _percent, outcomes_by_target, result_targets,
+    from .basin import (_colors_for, _legend_handles, _map_panel, _percent, result_targets,
                         target_coordinates, target_marks)
 
     grid = result.grid

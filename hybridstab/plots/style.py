@@ -1,0 +1,42 @@
+"""What the figures share: the outcome and target colours, the split of "captured" by target, and
+axis labels with units. A leaf of :mod:`hybridstab.plots` (no matplotlib, no other plot module)."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..outcomes import OUTCOME_NAMES, Outcome
+
+__all__ = ["CAPTURED_BY", "OUTCOME_COLORS", "TARGET_COLORS", "outcomes_by_target", "quantity_label"]
+
+# Colour-blind-friendly (Okabe-Ito green and orange, a quiet grey-blue, a dark red), chosen so the
+# four also differ clearly in lightness: the usual bulk ("escaped") is the light background, the
+# interesting "captured" region a saturated mid-dark green, "diverged" the darkest.
+_OUTCOME_COLOR = {
+    Outcome.CAPTURED: "#009E73",  # bluish green
+    Outcome.BOUNDED: "#E69F00",   # amber / orange
+    Outcome.ESCAPED: "#C9D3DD",   # light grey-blue
+    Outcome.DIVERGED: "#8E1B1B",  # dark red
+}
+#: the colour of each outcome, by name, in code order
+OUTCOME_COLORS: dict[str, str] = {outcome.label: _OUTCOME_COLOR[outcome] for outcome in Outcome}
+#: with several targets, the basin of target k is drawn as category "captured: <name>" in colour k
+TARGET_COLORS = ("#009E73", "#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
+CAPTURED_BY = "captured: "
+
+
+def outcomes_by_target(outcome, target_index, target_names: Sequence[str]):
+    """(codes, names): the outcome map with ``captured`` split by the capturing target, codes
+    0..m-1 for "captured: <name>" of each of the m targets, then the other outcomes."""
+    outcome = np.asarray(outcome)
+    m = len(target_names)
+    codes = np.where(outcome == 0, np.asarray(target_index), outcome.astype(np.int64) + m - 1)
+    names = tuple(CAPTURED_BY + n for n in target_names) + tuple(OUTCOME_NAMES[1:])
+    return codes.astype(np.int8), names
+
+
+def quantity_label(name: str, unit: str = "") -> str:
+    """``"name [unit]"``, or the bare name when there is no unit."""
+    return f"{name} [{unit}]" if unit else name
