@@ -76,7 +76,8 @@ def test_sweep_of_one_key_text_table_and_bad_input(tmp_path):
 
 def test_sweep_axis_labels_name_the_key_and_the_unit_of_state_values():
     from hybridstab.config import load_experiment
-    from hybridstab.workflows.sweep import axis_label, key_units
+    from hybridstab.plots.sweep import axis_label
+    from hybridstab.workflows.sweep import key_units
 
     plant = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml").experiment.plant_model
     units = key_units(["grid.fixed.p1", "grid.axes.q1.min", "grid.axes.q1.n", "plant.params.m1",

@@ -134,11 +134,17 @@ class SweepResult:
 
     def figure(self):
         """The sweep's figure: a curve for one varied key, a heat map for two (ValueError otherwise)."""
+        from ..plots.sweep import curve_figure, heatmap_figure
+
         if len(self.keys) == 1:
             return curve_figure(self)
         if len(self.keys) == 2:
             return heatmap_figure(self)
         raise ValueError(f"a sweep of {len(self.keys)} keys has no figure (one key: a curve, two: a heat map)")
+
+    def value_labels(self, key: str) -> list[str]:
+        """:func:`value_label` of each value of the varied ``key``, in sweep order."""
+        return [value_label(v) for v in self.values[key]]
 
     def to_csv(self) -> str:
         buf = io.StringIO()
@@ -273,6 +279,8 @@ def write_sweep(sweep: SweepResult, out_dir: str | Path, stem: str | None = None
     paths: dict[str, Path | None] = {"csv": out_dir / f"{stem}.csv", "json": out_dir / f"{stem}.json",
                                      "figure": out_dir / f"{stem}.png" if len(sweep.keys) in (1, 2) else None}
     if paths["figure"] is not None:
+        from ..plots.sweep import plot_curve, plot_heatmap
+
         plot_heatmap(paths["figure"], sweep) if len(sweep.keys) == 2 else plot_curve(paths["figure"], sweep)
     else:            # no figure for this many keys: an earlier sweep's must not sit beside these numbers
         (out_dir / f"{stem}.png").unlink(missing_ok=True)
@@ -281,14 +289,6 @@ def write_sweep(sweep: SweepResult, out_dir: str | Path, stem: str | None = None
     atomic_write_text(paths["csv"], sweep.to_csv())
     atomic_write_text(paths["json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
     return paths
-
-
-def axis_label(key: str, unit: str = "") -> str:
-    """A varied key as an axis label: its last part, its unit when it has one, then the path it
-    sits in (``enter_radius2 (controller.linear)``, ``min [rad] (grid.axes.q1)``)."""
-    head, _, last = key.rpartition(".")
-    label = f"{last} [{unit}]" if unit else last
-    return f"{label} ({head})" if head else label
 
 
 def key_units(keys, plant) -> dict[str, str]:
@@ -304,102 +304,5 @@ def key_units(keys, plant) -> dict[str, str]:
     return out
 
 
-def _short(label: str, limit: int = 22) -> str:
-    return label if len(label) <= limit else label[: limit - 1] + "…"
-
-
-def heatmap_figure(sweep: SweepResult):
-    """Captured fraction over the two varied keys (first key across, second up), one Agg Figure."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    if len(sweep.keys) != 2:
-        raise ValueError(f"a heat map needs exactly two varied keys, got {len(sweep.keys)}")
-    kx, ky = sweep.keys
-    data = sweep.fraction_grid()                 # [ix, iy]
-    nx, ny = data.shape
-    fig = Figure(layout="constrained", dpi=150)
-    FigureCanvasAgg(fig)
-    fig.set_size_inches(max(4.5, 1.1 * nx + 2.8), max(3.5, 0.6 * ny + 2.0))
-    ax = fig.add_subplot()
-    mesh = ax.pcolormesh(np.arange(nx + 1) - 0.5, np.arange(ny + 1) - 0.5, data.T, cmap="viridis",
-                         vmin=0.0, vmax=1.0, shading="flat")
-    half = {(r.index // ny, r.index % ny): 0.5 * (r.captured["high"] - r.captured["low"])
-            for r in sweep.rows if r.captured is not None}
-    for ix in range(nx):
-        for iy in range(ny):
-            v = data[ix, iy]
-            label = "<0.1%" if 0 < v < 0.0005 else f"{100 * v:.1f}%"
-            if (ix, iy) in half:
-                label += f"\n±{100 * half[ix, iy]:.1f}"
-            ax.text(ix, iy, label, ha="center", va="center", fontsize="small",
-                    color="black" if v > 0.6 else "white")
-    ax.set_xticks(range(nx), [_short(value_label(v)) for v in sweep.values[kx]],
-                  rotation=30 if nx > 3 else 0, ha="right" if nx > 3 else "center")
-    ax.set_yticks(range(ny), [_short(value_label(v)) for v in sweep.values[ky]])
-    ax.set_xlabel(axis_label(kx, sweep.units.get(kx, "")))
-    ax.set_ylabel(axis_label(ky, sweep.units.get(ky, "")))
-    res = f", {sweep.resolution} points per axis" if sweep.resolution else ""
-    intervals = " (± the half-width of its interval)" if half else ""
-    ax.set_title(f"{sweep.name}: captured fraction{res}{intervals}", fontsize="medium")
-    fig.colorbar(mesh, ax=ax, label="captured fraction")
-    return fig
-
-
-def curve_figure(sweep: SweepResult):
-    """Captured fraction against the one varied key: a curve, with the confidence intervals as
-    error bars when the surveys are sampled; numeric values on a numeric axis, others in order."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    if len(sweep.keys) != 1:
-        raise ValueError(f"a curve needs exactly one varied key, got {len(sweep.keys)}")
-    (key,) = sweep.keys
-    raw = sweep.values[key]
-    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw)
-    x = np.array(raw, dtype=float) if numeric else np.arange(len(raw), dtype=float)
-    y = np.array([r.captured_fraction for r in sweep.rows])
-    fig = Figure(figsize=(6.4, 4.2), layout="constrained", dpi=150)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    sampled = all(r.captured is not None for r in sweep.rows)
-    if sampled:
-        lo = np.array([r.captured["low"] for r in sweep.rows])
-        hi = np.array([r.captured["high"] for r in sweep.rows])
-        ax.errorbar(x, y, yerr=np.vstack([y - lo, hi - y]), fmt="o-", color="#009E73", ecolor="black",
-                    capsize=3, lw=1.2, ms=4)
-    else:
-        ax.plot(x, y, "o-", color="#009E73", lw=1.2, ms=4)
-    if not numeric:
-        ax.set_xticks(x, [_short(value_label(v)) for v in raw], rotation=30 if len(raw) > 3 else 0)
-    ax.set_xlabel(axis_label(key, sweep.units.get(key, "")))
-    ax.set_ylabel("captured fraction")
-    ax.set_ylim(-0.02, 1.02)
-    ax.grid(True, lw=0.4, color="0.9")
-    if sampled:
-        methods = sorted({r.captured["method"] for r in sweep.rows})
-        levels = "/".join(sorted({f"{100 * r.confidence:g}%" for r in sweep.rows}))
-        what = f"basin stability with {levels} intervals ({', '.join(methods)})"
-    else:
-        what = "captured fraction of the grid"
-    ax.set_title(f"{sweep.name}: {what}", fontsize="medium")
-    return fig
-
-
-def plot_curve(path: str | Path, sweep: SweepResult) -> Path:
-    """Write :func:`curve_figure` as a PNG at ``path`` (temporary file + rename)."""
-    from ..plots.output import save_png
-
-    return save_png(curve_figure(sweep), path)
-
-
-def plot_heatmap(path: str | Path, sweep: SweepResult) -> Path:
-    """Write :func:`heatmap_figure` as a PNG at ``path`` (temporary file + rename)."""
-    from ..plots.output import save_png
-
-    return save_png(heatmap_figure(sweep), path)
-
-
 __all__ = ["SweepResult", "SweepRow", "parse_vary", "prepare_sweep", "run_sweep", "write_sweep",
-           "override_text", "value_label", "resolution_overrides", "heatmap_figure", "plot_heatmap", "curve_figure",
-           "plot_curve", "axis_label", "key_units"]
+           "override_text", "value_label", "resolution_overrides", "key_units"]

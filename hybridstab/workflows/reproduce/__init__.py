@@ -94,7 +94,8 @@ def reproduce(out: str | Path = DEFAULT_OUT, *, quick: bool = False, threads: in
     :func:`repo_root`; ``log`` receives one line per step.
     """
     from ...surveying import set_threads
-    from .figures import plot_side_by_side, write_small_copies
+    from ...plots.reproduction import plot_side_by_side
+    from .figures import write_small_copies
 
     t0 = time.perf_counter()
     out = Path(out)
