@@ -150,7 +150,7 @@ def _components(features: np.ndarray, circle: np.ndarray, groups: np.ndarray) ->
 
 
 def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct rows of ``rows`` (m, d) in lexicographic order and the index of each row's
+    """The distinct rows of ``rows`` (m, d) in lexicographic order and the index of each row
     among them (np.unique(axis=0), by one lexsort of the columns)."""
     order = np.lexsort(rows.T[::-1])
     ranked = rows[order]
