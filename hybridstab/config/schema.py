@@ -444,6 +444,38 @@ class SampleConfig(_Model):
         return self
 
 
+class AttractorsConfig(_Model):
+    """``classify.attractors``: find the attractors the trajectories reach, with no point given
+    (``attractors: auto`` takes every default). Each trajectory is summarized on its own (a fixed
+    point, a periodic orbit with its period, or the statistics of a set; :mod:`hybridstab.orbits`)
+    and the summaries are grouped into named attractors (:mod:`hybridstab.attractors`).
+
+    ``transient``: time before which nothing is detected or counted (default a quarter of
+    t_max); ``tolerance``: the max-norm distance of a return, a section match or a fixed point
+    (state units); ``repeats``: consecutive confirmations needed; ``max_period``: the longest
+    period looked for (time; default a quarter of t_max); ``probe_time``: a fixed point is tested
+    by comparing the state with the state this long before; ``match_tolerance``,
+    ``period_tolerance``, ``set_tolerance``: how close two trajectories' summaries must be to
+    name one attractor (absolute in state units, relative, relative to the set's spread);
+    ``early_stop``: a trajectory ends when its fixed point or periodic orbit is established."""
+
+    find: Literal["auto"] = "auto"
+    transient: Real | None = Field(default=None, ge=0)
+    tolerance: Real = Field(default=1e-4, gt=0)
+    repeats: Integer = Field(default=3, ge=1, le=1000)
+    max_period: Real | None = Field(default=None, gt=0)
+    probe_time: Real = Field(default=1.0, gt=0)
+    match_tolerance: Real = Field(default=1e-2, gt=0)
+    period_tolerance: Real = Field(default=1e-2, gt=0, lt=1)
+    set_tolerance: Real = Field(default=0.25, gt=0)
+    early_stop: bool = True
+
+    @model_validator(mode="before")
+    @classmethod
+    def _auto(cls, v):
+        return {} if v == "auto" else v
+
+
 class ClassifyConfig(_Model):
     """``classify``: capture when in the linear patch with |x - target|^2 < capture_radius2, or,
     with ``hold_time`` set, when the trajectory has stayed in the linear patch for hold_time (the
@@ -461,6 +493,10 @@ class ClassifyConfig(_Model):
     bounds: dict[str, tuple[ExtendedReal, ExtendedReal]] = {}
     hold_time: Real | None = Field(default=None, ge=0)
     targets: dict[str, list[NumberOrExpression]] = Field(default={}, max_length=100)
+    attractors: AttractorsConfig | None = None
+    #: the period T of a time-periodic (forced) plant: attractors are detected on the
+    #: stroboscopic section t = kT (a number or an expression of the plant's parameters)
+    period: NumberOrExpression | None = None
 
     @field_validator("targets")
     @classmethod
@@ -469,6 +505,13 @@ class ClassifyConfig(_Model):
             if not SAFE_NAME.fullmatch(name):
                 raise ValueError(f"target name {name[:40]!r} must be an identifier (letters, digits, _)")
         return v
+
+    @model_validator(mode="after")
+    def _period_needs_attractors(self):
+        if self.period is not None and self.attractors is None:
+            raise ValueError("period sets the stroboscopic section of attractor detection: set attractors too "
+                             "(e.g. attractors: auto), or drop period")
+        return self
 
 
 class NoiseConfig(_Model):
