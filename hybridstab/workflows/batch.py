@@ -27,6 +27,7 @@ from typing import Callable, Sequence
 import h5py
 
 from .. import __version__
+from ..arguments import positive_int_argument
 from ..config import ConfigError, load_experiment
 from ..outcomes import OUTCOME_NAMES
 from ..io.partial import PARTIAL_FORMAT, PartialResultError, partial_path
@@ -156,6 +157,7 @@ def run_batch_configs(configs, out_dir: str | Path, *, force: bool = False, thre
     of this process that writes its own files), so the cluster has the tiles of all of them to
     work on; locally they run one after another.
     """
+    tile_size = positive_int_argument(tile_size, "--tile-size")
     out_dir = Path(out_dir)
     report = BatchReport([], out_dir)
     names: dict[str, str] = {}

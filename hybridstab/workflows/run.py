@@ -27,6 +27,7 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
+from ..arguments import positive_int_argument
 from ..config import ConfigError, LoadedConfig
 from ..kernel import load_kernel
 from ..problem import Problem, build_problem
@@ -115,8 +116,7 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
     output = Path(output)
     for path in (output, partial_path(output)):
         refuse_unreplaceable(path)
-    if tile_size is not None and tile_size < 1:
-        raise ConfigError(f"--tile-size: expected a positive integer, got {tile_size}.")
+    tile_size = positive_int_argument(tile_size, "--tile-size")
     with run_lock(output):
         notes = [f"removed {t}, a temporary left by an interrupted run" for t in
                  remove_stale_temporaries(output, partial_path(output))]
