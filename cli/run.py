@@ -231,7 +231,7 @@ def show_command(file, as_json):
     if file.exists() and is_partial_file(file):
         return _show_partial(file, as_json)
     stored = read_result(file)
-    from hybridstab.workflows.verify import read_verification
+    from hybridstab.io.verification import read_verification
 
     summary = stored.summary | {"output": str(file), "created": stored.created,
                                 "hybridstab_version": stored.version, "verify": read_verification(file)}
@@ -245,7 +245,7 @@ def show_command(file, as_json):
     click.echo(_fractions_text(summary))
     if _refine_text(summary):
         click.echo(_refine_text(summary))
-    from hybridstab.workflows.verify import read_verification
+    from hybridstab.io.verification import read_verification
 
     verification = read_verification(file)
     if verification is not None:

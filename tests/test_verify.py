@@ -9,7 +9,8 @@ import numpy as np
 import yaml
 from click.testing import CliRunner
 
-from hybridstab.workflows.verify import boundary_mask, read_verification
+from hybridstab.io.verification import read_verification
+from hybridstab.workflows.verify import boundary_mask
 from hybridstab_cli.main import cli
 
 from .conftest import REPO, write_yaml

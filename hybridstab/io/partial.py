@@ -14,6 +14,7 @@ from ..config import ConfigError
 from ..outcomes import OUTCOME_NAMES
 from ..points import POINT_FIELDS, PointResults
 from .atomic import atomic_hdf5
+from .identity import FileIdentity, identity_from_attrs
 
 # ----------------------------------------------------------------------------- partial results
 #
@@ -65,6 +66,18 @@ def is_partial_file(path: str | Path) -> bool:
         return False
 
 
+def read_partial_identity(path: str | Path) -> FileIdentity | None:
+    """The :class:`~hybridstab.io.identity.FileIdentity` of the partial result ``path`` (None when
+    it is not a readable one); read without the file lock, so a live run's file can be looked at."""
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            if str(f.attrs.get("format", "")) != PARTIAL_FORMAT:
+                return None
+            return identity_from_attrs(f.attrs)
+    except (OSError, KeyError):
+        return None
+
+
 def _open_h5(path: Path, mode: str, *, locking: bool = True) -> h5py.File:
     try:
         return h5py.File(path, mode, locking=locking)
@@ -85,10 +98,11 @@ class PartialFile:
         self.path = path
         self.f = f
         self.n_points = int(f.attrs["n_points"])
-        self.config_sha256 = str(f.attrs["config_sha256"])
-        self.points_sha256 = str(f.attrs.get("points_sha256", self.config_sha256))
+        identity = identity_from_attrs(f.attrs)
+        self.config_sha256 = identity.config_sha256
+        self.points_sha256 = identity.points_sha256
         self.sampled = str(f.attrs.get("kind", "grid")) == "sample"
-        self.version = str(f.attrs["hybridstab_version"])
+        self.version = identity.version
         self.done = f["progress/done"][()].astype(bool)
         self.compute_seconds = float(f["progress/compute_seconds"][0])
 

@@ -39,6 +39,7 @@ from ..points import FIELD_NAMES, PointResults
 from ..result import fraction_table, time_unit
 from ..surveying import SurveyResult
 from .atomic import ResultExistsError, atomic_hdf5, atomic_write_text
+from .identity import FileIdentity, identity_from_attrs
 from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, time_attrs, udunits
 from .stored import StoredFile, StoredResultError, inspect_open, inspect_result, open_hdf5
 
@@ -410,10 +411,11 @@ def _state_vector(ctrl, key: str, n_states: int, path) -> np.ndarray | None:
     return value[()]
 
 
-def read_stored_identity(path: str | Path) -> tuple[str, str] | None:
-    """``(config_sha256, hybridstab_version)`` of a finished result, or None if it is not a valid one."""
+def read_stored_identity(path: str | Path) -> FileIdentity | None:
+    """The :class:`~hybridstab.io.identity.FileIdentity` of a finished result, or None if it is
+    not a valid one."""
     try:
         stored = inspect_result(path)
     except StoredResultError:
         return None
-    return stored.attrs["config_sha256"], stored.attrs["hybridstab_version"]
+    return identity_from_attrs(stored.attrs)

@@ -24,13 +24,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
-import h5py
-
 from .. import __version__
 from ..arguments import positive_int_argument
 from ..config import ConfigError, load_experiment
 from ..outcomes import OUTCOME_NAMES
-from ..io.partial import PARTIAL_FORMAT, PartialResultError, partial_path
+from ..io.partial import PartialResultError, partial_path, read_partial_identity
 from ..io.results import ResultExistsError, read_result, read_stored_identity
 from ..io.atomic import atomic_write_text
 
@@ -113,19 +111,6 @@ def _from_summary(row: BatchRow, summary: dict) -> None:
         f = summary["fractions"]["captured"]
         row.captured_fraction = float(f["fraction"])
         row.captured_interval = (float(f["low"]), float(f["high"]), str(f["method"]))
-
-
-def _points_identity(path: Path, *, partial: bool) -> tuple[str, str] | None:
-    """(points_sha256, hybridstab_version) of a partial or finished result (None if unreadable):
-    whether its points can be reused (continued, or a sample extended)."""
-    try:
-        with h5py.File(path, "r", locking=False) as f:
-            if partial and str(f.attrs.get("format", "")) != PARTIAL_FORMAT:
-                return None
-            return (str(f.attrs.get("points_sha256", f.attrs["config_sha256"])),
-                    str(f.attrs["hybridstab_version"]))
-    except (OSError, KeyError):
-        return None
 
 
 @dataclass
@@ -213,11 +198,11 @@ def _decide(config: Path, out_dir: Path, row: BatchRow, names: dict[str, str], o
                           f"this batch; both would write {h5}. Give one of them another name.")
     names[name] = str(config)
     replace = force
-    reuse = (points_sha256(loaded), __version__)
+    points = points_sha256(loaded)
     resume = False
     if h5.exists() and not force:
         identity = read_stored_identity(h5)
-        if identity == (loaded.sha256, __version__):
+        if identity is not None and identity.same_config(loaded.sha256, __version__):
             _from_summary(row, read_result(h5).summary)
             row.status = "skipped"
             png = h5.with_suffix(".png")
@@ -226,15 +211,16 @@ def _decide(config: Path, out_dir: Path, row: BatchRow, names: dict[str, str], o
         if identity is None:
             raise ResultExistsError(f"{h5} exists but is not a readable hybridstab result; pass "
                                     "--force to overwrite it.")
-        if loaded.experiment.sampled and _points_identity(h5, partial=False) == reuse:
+        if loaded.experiment.sampled and identity.same_points(points, __version__):
             resume = True
         else:
             replace = True
             row.notes.append("replaced a stale result (config or version changed)")
     partial = partial_path(h5)
     if partial.exists() and not force:
-        if _points_identity(partial, partial=True) == (reuse if loaded.experiment.sampled
-                                                       else (loaded.sha256, __version__)):
+        stored = read_partial_identity(partial)
+        if stored is not None and (stored.same_points(points, __version__) if loaded.experiment.sampled
+                                   else stored.same_config(loaded.sha256, __version__)):
             resume = True
         else:           # discarded by run_to_file, under the run lock (a live run keeps it)
             replace = True

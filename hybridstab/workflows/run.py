@@ -32,6 +32,7 @@ from ..config import ConfigError, LoadedConfig
 from ..kernel import load_kernel
 from ..problem import Problem, build_problem
 from ..io.atomic import refuse_unreplaceable
+from ..io.identity import identity_from_attrs
 from ..io.lock import remove_stale_temporaries, run_lock
 from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, open_survey, read_sample_points, read_stored_identity, write_result
@@ -134,7 +135,8 @@ def _run_locked(loaded: LoadedConfig, output: Path, *, resume, force, threads, t
     earlier = None                      # (points, done, seconds) of a finished run being extended
     overwrite = force
     if output.exists() and not force:
-        if resume and read_stored_identity(output) == (loaded.sha256, __version__):
+        stored = read_stored_identity(output) if resume else None
+        if stored is not None and stored.same_config(loaded.sha256, __version__):
             result = open_survey(output)          # nothing to do: the finished result of this very config
             return FileRun(output, partial, result.points.size, result.points.size, 0, True, False, result,
                            (*notes, f"{output} is already complete for this config; nothing computed"), {},
@@ -323,7 +325,7 @@ def _extensible(output: Path, loaded: LoadedConfig, identity: str):
         points, attrs = read_sample_points(output)
     except (OSError, KeyError):
         return None
-    if attrs.get("points_sha256") != identity or attrs.get("hybridstab_version") != __version__:
+    if not identity_from_attrs(attrs).same_points(identity, __version__):
         return None
     return points, np.ones(points.size, dtype=bool), float(attrs.get("wall_seconds", 0.0))
 

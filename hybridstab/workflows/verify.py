@@ -20,20 +20,20 @@ when only they are checked) with ``max_flip``; inferred points checked beside a 
 boundary must pass it too.
 :func:`store_verification` writes the report into the result file as a ``/verify`` group
 (the file is rewritten atomically); :func:`verify_file` reads, checks and stores under the file's
-run lock, so no run replaces the file in between.
+run lock, so no run replaces the file in between; :func:`hybridstab.io.verification.read_verification`
+reads a stored report back.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..config import ConfigError, excerpt, experiment_from_mapping, safe_load_unique
-from ..io.atomic import atomic_hdf5
 from ..io.lock import run_lock
+from ..io.verification import write_verification
 from ..kernel import run_batch
 from ..outcomes import OUTCOME_NAMES
 from ..problem import build_problem
@@ -232,19 +232,9 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
 
 
 def store_verification(path: str | Path, report: Verification) -> Path:
-    """Write ``report`` into the result file ``path`` as the group ``/verify`` (replacing an older
-    one): the file is copied into memory, changed there and written back under a temporary name,
-    then renamed into place (:func:`~hybridstab.io.atomic.atomic_hdf5`), never edited in place."""
-    path = Path(path)
-    with atomic_hdf5(path, force=True, edit=True) as f:
-        if "verify" in f:
-            del f["verify"]
-        g = f.create_group("verify")
-        doc = report.as_dict()
-        g.attrs["report"] = json.dumps(doc)
-        for key in ("dt", "dt_factor", "verified_dt", "max_flip", "passed", "verdict_on", "seed"):
-            g.attrs[key] = doc[key]
-    return path
+    """Write ``report`` into the result file ``path`` as the group ``/verify``, replacing an older
+    one, atomically (:func:`hybridstab.io.verification.write_verification`)."""
+    return write_verification(path, report.as_dict())
 
 
 def verify_file(path: str | Path, *, store: bool = True, **options) -> Verification:
@@ -264,22 +254,4 @@ def verify_file(path: str | Path, *, store: bool = True, **options) -> Verificat
     with run_lock(path):
         report = verify_result(open_survey(path), **options)
         store_verification(path, report)
-    return report
-
-
-def read_verification(path: str | Path) -> dict | None:
-    """The stored ``/verify`` report of a result file, or None (StoredResultError when the
-    group is there but holds no readable report)."""
-    from ..io.stored import StoredResultError, open_hdf5
-
-    with open_hdf5(path) as f:
-        if "verify" not in f:
-            return None
-        text = f["verify"].attrs.get("report")
-    try:
-        report = json.loads(text) if isinstance(text, str) and len(text) <= (1 << 20) else None
-    except ValueError:
-        report = None
-    if not isinstance(report, dict) or not isinstance(report.get("groups"), dict):
-        raise StoredResultError(f"{path}: its /verify group holds no readable verification report.")
     return report
