@@ -63,14 +63,14 @@ def plot_command(file, out, what, fmt, force, as_json):
         raise ConfigError(f"{file}: no such file.") from None
     except OSError as exc:
         raise ConfigError(f"{file}: not a readable HDF5 file ({exc}).") from None
-    from hybridstab.trajectory import FORMAT_KIND
+    from hybridstab.io.trajectories import FORMAT_KIND
 
     side_by_side = False
     if kind == FORMAT_KIND:
         if what not in (None, "outcome"):
             raise ConfigError(f"--what {what}: a trajectory file has one figure (leave --what out).")
         from hybridstab.plots.trajectory import trajectory_figure
-        from hybridstab.trajectory import read_trajectory
+        from hybridstab.io.trajectories import read_trajectory
 
         fig = trajectory_figure(read_trajectory(file))
     else:

@@ -41,7 +41,9 @@ def _refuse_existing(paths, force: bool) -> None:
 def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plot, as_json):
     """Integrate one trajectory of CONFIG from --x0, store it (HDF5) and draw it (like the paper's Fig. 4)."""
     from hybridstab.config import load_experiment
-    from hybridstab.trajectory import parse_x0, record_trajectory, write_trajectory
+    from hybridstab.arguments import parse_x0
+    from hybridstab.io.trajectories import write_trajectory
+    from hybridstab.trajectory import record_trajectory
 
     if t_max is not None and not (math.isfinite(t_max) and t_max > 0):
         from hybridstab.config import ConfigError

@@ -11,6 +11,8 @@ import os
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 from .config import ConfigError, excerpt
 
 
@@ -124,3 +126,19 @@ def figure_path_argument(value: Any, where: str) -> Path:
         raise ConfigError(f"{where}: {excerpt(str(path))}: cannot tell the figure format from the suffix "
                           f"{path.suffix!r}; expected one of {', '.join('.' + f for f in FORMATS)}.")
     return path
+
+
+def parse_x0(text: str, state_names) -> np.ndarray:
+    """``"2.5,3.6,0,0"`` -> array; a ConfigError naming --x0 and the state names otherwise."""
+    names = tuple(state_names)
+    expect = f"expected {len(names)} comma-separated numbers, one per state coordinate ({', '.join(names)})"
+    parts = [p.strip() for p in str(text).split(",")]
+    if len(parts) != len(names) or any(p == "" for p in parts):
+        raise ConfigError(f"--x0 {excerpt(text)}: {expect}, got {len([p for p in parts if p])} value(s).")
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError:
+        raise ConfigError(f"--x0 {excerpt(text)}: {expect}; not all of them are numbers.") from None
+    if not np.isfinite(values).all():
+        raise ConfigError(f"--x0 {excerpt(text)}: {expect}, all finite.")
+    return values

@@ -113,7 +113,8 @@ def test_an_axis_named_like_a_result_dataset_is_refused(tmp_path):
 
 @pytest.mark.parametrize("engine", ["h5netcdf", "netcdf4"])
 def test_trajectory_files_open_as_netcdf_with_a_time_dimension(tmp_path, engine):
-    from hybridstab.trajectory import read_trajectory, record_trajectory, write_trajectory
+    from hybridstab.io.trajectories import read_trajectory, write_trajectory
+    from hybridstab.trajectory import record_trajectory
 
     loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml", ["integrator.t_max=30"])
     rec = record_trajectory(loaded, [2.9, 3.3, 0.0, 0.0])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 
@@ -9,14 +10,19 @@ import h5py
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 from click.testing import CliRunner
 
 from hybridstab_cli.main import cli
 from hybridstab.config import ConfigError, load_experiment
-from hybridstab.kernel import run_trajectory
+from hybridstab.kernel import engine, run_trajectory
 from hybridstab.problem import build_problem
-from hybridstab.trajectory import (deviation, mode_runs, parse_x0, read_trajectory, record_trajectory,
-                                   write_trajectory)
+from hybridstab.arguments import parse_x0
+from hybridstab.io.trajectories import read_trajectory, write_trajectory
+from hybridstab.kernel.record import mode_runs
+from hybridstab.trajectory import record_trajectory
 
 from .conftest import PAPER_CONFIGS
 
@@ -149,15 +155,35 @@ def test_existing_files_are_not_overwritten_without_force(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["elsewhere.h5", "t.h5", "t.png"]  # no temporaries
 
 
-def test_parse_x0_and_wrapped_deviation():
+def test_parse_x0():
     np.testing.assert_array_equal(parse_x0(" 1, 2.5 ,-3e-1", ("a", "b", "c")), [1.0, 2.5, -0.3])
     with pytest.raises(ConfigError, match="expected 2 comma-separated numbers"):
         parse_x0("1,2,3", ("x1", "x2"))
-    target = np.array([np.pi, np.pi, 0.0, 0.0])
-    x = np.array([[np.pi + 2 * np.pi + 0.1, np.pi - 2 * np.pi - 0.2, 7.0, 0.0]])
-    mask = np.array([1, 1, 0, 0], dtype=np.uint8)
-    np.testing.assert_allclose(deviation(x, target, mask, True), [[0.1, -0.2, 7.0, 0.0]], atol=1e-12)
-    np.testing.assert_allclose(deviation(x, target, mask, False), x - target)
+
+
+@functools.cache
+def _wrapped_problem(wrap: bool):
+    return build_problem(load_experiment(LITERAL, [f"controller.wrap_angles={str(wrap).lower()}"]).experiment)
+
+
+@settings(max_examples=60, deadline=None)
+@given(rows=hnp.arrays(np.float64, (5, 4), elements=st.floats(-40.0, 40.0)), wrap=st.booleans())
+def test_recorded_h_and_distance_are_the_wrapped_deviation(rows, wrap):
+    """The kernel's series of recorded states: d = x - target with angles (q1, q2) wrapped into
+    [-pi, pi) when wrap_angles, h = normal . d, r2 = |d|^2, against numpy's own computation."""
+    problem = _wrapped_problem(wrap)
+    h, r2 = np.empty(5), np.empty(5)
+    engine.switching_series(rows, problem.kernel_args(), h, r2)
+    raw = rows - problem.target
+    d = raw.copy()
+    if wrap:
+        d[:, :2] = raw[:, :2] - 2 * np.pi * np.floor((raw[:, :2] + np.pi) / (2 * np.pi))
+        assert np.all((d[:, :2] >= -np.pi - 1e-12) & (d[:, :2] < np.pi + 1e-12))
+        turns = (raw[:, :2] - d[:, :2]) / (2 * np.pi)
+        np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)
+    scale = 1.0 + np.abs(d).sum(axis=1) * (1.0 + np.abs(problem.normal).max())
+    np.testing.assert_allclose(h, d @ problem.normal, rtol=0, atol=1e-13 * scale.max())
+    np.testing.assert_allclose(r2, (d * d).sum(axis=1), rtol=1e-14)
 
 
 def test_wrap_angles_uses_wrapped_distance_and_h(tmp_path):

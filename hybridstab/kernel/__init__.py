@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
-from dataclasses import dataclass
 from typing import Callable
 
 import numba
@@ -12,8 +12,8 @@ import numpy as np
 
 from ..points import PointResults
 from . import engine
-from ..outcomes import OUTCOME_NAMES
 from .engine import BOUNDED, CAPTURED, DIVERGED, ESCAPED
+from .record import Trajectory, mode_runs
 
 
 def lane_chunks(n_points: int, lanes: int = engine.LANES) -> int:
@@ -117,29 +117,9 @@ def _watched(kernel: Callable[[], None], outcome: np.ndarray, stop: np.ndarray,
     report()
 
 
-@dataclass(frozen=True)
-class Trajectory:
-    """One recorded trajectory: ``t``, ``x`` (steps+1, n), ``mode`` and ``u`` held over each step;
-    ``target`` is the capturing target's index (0 the controller's, -1 not captured)."""
-
-    t: np.ndarray
-    x: np.ndarray
-    mode: np.ndarray
-    u: np.ndarray
-    outcome: int
-    final_mode: int
-    switches: int
-    steps: int
-    t_capture: float
-    target: int = -1
-
-    @property
-    def outcome_name(self) -> str:
-        return OUTCOME_NAMES[self.outcome]
-
-
 def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> Trajectory:
-    """Integrate and record one trajectory (up to ``n_steps`` steps, default the horizon).
+    """Integrate and record one trajectory (up to ``n_steps`` steps, default the horizon) as a
+    :class:`~hybridstab.kernel.record.Trajectory` of ``problem``'s controller.
 
     With noise it uses the random stream of grid point ``index``.
     """
@@ -153,9 +133,28 @@ def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> T
     args = dataclasses.replace(problem, n_steps=n_steps).kernel_args()
     engine.trajectory(problem.plant.rhs.get(), x0, args, int(index), rec_x, rec_mode, rec_u, info_i, info_f)
     k = int(info_i[3])
-    return Trajectory(t=np.arange(k + 1) * problem.dt, x=rec_x[: k + 1], mode=rec_mode[: k + 1],
-                      u=rec_u[: k + 1], outcome=int(info_i[0]), final_mode=int(info_i[1]),
-                      switches=int(info_i[2]), steps=k, t_capture=float(info_f[0]), target=int(info_i[4]))
+    x = rec_x[: k + 1]
+    h = np.empty(k + 1)
+    r2 = np.empty(k + 1)
+    engine.switching_series(x, args, h, r2)
+    t = np.arange(k + 1) * problem.dt
+    mode = rec_mode[: k + 1]
+    has_barriers = problem.levels.shape[0] > 0
+    handover = problem.has_linear and has_barriers
+    plant = problem.plant
+    target = int(info_i[4])
+    return Trajectory(
+        x0=x0.copy(), t=t, x=x, mode=mode, u=rec_u[: k + 1], h=h if has_barriers else np.full(k + 1, np.nan),
+        distance=np.sqrt(r2), outcome=int(info_i[0]), t_capture=float(info_f[0]), switches=int(info_i[2]),
+        steps=k, final_mode=int(info_i[1]), state_names=tuple(plant.state_names),
+        state_units=tuple(plant.state_units), control_name=plant.control_names[0] if plant.control_names else "u",
+        target=problem.target.copy(), normal=problem.normal.copy() if has_barriers else None,
+        levels=problem.levels.copy(), controls=problem.controls.copy(),
+        gains=problem.gains.copy() if problem.has_linear else None,
+        enter_radius2=float(problem.enter_r2) if handover else math.nan,
+        exit_radius2=float(problem.exit_r2) if handover else math.nan,
+        wrap_angles=bool(problem.wrap), dt=float(problem.dt), t_max=n_steps * float(problem.dt),
+        runs=mode_runs(t, mode), captured_by=problem.target_names[target] if target >= 0 else None)
 
 
 __all__ = ["PointResults", "Trajectory", "load_kernel", "run_batch", "run_trajectory",

@@ -315,6 +315,16 @@ def switching_coordinates(x, target, angle_mask, normal, num, d):
     return h, r2
 
 
+@njit(cache=True, error_model="numpy")
+def switching_series(x, p, h, r2):
+    """``h[k], r2[k]`` = :func:`switching_coordinates` of row k of ``x``: the switching value and
+    squared distance to the target the automaton sees at each recorded state."""
+    num = numbers_of(p)
+    d = np.empty(x.shape[1])
+    for k in range(x.shape[0]):
+        h[k], r2[k] = switching_coordinates(x[k], p.target, p.angle_mask, p.normal, num, d)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def select_patch(h, levels, rule):
     """Patch for a state with switching value h, among the (at most two) patches containing it.

@@ -26,7 +26,7 @@ from matplotlib.patches import Circle, Rectangle
 
 from ..outcomes import Outcome
 from .output import save_figure, save_png
-from ..trajectory import TrajectoryRecord
+from ..kernel.record import Trajectory
 
 __all__ = ["LINEAR_COLOR", "OPEN_LOOP_COLOR", "mode_colors", "plot_trajectory", "save_png",
            "symbol", "trajectory_figure"]
@@ -113,7 +113,7 @@ def _window(center, half):
     return (center[0] - half, center[0] + half), (center[1] - half, center[1] + half)
 
 
-def _draw_plane(ax, rec: TrajectoryRecord, colors, xlim, ylim, *, lw, show_grid=None):
+def _draw_plane(ax, rec: Trajectory, colors, xlim, ylim, *, lw, show_grid=None):
     """Trajectory projection, barriers, radii, start, target on one (x0, x1) panel."""
     x, y = rec.x[:, 0], rec.x[:, 1]
     tx, ty = float(rec.target[0]), float(rec.target[1])
@@ -140,7 +140,7 @@ def _draw_plane(ax, rec: TrajectoryRecord, colors, xlim, ylim, *, lw, show_grid=
     ax.set_ylabel(_label(rec.state_names[1], rec.state_units[1]))
 
 
-def _main_window(rec: TrajectoryRecord, grid_box):
+def _main_window(rec: Trajectory, grid_box):
     pts = rec.x[:, :2][np.isfinite(rec.x[:, :2]).all(axis=1)]
     pts = np.vstack([pts, rec.target[None, :2]])
     if grid_box is not None:
@@ -153,7 +153,7 @@ def _main_window(rec: TrajectoryRecord, grid_box):
     return (mid[0] - half, mid[0] + half), (mid[1] - half, mid[1] + half)
 
 
-def _grid_box(rec: TrajectoryRecord):
+def _grid_box(rec: Trajectory):
     """The config's survey square when its first two axes are the plotted coordinates."""
     import yaml
 
@@ -164,7 +164,7 @@ def _grid_box(rec: TrajectoryRecord):
     return None
 
 
-def _others_text(rec: TrajectoryRecord) -> str:
+def _others_text(rec: Trajectory) -> str:
     others = [f"{n} = {_fmt(v)}" for n, v in zip(rec.state_names[2:], rec.target[2:])]
     return ", ".join(others)
 
@@ -173,7 +173,7 @@ def _others_text(rec: TrajectoryRecord) -> str:
 # public
 # --------------------------------------------------------------------------------------------
 
-def trajectory_figure(rec: TrajectoryRecord) -> Figure:
+def trajectory_figure(rec: Trajectory) -> Figure:
     """The Fig. 4-like figure of ``rec`` (see the module docstring)."""
     colors = mode_colors(rec.controls)
     labels = rec.mode_labels()
@@ -313,6 +313,6 @@ def trajectory_figure(rec: TrajectoryRecord) -> Figure:
     return fig
 
 
-def plot_trajectory(path, rec: TrajectoryRecord) -> pathlib.Path:
+def plot_trajectory(path, rec: Trajectory) -> pathlib.Path:
     """Write :func:`trajectory_figure` of ``rec`` as a PNG at ``path``, atomically."""
     return save_figure(trajectory_figure(rec), path)

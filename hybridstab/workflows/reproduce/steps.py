@@ -194,7 +194,9 @@ def run_trajectory_step(ctx: Context, config: str, x0: Sequence[float], override
     """``hybridstab trajectory CONFIG --x0 ... --force``: ``DIR/<name>_trajectory.h5`` and ``.png``
     (``plot=False``: ``--no-plot``, no figure)."""
     from ...plots.trajectory import plot_trajectory
-    from ...trajectory import parse_x0, record_trajectory, write_trajectory
+    from ...arguments import parse_x0
+    from ...io.trajectories import write_trajectory
+    from ...trajectory import record_trajectory
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     exp = loaded.experiment
