@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import __version__
 from ..arguments import positive_int_argument
-from ..config import ConfigError, LoadedConfig
+from ..config import LoadedConfig
 from ..kernel import load_kernel
 from ..problem import Problem, build_problem
 from ..io.atomic import refuse_unreplaceable
