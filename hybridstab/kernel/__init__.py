@@ -1,4 +1,4 @@
-"""Python face of the numba kernel: allocate outputs, call the compiled sweep / trajectory."""
+"""Python face of the numba kernel: allocate outputs, call the compiled sweep / observed sweep / trajectory."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from typing import Callable
 import numba
 import numpy as np
 
+from ..orbits import OrbitSummary
 from ..points import PointResults
 from . import engine
 from ..outcomes import OUTCOME_NAMES
@@ -23,10 +24,14 @@ def lane_chunks(n_points: int, lanes: int = engine.LANES) -> int:
     return max(1, min(-(-n_points // lanes), numba.get_num_threads()))
 
 
-def load_kernel(problem) -> None:
+def load_kernel(problem, observed: bool = False) -> None:
     """Compile, or load from numba's cache, the kernel and right-hand side ``problem`` runs with
-    (otherwise the first ``run_batch`` does it), so that timing a survey can leave it out."""
-    if problem.kernel == "lanes":
+    (otherwise the first ``run_batch`` does it), so that timing a survey can leave it out. With
+    ``observed``, the observing kernel of :func:`run_observed_batch` instead."""
+    if observed:
+        problem.plant.rhs.get()
+        engine.sweep_observed.get()
+    elif problem.kernel == "lanes":
         problem.plant.rhs_lanes.get()
         engine.sweep_lanes.get()
     else:
@@ -73,6 +78,56 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0,
     else:
         _watched(kernel, out.outcome, stop, progress, should_stop)
     return out
+
+
+def run_observed_batch(problem, spec: engine.ObserveSpec, x0: np.ndarray, first_index: int = 0,
+                       progress: Callable[[int], None] | None = None,
+                       should_stop: Callable[[], bool] | None = None) -> tuple[PointResults, OrbitSummary]:
+    """:func:`run_batch` through the observing kernel (``engine.sweep_observed``, whatever
+    ``problem.kernel`` says): the points' results and their orbit summaries under the
+    observation settings ``spec`` (see ``engine.integrate_observed`` and :mod:`hybridstab.orbits`).
+
+    A point not finished (a stop request) keeps outcome NOT_FINISHED (-1) and an empty summary
+    (kind -1, NaN). Raises ValueError for settings the kernel cannot run (``observe_record``).
+    """
+    spec = observe_record(spec)
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    n_points, n_states = x0.shape
+    out = PointResults.empty(n_points, n_states, filled=False)
+    out.outcome.fill(engine.NOT_FINISHED)
+    orbits = OrbitSummary.empty(n_points, n_states)
+    outputs = tuple(array for _, array in out.items())
+    stop = np.zeros(1, dtype=np.uint8)
+
+    def kernel():
+        engine.sweep_observed(problem.plant.rhs.get(), x0, problem.kernel_args(), spec, int(first_index), stop,
+                              *outputs, *orbits.arrays())
+
+    if progress is None and should_stop is None:
+        kernel()
+    else:
+        _watched(kernel, out.outcome, stop, progress, should_stop)
+    return out, orbits
+
+
+def observe_record(spec: engine.ObserveSpec) -> engine.ObserveSpec:
+    """``spec`` with the field types of ``engine.OBSERVE_TYPE`` (the kernel's signature refuses
+    an integer tolerance); ValueError unless it is an ``engine.ObserveSpec`` the observing kernel
+    can run: integer step counts (transient_steps, section_steps >= 0; repeats, max_period,
+    probe_steps >= 1), a positive finite tolerance, early_stop 0 or 1."""
+    if not isinstance(spec, engine.ObserveSpec):
+        raise ValueError(f"expected an engine.ObserveSpec, got {type(spec).__name__}")
+    least = {"transient_steps": 0, "section_steps": 0, "repeats": 1, "max_period": 1, "probe_steps": 1,
+             "early_stop": 0}
+    for name, low in least.items():
+        value = getattr(spec, name)
+        if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < low:
+            raise ValueError(f"ObserveSpec.{name}: expected an integer >= {low}, got {value!r}")
+    if spec.early_stop > 1:
+        raise ValueError(f"ObserveSpec.early_stop: expected 0 or 1, got {spec.early_stop!r}")
+    if not (isinstance(spec.tolerance, (float, int, np.floating)) and 0.0 < spec.tolerance < np.inf):
+        raise ValueError(f"ObserveSpec.tolerance: expected a positive finite number, got {spec.tolerance!r}")
+    return spec._replace(tolerance=float(spec.tolerance), **{name: int(getattr(spec, name)) for name in least})
 
 
 def _watched(kernel: Callable[[], None], outcome: np.ndarray, stop: np.ndarray,
@@ -158,5 +213,6 @@ def run_trajectory(problem, x0, n_steps: int | None = None, index: int = 0) -> T
                       switches=int(info_i[2]), steps=k, t_capture=float(info_f[0]), target=int(info_i[4]))
 
 
-__all__ = ["PointResults", "Trajectory", "load_kernel", "run_batch", "run_trajectory",
+__all__ = ["OrbitSummary", "PointResults", "Trajectory", "load_kernel", "observe_record", "run_batch",
+           "run_observed_batch", "run_trajectory",
            "CAPTURED", "BOUNDED", "ESCAPED", "DIVERGED", "engine"]

@@ -1023,3 +1023,493 @@ def sweep_lanes(rhs_lanes, x0, p, first_index, lanes, n_chunks, stop, outcome, t
                 target_index[pt] = which
                 active[i] = 0
                 idle += 1
+
+
+# ------------------------------------------------------------------------ observed trajectories
+#
+# ``integrate_observed`` is ``integrate`` (the same automaton, RK4 and noise, so its states are
+# bitwise those of ``integrate`` step for step) that also watches where the trajectory settles and
+# writes its orbit summary (the contract is in ``hybridstab/orbits.py``): a fixed point, a periodic
+# orbit with its period, or the statistics of the set it moves on. Each trajectory is summarized
+# on its own, so the summaries do not depend on threads, tiles or which points are computed.
+
+#: the observation settings as the observing kernel reads them: (field, numba type), in
+#: ``ObserveSpec``'s order
+OBSERVE_FIELDS = (
+    ("transient_steps", int64),   # no detection and no statistics before this step
+    ("section_steps", int64),     # 0: autonomous; m > 0: a stroboscopic section every m steps (t = k m dt)
+    ("tolerance", float64),       # max-norm distance of a return, a section match or a fixed point
+    ("repeats", int64),           # consecutive confirmations needed (>= 1)
+    ("max_period", int64),        # section: the largest period p looked for; else: steps before a new reference
+    ("probe_steps", int64),       # autonomous: a fixed point compares the state with the one probe_steps earlier
+    ("early_stop", int64),        # 1: a trajectory ends once its fixed point or periodic orbit is established
+)
+#: the observation settings in one record, read by name inside the observing kernel
+ObserveSpec = namedtuple("ObserveSpec", [name for name, _ in OBSERVE_FIELDS])
+#: its numba type
+OBSERVE_TYPE = types.NamedTuple([kind for _, kind in OBSERVE_FIELDS], ObserveSpec)
+
+ORBIT_NONE, ORBIT_FIXED_POINT, ORBIT_PERIODIC, ORBIT_SET = -1, 0, 1, 2
+#: a return to the reference point counts only after the trajectory went this many tolerances away
+RETURN_DEPARTURE = 10.0
+#: return intervals agree when they spread by at most this fraction of their mean (or 2 dt)
+PERIOD_RELATIVE_AGREEMENT = 1e-3
+
+# rows of a statistics accumulator (``accumulate``), shape (7, n): the first sample (the shift of
+# the sums, so the variance does not cancel), the sums of x - shift and its square (coordinates
+# that are not angles), of sin x and cos x (angle coordinates), and the box of the samples
+_ACC_SHIFT, _ACC_SUM, _ACC_SQUARES, _ACC_SIN, _ACC_COS, _ACC_LOW, _ACC_HIGH = range(7)
+_ACC_ROWS = 7
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def max_distance(a, b, angle_mask):
+    """max_j |a_j - b_j|, the difference of angle coordinates wrapped into [-pi, pi)."""
+    dmax = 0.0
+    for j in range(a.shape[0]):
+        dv = a[j] - b[j]
+        if angle_mask[j]:
+            dv = wrap_angle(dv)
+        dmax = max(dmax, abs(dv))
+    return dmax
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def squared_distance(a, b, angle_mask):
+    """sum_j (a_j - b_j)^2, the difference of angle coordinates wrapped into [-pi, pi)."""
+    r2 = 0.0
+    for j in range(a.shape[0]):
+        dv = a[j] - b[j]
+        if angle_mask[j]:
+            dv = wrap_angle(dv)
+        r2 += dv * dv
+    return r2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def accumulate(acc, count, x, angle_mask):
+    """Add the sample x to the statistics ``acc`` of ``count`` samples; returns count + 1.
+    Angle coordinates enter as sin / cos and, wrapped into [-pi, pi), the box."""
+    for j in range(x.shape[0]):
+        if angle_mask[j]:
+            v = wrap_angle(x[j])
+            acc[_ACC_SIN, j] += math.sin(x[j])
+            acc[_ACC_COS, j] += math.cos(x[j])
+        else:
+            v = x[j]
+            if count == 0:
+                acc[_ACC_SHIFT, j] = v
+            dv = v - acc[_ACC_SHIFT, j]
+            acc[_ACC_SUM, j] += dv
+            acc[_ACC_SQUARES, j] += dv * dv
+        if count == 0:
+            acc[_ACC_LOW, j] = v
+            acc[_ACC_HIGH, j] = v
+        else:
+            acc[_ACC_LOW, j] = min(acc[_ACC_LOW, j], v)
+            acc[_ACC_HIGH, j] = max(acc[_ACC_HIGH, j], v)
+    return count + 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def statistics(acc, count, angle_mask, point, spread, lower, upper):
+    """Mean, standard deviation and box of the ``count`` (>= 1) samples of ``acc``: circular
+    mean atan2(mean sin, mean cos) in [-pi, pi) and circular standard deviation sqrt(-2 ln R)
+    (R the mean resultant length) on angle coordinates."""
+    for j in range(point.shape[0]):
+        if angle_mask[j]:
+            s = acc[_ACC_SIN, j] / count
+            c = acc[_ACC_COS, j] / count
+            point[j] = wrap_angle(math.atan2(s, c))
+            resultant = min(1.0, math.sqrt(s * s + c * c))
+            spread[j] = math.sqrt(max(0.0, -2.0 * math.log(resultant)))
+        else:
+            mean = acc[_ACC_SUM, j] / count
+            point[j] = acc[_ACC_SHIFT, j] + mean
+            spread[j] = math.sqrt(max(0.0, acc[_ACC_SQUARES, j] / count - mean * mean))
+        lower[j] = acc[_ACC_LOW, j]
+        upper[j] = acc[_ACC_HIGH, j]
+
+
+@njit(cache=True, error_model="numpy")
+def section_matches(x, ring, n_sections, matches, angle_mask, o):
+    """The section point x against the ``n_sections`` earlier ones (the last ring.shape[0] of them
+    in ``ring``, point k in row k mod max_period): matches[p] counts the consecutive section points
+    within ``o.tolerance`` of the one p sections earlier (reset to 0 by a miss). Pushes x into the
+    ring; returns the smallest period p with matches[p] >= o.repeats (0 when there is none)."""
+    size = ring.shape[0]
+    for p in range(1, min(size, n_sections) + 1):
+        if max_distance(x, ring[(n_sections - p) % size], angle_mask) < o.tolerance:
+            matches[p] += 1
+        else:
+            matches[p] = 0
+    ring[n_sections % size, :] = x
+    for p in range(1, size + 1):
+        if matches[p] >= o.repeats:
+            return p
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
+def section_orbit(ring, n_sections, period, angle_mask, acc, point, spread, lower, upper):
+    """Summary of a period-``period`` orbit of the section (its last ``period`` points in
+    ``ring``): the lexicographically smallest of the points, angle coordinates wrapped into
+    [-pi, pi), as ``point``; their standard deviation and box (``acc`` is scratch)."""
+    size, n = ring.shape
+    count = 0
+    best = (n_sections - 1) % size
+    for i in range(period):
+        row = (n_sections - 1 - i) % size
+        count = accumulate(acc, count, ring[row], angle_mask)
+        if lexicographically_less(ring[row], ring[best], angle_mask):
+            best = row
+    statistics(acc, count, angle_mask, point, spread, lower, upper)
+    for j in range(n):
+        point[j] = wrap_angle(ring[best, j]) if angle_mask[j] else ring[best, j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def lexicographically_less(a, b, angle_mask):
+    """Whether a < b in lexicographic order, angle coordinates wrapped into [-pi, pi) first."""
+    for j in range(a.shape[0]):
+        av = wrap_angle(a[j]) if angle_mask[j] else a[j]
+        bv = wrap_angle(b[j]) if angle_mask[j] else b[j]
+        if av != bv:
+            return av < bv
+    return False
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def minimum_offset(before, at, after):
+    """Where the parabola through (-1, before), (0, at), (1, after) has its minimum, for a
+    sample ``at`` that is a local minimum (before >= at < after): in [-1/2, 1/2)."""
+    return 0.5 * (before - after) / (before - 2.0 * at + after)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def interpolated_distance(older, old, x, offset, ref, angle_mask):
+    """``max_distance`` from ``ref`` of the state at ``offset`` (in steps, from ``old``) on the
+    parabola through three consecutive states older, old, x (angle differences wrapped)."""
+    dmax = 0.0
+    for j in range(x.shape[0]):
+        back = x[j] - older[j]
+        curve = x[j] - 2.0 * old[j] + older[j]
+        if angle_mask[j]:
+            back = wrap_angle(x[j] - old[j]) + wrap_angle(old[j] - older[j])
+            curve = wrap_angle(x[j] - old[j]) - wrap_angle(old[j] - older[j])
+        dv = old[j] - ref[j] + offset * 0.5 * back + offset * offset * 0.5 * curve
+        if angle_mask[j]:
+            dv = wrap_angle(dv)
+        dmax = max(dmax, abs(dv))
+    return dmax
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def agreed_period(intervals, count, dt):
+    """The mean of the last intervals.shape[0] return intervals (a ring, interval k in row k mod
+    size, ``count`` of them so far) when there are that many and they agree (their range is at most
+    PERIOD_RELATIVE_AGREEMENT of the mean, or 2 dt); NaN otherwise."""
+    size = intervals.shape[0]
+    if count < size:
+        return np.nan
+    lo = np.inf
+    hi = -np.inf
+    total = 0.0
+    for i in range(size):
+        lo = min(lo, intervals[i])
+        hi = max(hi, intervals[i])
+        total += intervals[i]
+    mean = total / size
+    if hi - lo <= max(PERIOD_RELATIVE_AGREEMENT * mean, 2.0 * dt):
+        return mean
+    return np.nan
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def fixed_point_summary(x, angle_mask, point, spread, lower, upper):
+    """The summary of a fixed point at x: the point (angle coordinates wrapped into [-pi, pi)),
+    spread 0, the box [point, point]."""
+    for j in range(x.shape[0]):
+        v = wrap_angle(x[j]) if angle_mask[j] else x[j]
+        point[j] = v
+        spread[j] = 0.0
+        lower[j] = v
+        upper[j] = v
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def no_summary(point, spread, lower, upper):
+    """NaN summary arrays (kind -1)."""
+    for j in range(point.shape[0]):
+        point[j] = np.nan
+        spread[j] = np.nan
+        lower[j] = np.nan
+        upper[j] = np.nan
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def observe_section(x, step, ring, matches, n_sections, drift, last_drift, window, n_window, angle_mask, o):
+    """Observation at step ``step`` with a stroboscopic section every o.section_steps steps: the
+    drift (the largest distance of the states since the last section point from it) grows, and at
+    a section step the point is matched against the earlier ones (``section_matches``), enters
+    the window's statistics, and the drift of the interval it closes becomes ``last_drift``.
+    Returns (n_sections, established section period or 0 (at a section step; -1 otherwise),
+    drift, last_drift, n_window)."""
+    if n_sections > 0:
+        drift = max(drift, max_distance(x, ring[(n_sections - 1) % ring.shape[0]], angle_mask))
+    if step % o.section_steps != 0:
+        return n_sections, -1, drift, last_drift, n_window
+    period = section_matches(x, ring, n_sections, matches, angle_mask, o)
+    n_window = accumulate(window, n_window, x, angle_mask)
+    return n_sections + 1, period, 0.0, drift, n_window
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def probe_fixed_point(x, step, probe, has_probe, still, angle_mask, o):
+    """The fixed-point probe of an autonomous observation: every o.probe_steps steps from
+    o.transient_steps, the state is compared with the probe state (the one probe_steps earlier)
+    and becomes the new probe state; ``still`` counts the consecutive probes that moved less than
+    o.tolerance. Returns (has_probe, still)."""
+    if (step - o.transient_steps) % o.probe_steps != 0:
+        return has_probe, still
+    if has_probe:
+        still = still + 1 if max_distance(x, probe, angle_mask) < o.tolerance else 0
+    for j in range(x.shape[0]):
+        probe[j] = x[j]
+    return True, still
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, upper):
+    """``integrate`` (no recording) from x, observing the trajectory by the settings ``o`` (an
+    ``ObserveSpec``) and writing its orbit summary (``hybridstab/orbits.py``) into ``point``,
+    ``spread``, ``lower`` and ``upper`` (length n each). The automaton, RK4 steps and noise are
+    ``integrate``'s own helpers, so the states are bitwise those of ``integrate`` step for step.
+
+    From step o.transient_steps on, every state inside the bounds (the one at the horizon too)
+    is observed (distances wrap angle coordinates, see ``max_distance``):
+
+    * with a section (o.section_steps = m > 0), at every step that is a multiple of m the state
+      is a section point, matched against the last o.max_period ones (``section_matches``): a
+      periodic orbit of period p m dt is established when the smallest p with o.repeats
+      consecutive matches exists; with p = 1 and a state that stayed within o.tolerance of the
+      section point over the whole interval before it, a fixed point;
+    * without one, a fixed point is established when o.repeats consecutive probes (one every
+      o.probe_steps steps) moved less than o.tolerance (``probe_fixed_point``), and a periodic
+      orbit by returns to a reference point: the first observed state, renewed when no return
+      came within o.max_period steps. A return is a local minimum of the squared distance to the
+      reference at a sample within o.tolerance of it (max norm), after the trajectory went
+      farther than RETURN_DEPARTURE tolerances away; its time is refined by the parabola through
+      the three samples around the minimum. When the last o.repeats return intervals agree
+      (``agreed_period``; the first runs from the reference) their mean is the period, and the
+      samples of the last interval between two returns give the orbit's mean, spread and box.
+
+    The window statistics (every observed state, or every section point with a section) give the
+    summary of kind 2. Detection runs at every observation; with o.early_stop = 1 the trajectory
+    ends (outcome BOUNDED) at the first observation where a fixed point or periodic orbit is
+    established, with 0 it runs to the horizon and the summary is what is established there
+    (fixed point before periodic orbit), else kind 2 from the window, else kind -1 (fewer than 2
+    samples). A trajectory captured, escaped or diverged has kind -1 and NaN summaries.
+
+    Returns ``integrate``'s (outcome, time to capture, final mode, switches, steps taken,
+    capturing target) and (orbit kind, orbit period). A stop request (``stop``) ends the
+    trajectory with outcome NOT_FINISHED and an unwritten summary.
+    """
+    n = x.shape[0]
+    d = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    tmp = np.empty(n)
+    u = np.zeros(1)
+    num = numbers_of(p)
+    mask = p.angle_mask
+    tol = o.tolerance
+    sectioned = o.section_steps > 0
+    # the window: every observed state, or every section point
+    window = np.zeros((_ACC_ROWS, n))
+    n_window = 0
+    # a section: its last max_period points, their match counters, the drift between section points
+    ring = np.empty((o.max_period if sectioned else 0, n))
+    matches = np.zeros(o.max_period + 1, dtype=np.int64)
+    n_sections = 0
+    section_period = 0
+    drift = 0.0
+    last_drift = 0.0
+    # autonomous: the fixed-point probe
+    probe = np.empty(n)
+    has_probe = False
+    still = 0
+    # autonomous: returns to the reference point, their intervals, the samples since the last return
+    ref = np.empty(n)
+    observing = False
+    far = False
+    n_since_ref = 0
+    before = 0.0
+    at = 0.0
+    older = np.empty(n)
+    old = np.empty(n)
+    last_return_time = 0.0
+    last_return_step = 0
+    intervals = np.empty(o.repeats)
+    n_intervals = 0
+    current = np.zeros((_ACC_ROWS, n))
+    n_current = 0
+    last_period = np.zeros((_ACC_ROWS, n))
+    n_last_period = 0
+    return_period = np.nan
+    fixed = False
+    periodic = False
+
+    h, r2 = switching_coordinates(x, p.target, p.angle_mask, p.normal, num, d)
+    mode = initial_mode(h, r2, p.levels, p.has_linear, p.enter_r2, p.rule)
+    switches = 0
+    outcome = BOUNDED
+    t_capture = np.nan
+    step = 0
+    linear_since = 0 if mode == p.levels.shape[0] else -1
+    sqdt = math.sqrt(p.dt)
+    which = -1
+    while True:
+        verdict, mode, linear_since, ns, tc, u0, which = step_verdict(
+            x, d, step, mode, linear_since, p.target, p.angle_mask, p.normal, p.levels, p.controls, p.gains, p.lower,
+            p.upper, p.targets, num)
+        switches += ns
+        if verdict >= 0 and verdict != BOUNDED:
+            outcome = verdict
+            t_capture = tc
+            break
+        if step >= o.transient_steps and sectioned:
+            n_sections, period, drift, last_drift, n_window = observe_section(
+                x, step, ring, matches, n_sections, drift, last_drift, window, n_window, mask, o)
+            if period >= 0:
+                section_period = period
+            periodic = section_period > 0
+            fixed = section_period == 1 and max(last_drift, drift) < tol
+        elif step >= o.transient_steps:
+            n_window = accumulate(window, n_window, x, mask)
+            has_probe, still = probe_fixed_point(x, step, probe, has_probe, still, mask, o)
+            fixed = still >= o.repeats
+            if not observing or step - last_return_step > o.max_period:
+                # a new reference point: the returns so far are forgotten
+                for j in range(n):
+                    ref[j] = x[j]
+                observing = True
+                far = False
+                at = 0.0
+                n_since_ref = 1
+                last_return_time = step * p.dt
+                last_return_step = step
+                n_intervals = 0
+                n_current = 0
+                current[:, :] = 0.0
+                return_period = np.nan
+            else:
+                dist2 = squared_distance(x, ref, mask)
+                dist_max = max_distance(x, ref, mask)
+                if far and n_since_ref >= 2 and before >= at < dist2:
+                    offset = minimum_offset(before, at, dist2)
+                    nearest = interpolated_distance(older, old, x, offset, ref, mask)
+                else:
+                    offset = 0.0
+                    nearest = np.inf
+                if nearest < tol:
+                    t_return = (step - 1 + offset) * p.dt
+                    intervals[n_intervals % o.repeats] = t_return - last_return_time
+                    n_intervals += 1
+                    return_period = agreed_period(intervals, n_intervals, p.dt)
+                    last_return_time = t_return
+                    last_return_step = step - 1
+                    far = False
+                    last_period[:, :] = current
+                    n_last_period = n_current
+                    current[:, :] = 0.0
+                    n_current = 0
+                if dist_max > RETURN_DEPARTURE * tol:
+                    far = True
+                before, at = at, dist2
+                n_since_ref += 1
+                n_current = accumulate(current, n_current, x, mask)
+            for j in range(n):
+                older[j] = old[j]
+                old[j] = x[j]
+            periodic = not math.isnan(return_period)
+        if verdict == BOUNDED or (o.early_stop != 0 and (fixed or periodic)):
+            outcome = BOUNDED
+            break
+        u[0] = u0
+        if (step & STOP_POLL_MASK) == STOP_POLL_MASK and stop_requested(stop):
+            return NOT_FINISHED, np.nan, mode, switches, step, -1, ORBIT_NONE, np.nan
+        rk4_step(rhs, step * p.dt, x, u, p.params, p.dt, k1, k2, k3, k4, tmp)
+        if p.has_noise:
+            rng_state = add_noise(x, p.sigma, sqdt, rng_state)
+        step += 1
+
+    kind = ORBIT_NONE
+    orbit_period = np.nan
+    if outcome != BOUNDED:
+        no_summary(point, spread, lower, upper)
+    elif fixed:
+        kind = ORBIT_FIXED_POINT
+        fixed_point_summary(x, mask, point, spread, lower, upper)
+    elif periodic and sectioned:
+        kind = ORBIT_PERIODIC
+        orbit_period = section_period * o.section_steps * p.dt
+        section_orbit(ring, n_sections, section_period, mask, np.zeros((_ACC_ROWS, n)), point, spread, lower, upper)
+    elif periodic:
+        kind = ORBIT_PERIODIC
+        orbit_period = return_period
+        statistics(last_period, n_last_period, mask, point, spread, lower, upper)
+    elif n_window >= 2:
+        kind = ORBIT_SET
+        statistics(window, n_window, mask, point, spread, lower, upper)
+    else:
+        no_summary(point, spread, lower, upper)
+    return outcome, t_capture, mode, switches, step, which, kind, orbit_period
+
+
+#: the types of the orbit summary outputs (the fields of ``hybridstab.orbits.OrbitSummary``, in order)
+ORBIT_OUTPUTS_TYPE = types.Tuple((int8[::1], _f1, float64[:, ::1], float64[:, ::1], float64[:, ::1],
+                                  float64[:, ::1]))
+
+SWEEP_OBSERVED_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, OBSERVE_TYPE, int64, _u1,
+                                *OUTPUTS_TYPE.types, *ORBIT_OUTPUTS_TYPE.types)
+
+
+@lazy_njit(SWEEP_OBSERVED_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
+def sweep_observed(rhs, x0, p, o, first_index, stop, outcome, t_capture, final_state, final_mode, switches, steps,
+                   target_index, orbit_kind, orbit_period, orbit_point, orbit_spread, orbit_lower, orbit_upper):
+    """``sweep`` (same problem, ``first_index``, ``stop`` and per-point outputs) through
+    ``integrate_observed`` with the observation settings ``o`` (an ``ObserveSpec``), writing each
+    point's orbit summary too: ``orbit_kind`` (int8), ``orbit_period`` (N), ``orbit_point``,
+    ``orbit_spread``, ``orbit_lower``, ``orbit_upper`` (N, n). A point not finished (a stop
+    request) keeps what the caller put in every output. Each point is independent of the others,
+    so the results do not depend on the number of threads."""
+    n_points, n = x0.shape
+    for i in prange(n_points):
+        if stop_requested(stop):
+            continue
+        x = x0[i].copy()
+        point = np.empty(n)
+        spread = np.empty(n)
+        lower = np.empty(n)
+        upper = np.empty(n)
+        oc, tc, m, s, k, w, kind, period = integrate_observed(rhs, x, p, o, stream_seed(p.seed, first_index + i), stop,
+                                                              point, spread, lower, upper)
+        if oc == NOT_FINISHED:
+            continue
+        outcome[i] = oc
+        t_capture[i] = tc
+        final_mode[i] = m
+        switches[i] = s
+        steps[i] = k
+        target_index[i] = w
+        orbit_kind[i] = kind
+        orbit_period[i] = period
+        for j in range(n):
+            final_state[i, j] = x[j]
+            orbit_point[i, j] = point[j]
+            orbit_spread[i, j] = spread[j]
+            orbit_lower[i, j] = lower[j]
+            orbit_upper[i, j] = upper[j]
