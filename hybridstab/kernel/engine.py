@@ -1332,7 +1332,7 @@ def integrate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, uppe
     n_window = 0
     # a section: its last max_period points, their match counters, the drift between section points
     ring = np.empty((o.max_period if sectioned else 0, n))
-    matches = np.zeros(o.max_period + 1, dtype=np.int64)
+    matches = np.zeros(o.max_period + 1 if sectioned else 0, dtype=np.int64)
     n_sections = 0
     section_period = 0
     drift = 0.0
