@@ -12,14 +12,16 @@ the per-state ones):
   the horizon: quasi-periodic or chaotic, or a slow transient).
 * ``period`` float64: the period in time units (NaN unless kind 1). With a stroboscopic section of
   period T it is p T for a period-p point of the section.
-* ``point`` float64 (N, n): a canonical point of the attractor. Kind 0: the final state. Kind 1
-  with a section: the lexicographically smallest of the p section points (angle coordinates
-  wrapped into [-pi, pi) first). Kind 1 without a section: the mean over the last detected period.
-  Kind 2: the mean over the observation window (with a section, over its section points).
-* ``spread`` float64 (N, n): the standard deviation over the same samples as the mean (0 for a
-  fixed point; kind 1 with a section: over its p section points).
-* ``lower``, ``upper`` float64 (N, n): the bounding box over the same samples (the final state for
-  a fixed point).
+* ``point`` float64 (N, n): a canonical point of the attractor. Kind 0: the final state (angle
+  coordinates wrapped into [-pi, pi)). Kind 1 with a section: the lexicographically smallest of
+  the p section points (angle coordinates wrapped into [-pi, pi) first). Kind 1 without a
+  section: the mean over the last detected period (the states of the steps after one return up
+  to the step of the next). Kind 2: the mean over the observation window (every step from the
+  end of the transient; with a section, its section points).
+* ``spread`` float64 (N, n): the standard deviation (divided by the number of samples) over the
+  same samples as the mean; 0 for a fixed point; kind 1 with a section: over its p section points.
+* ``lower``, ``upper`` float64 (N, n): the bounding box over the same samples (the point itself
+  for a fixed point).
 
 Angle coordinates (the plant's ``angle_mask``): samples are wrapped into [-pi, pi) before they
 enter a box or a comparison; means are circular, atan2(mean sin, mean cos) in [-pi, pi), and

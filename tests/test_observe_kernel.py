@@ -253,7 +253,10 @@ def test_states_are_bitwise_the_survey_kernel(spec):
     for name, array in ref.items():
         np.testing.assert_array_equal(getattr(res, name.name), array, err_msg=name.name)
     assert {engine.CAPTURED, engine.BOUNDED, engine.ESCAPED} <= set(ref.outcome.tolist())
-    assert ((orb.kind == NONE) == (res.outcome != engine.BOUNDED)).all() or spec.transient_steps > pb.n_steps
+    if spec.transient_steps > pb.n_steps:
+        assert (orb.kind == NONE).all()
+    else:                                    # a summary exactly for the trajectories that stayed bounded
+        assert ((orb.kind == NONE) == (res.outcome != engine.BOUNDED)).all()
 
 
 def test_summaries_do_not_depend_on_the_thread_count():
@@ -272,7 +275,7 @@ def test_summaries_do_not_depend_on_the_thread_count():
         np.testing.assert_array_equal(a, b, err_msg=name.name)
     for a, b in zip(one[1].arrays(), two[1].arrays()):
         np.testing.assert_array_equal(a, b)
-    assert len(set(one[1].kind.tolist())) >= 1
+    assert (one[1].kind == PERIODIC).all()
 
 
 def test_a_quasi_periodic_torus_is_a_set_with_its_window_statistics():

@@ -1298,9 +1298,11 @@ def integrate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, uppe
       o.probe_steps steps) moved less than o.tolerance (``probe_fixed_point``), and a periodic
       orbit by returns to a reference point: the first observed state, renewed when no return
       came within o.max_period steps. A return is a local minimum of the squared distance to the
-      reference at a sample within o.tolerance of it (max norm), after the trajectory went
-      farther than RETURN_DEPARTURE tolerances away; its time is refined by the parabola through
-      the three samples around the minimum. When the last o.repeats return intervals agree
+      reference, after the trajectory went farther than RETURN_DEPARTURE tolerances away, whose
+      time, refined by the parabola through the squared distances of the three samples around
+      the minimum, finds the state (interpolated by the parabola through those three states)
+      within o.tolerance of the reference (``interpolated_distance``; a sample itself can be
+      dt times the speed away). When the last o.repeats return intervals agree
       (``agreed_period``; the first runs from the reference) their mean is the period, and the
       samples of the last interval between two returns give the orbit's mean, spread and box.
 
