@@ -311,3 +311,15 @@ def test_a_window_of_one_sample_says_nothing():
 def test_settings_the_kernel_cannot_run_are_refused(field, value):
     with pytest.raises(ValueError, match=f"ObserveSpec.{field}"):
         run_observed_batch(_damped(), _spec(**{field: value}), DAMPED_STARTS)
+
+
+def test_a_cycle_whose_period_divides_the_probe_interval_is_not_a_fixed_point():
+    """x' = x - w y - x r^2, y' = w x + y - y r^2 with w = 2 pi: the unit circle, period 1; the
+    fixed-point probe looks every 100 steps of 0.01 (a whole period), where the state has
+    returned to the probe state, but the trajectory is moving."""
+    pb = _equation_problem(["x", "y"], {"x": "x - 2*pi*y - x*(x**2 + y**2)", "y": "2*pi*x + y - y*(x**2 + y**2)"},
+                           0.01, 60.0)
+    res, orb = run_observed_batch(pb, _spec(transient_steps=2000, tolerance=1e-3, probe_steps=100),
+                                  HOPF_STARTS[:2])
+    assert (orb.kind == PERIODIC).all(), orb.kind
+    np.testing.assert_allclose(orb.period, 1.0, rtol=1e-5)

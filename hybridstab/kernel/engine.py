@@ -1275,15 +1275,20 @@ def observe_section(x, step, ring, matches, n_sections, drift, last_drift, windo
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def probe_fixed_point(x, step, probe, has_probe, still, angle_mask, o):
+def probe_fixed_point(x, previous, step, probe, has_probe, still, angle_mask, o):
     """The fixed-point probe of an autonomous observation: every o.probe_steps steps from
     o.transient_steps, the state is compared with the probe state (the one probe_steps earlier)
     and becomes the new probe state; ``still`` counts the consecutive probes that moved less than
-    o.tolerance. Returns (has_probe, still)."""
+    o.tolerance and whose last step (from ``previous``, the state one step before), taken
+    probe_steps times, moved less than o.tolerance too: a periodic orbit whose period divides
+    the probe interval returns to the probe state, but it does not stand still. Returns
+    (has_probe, still)."""
     if (step - o.transient_steps) % o.probe_steps != 0:
         return has_probe, still
     if has_probe:
-        still = still + 1 if max_distance(x, probe, angle_mask) < o.tolerance else 0
+        moved = max_distance(x, probe, angle_mask)
+        speed = max_distance(x, previous, angle_mask) * o.probe_steps
+        still = still + 1 if moved < o.tolerance and speed < o.tolerance else 0
     for j in range(x.shape[0]):
         probe[j] = x[j]
     return True, still
@@ -1401,7 +1406,7 @@ def integrate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, uppe
             fixed = section_period == 1 and max(last_drift, drift) < tol
         elif step >= o.transient_steps:
             n_window = accumulate(window, n_window, x, mask)
-            has_probe, still = probe_fixed_point(x, step, probe, has_probe, still, mask, o)
+            has_probe, still = probe_fixed_point(x, old, step, probe, has_probe, still, mask, o)
             fixed = still >= o.repeats
             if not observing or step - last_return_step > o.max_period:
                 # a new reference point: the returns so far are forgotten
