@@ -14,6 +14,7 @@ import numpy as np
 
 from .config import ConfigError, Experiment, target_table
 from .kernel import engine
+from .attractors.group import Tolerances
 from .plants import Plant
 
 _RULES = {"nearest": engine.RULE_NEAREST, "lower": engine.RULE_LOWER, "upper": engine.RULE_UPPER}
@@ -52,6 +53,9 @@ class Problem:
     #: further targets (classify.targets), shape (m, n), and the names of all m + 1 targets
     targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     target_names: tuple[str, ...] = ("target",)
+    #: attractor detection (``classify.attractors``): the kernel's observation settings and the
+    #: grouping's tolerances, or None when attractors are not looked for
+    observation: "Observation | None" = None
 
     @property
     def all_targets(self) -> np.ndarray:
@@ -73,6 +77,67 @@ class Problem:
             escape_r2=self.escape_r2, lower=self.lower, upper=self.upper, sigma=self.sigma,
             has_noise=int(self.has_noise), seed=int(self.seed), hold_steps=int(self.hold_steps),
             targets=np.ascontiguousarray(self.targets.reshape(-1, self.target.shape[0]), dtype=np.float64))
+
+
+@dataclass(frozen=True)
+class Observation:
+    """How attractors are found: ``spec`` the observing kernel's settings (steps, from the
+    config's times at the problem's dt), ``tolerances`` the grouping's, ``section`` whether a
+    stroboscopic section t = kT is used, ``period`` T (NaN without a section)."""
+
+    spec: engine.ObserveSpec
+    tolerances: Tolerances
+    section: bool
+    period: float
+
+
+def section_step(exp: Experiment) -> tuple[float, float]:
+    """(T, dt): the period of ``classify.period`` and the step the survey takes: dt of the
+    integrator, shortened to T / m (m = round(T / dt), at least 1) so that the section t = kT
+    falls on steps; (NaN, dt) without a period."""
+    c = exp.classify
+    if c.period is None:
+        return math.nan, exp.integrator.dt
+    from .plants.equations.expressions import ExpressionError, evaluate, parse_expression
+
+    plant = exp.plant_model
+    params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
+    try:
+        period = float(evaluate(parse_expression(c.period, list(params)), params))
+    except ExpressionError as exc:
+        raise ConfigError(exc.describe("", "classify.period").lstrip(": ")) from None
+    if not (math.isfinite(period) and period > 0):
+        raise ConfigError(f"key classify.period: expected a positive finite period, got {period!r}.")
+    if period < exp.integrator.dt:
+        raise ConfigError(f"key classify.period: the period {period:g} is shorter than the step "
+                          f"integrator.dt = {exp.integrator.dt:g}; expected a period of at least one step.")
+    m = max(1, round(period / exp.integrator.dt))
+    return period, period / m
+
+
+def observation_of(exp: Experiment, dt: float) -> Observation | None:
+    """The observation settings of ``classify.attractors`` at step ``dt`` (None without it):
+    the transient and the longest period default to a quarter of t_max."""
+    a = exp.classify.attractors
+    if a is None:
+        return None
+    period, _ = section_step(exp)
+    section = not math.isnan(period)
+    t_max = exp.integrator.t_max
+    transient = t_max / 4 if a.transient is None else a.transient
+    max_period = t_max / 4 if a.max_period is None else a.max_period
+    if transient >= t_max:
+        raise ConfigError(f"key classify.attractors.transient: expected a transient shorter than integrator.t_max "
+                          f"= {t_max:g}, got {transient:g}.")
+    section_steps = round(period / dt) if section else 0
+    longest = max(1, int(max_period // period)) if section else max(1, round(max_period / dt))
+    spec = engine.ObserveSpec(
+        transient_steps=int(round(transient / dt)), section_steps=int(section_steps), tolerance=float(a.tolerance),
+        repeats=int(a.repeats), max_period=int(longest), probe_steps=max(1, int(round(a.probe_time / dt))),
+        early_stop=int(a.early_stop))
+    tolerances = Tolerances(match_tolerance=float(a.match_tolerance), period_tolerance=float(a.period_tolerance),
+                            set_tolerance=float(a.set_tolerance))
+    return Observation(spec=spec, tolerances=tolerances, section=section, period=period)
 
 
 def _f(values) -> np.ndarray:
@@ -171,6 +236,7 @@ def build_problem(exp: Experiment) -> Problem:
         sigma[plant.state_names.index(name)] = value
     hold = exp.classify.hold_time
     targets = target_table(exp)
+    _, dt = section_step(exp)
     return Problem(
         plant=plant,
         params=plant.param_array(exp.plant.params),
@@ -186,16 +252,17 @@ def build_problem(exp: Experiment) -> Problem:
         has_linear=lin is not None,
         enter_r2=float(enter_r2),
         exit_r2=float(exit_r2),
-        dt=exp.integrator.dt,
-        n_steps=exp.integrator.n_steps,
+        dt=dt,
+        n_steps=exp.integrator.n_steps if dt == exp.integrator.dt else int(math.ceil(exp.integrator.t_max / dt - 1e-9)),
         capture_r2=exp.classify.capture_radius2,
         escape_r2=exp.classify.escape_radius * exp.classify.escape_radius,  # inf, not OverflowError
         lower=lower,
         upper=upper,
         sigma=sigma,
         seed=exp.noise.seed,
-        hold_steps=-1 if hold is None else int(round(hold / exp.integrator.dt)),
+        hold_steps=-1 if hold is None else int(round(hold / dt)),
         kernel=exp.integrator.kernel,
         targets=targets.extra,
         target_names=targets.names,
+        observation=observation_of(exp, dt),
     )
