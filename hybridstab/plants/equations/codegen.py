@@ -8,7 +8,8 @@
   the loads of x, u, t and the stores of dx/dt differ (``x[j]`` -> ``X[j, i]``, ``u[0]`` -> ``U[i]``,
   ``t`` -> ``t[i]``, ``dxdt[j]`` -> ``DX[j, i]``), so both compute bitwise the same numbers;
 * ``jacobian(x, u, params, t=0.0) -> (A, B)``: plain Python + numpy, ``A = dF/dx`` (n, n) and
-  ``B = dF/du`` (n, 1), or (n, 0) without a control, from sympy's derivatives;
+  ``B = dF/du`` (n, 1), or (n, 0) without a control, from sympy's derivatives taken almost
+  everywhere: sign, Heaviside and the condition of a ``Piecewise`` contribute 0, d|a|/da is sign(a);
 * ``STATE_NAMES``, ``CONTROL_NAMES``, ``PARAM_NAMES``, ``TIME_NAME``: the names, in array order.
 
 The text is meant to be written to a real file and imported (``cache.py``): numba caches the
@@ -33,12 +34,13 @@ stays light.
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Sequence
 
 if TYPE_CHECKING:  # pragma: no cover
     import sympy
 
-CODEGEN_VERSION = 1   # bump when the generated text changes
+CODEGEN_VERSION = 2   # bump when the generated text changes
 
 # Python operator precedence, loosest first (https://docs.python.org/3/reference/expressions.html)
 _COND, _OR, _AND, _NOT, _CMP, _ADD, _MUL, _NEG, _POW, _ATOM = range(10)
@@ -331,6 +333,50 @@ def _replace_trig(exprs, make_symbols):
     return [rep(e) for e in exprs], args, pairs
 
 
+@functools.cache
+def _almost_everywhere_stand_ins():
+    """sympy functions (sign, Heaviside, Abs) -> stand-ins with their derivative almost everywhere:
+    0 for the piecewise-constant sign and Heaviside, sign(a) for |a|."""
+    import sympy
+
+    class SignOf(sympy.Function):
+        def fdiff(self, argindex=1):
+            return sympy.S.Zero
+
+    class HeavisideOf(sympy.Function):
+        def fdiff(self, argindex=1):
+            return sympy.S.Zero
+
+    class AbsOf(sympy.Function):
+        def fdiff(self, argindex=1):
+            return SignOf(self.args[0])
+
+    return {sympy.sign: SignOf, sympy.Heaviside: HeavisideOf, sympy.Abs: AbsOf}
+
+
+def _swap_functions(expr, mapping):
+    """``expr`` with every application f(args) of a key f of ``mapping`` rebuilt as mapping[f](args)."""
+    for old, new in mapping.items():
+        expr = expr.replace(lambda e, old=old: isinstance(e, old), lambda e, new=new: new(*e.args))
+    return expr
+
+
+def _jacobian(exprs, variables):
+    """The matrix d exprs_j / d variables_k, differentiated almost everywhere.
+
+    sign, Heaviside and the condition of a Piecewise (``where``) are piecewise constant: their
+    derivative is 0 (sympy would give DiracDelta, or an unevaluated ``Derivative`` when it cannot
+    tell that the argument is real); d|a|/da is sign(a). Those functions are swapped for stand-ins
+    with exactly these derivatives before differentiating, and back afterwards, so the result
+    holds no DiracDelta, Derivative, re, im or conjugate."""
+    import sympy
+
+    stand_ins = _almost_everywhere_stand_ins()
+    originals = {new: old for old, new in stand_ins.items()}
+    prepared = [_swap_functions(sympy.sympify(f), stand_ins) for f in exprs]
+    return [[_swap_functions(sympy.diff(f, v), originals) for v in variables] for f in prepared]
+
+
 def _emit_in_order(nodes, roots):
     """Statements in dependency order, each once: a depth-first walk from ``roots`` (expressions).
 
@@ -423,8 +469,7 @@ def generate_source(states: Sequence["sympy.Symbol"], control: "sympy.Symbol | N
 
     # ---------------------------------------------------------------- jacobian
     variables = X + ([U] if U is not None else [])
-    jac = [[sympy.diff(f, v) for v in variables] for f in F]
-    jac = [[e.replace(sympy.DiracDelta, lambda *a: sympy.S.Zero) for e in row] for row in jac]
+    jac = _jacobian(F, variables)
     _check_number_range(F, jac, [*states, *([control] if control is not None else [])])
     entries = [(j, k) for j, row in enumerate(jac) for k, e in enumerate(row) if e != 0]
     j_repl, j_red = sympy.cse([jac[j][k] for j, k in entries],
