@@ -51,6 +51,8 @@ class Problem:
     kernel: str = "reference"
     #: further targets (classify.targets), shape (m, n), and the names of all m + 1 targets
     targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    #: each further target's capture radius squared, shape (m,)
+    target_r2: np.ndarray = field(default_factory=lambda: np.zeros(0))
     target_names: tuple[str, ...] = ("target",)
 
     @property
@@ -72,7 +74,8 @@ class Problem:
             exit_r2=self.exit_r2, dt=self.dt, n_steps=self.n_steps, capture_r2=self.capture_r2,
             escape_r2=self.escape_r2, lower=self.lower, upper=self.upper, sigma=self.sigma,
             has_noise=int(self.has_noise), seed=int(self.seed), hold_steps=int(self.hold_steps),
-            targets=np.ascontiguousarray(self.targets.reshape(-1, self.target.shape[0]), dtype=np.float64))
+            targets=np.ascontiguousarray(self.targets.reshape(-1, self.target.shape[0]), dtype=np.float64),
+            target_r2=_f(self.target_r2))
 
 
 def _f(values) -> np.ndarray:
@@ -197,5 +200,6 @@ def build_problem(exp: Experiment) -> Problem:
         hold_steps=-1 if hold is None else int(round(hold / exp.integrator.dt)),
         kernel=exp.integrator.kernel,
         targets=targets.extra,
+        target_r2=targets.extra_radii2,
         target_names=targets.names,
     )

@@ -102,6 +102,28 @@ def test_lanes_are_bitwise_the_reference_without_barriers():
         assert pb.levels.shape[0] == 0, name
 
 
+def test_lanes_are_bitwise_the_reference_with_a_capture_radius_per_target():
+    """Duffing's wells with radii of their own (the right one the controller's target, within
+    classify.capture_radius2; the left one wider) and the saddle with a small one: every output
+    bitwise equal, and the wider radius captures the left well's points earlier."""
+    examples = PAPER_CONFIGS.parent / "examples"
+    flags = ["grid.axes.x.n=13", "grid.axes.v.n=13", "integrator.t_max=200.0"]
+    own = ["classify.targets={right: [1, 0], left: {state: [-1, 0], capture_radius2: 0.05}, "
+           "saddle: {state: [0, 0], capture_radius2: 1.0e-3}}"]
+    loaded = load_experiment(examples / "duffing_basins.yaml", flags + own)
+    pb = build_problem(loaded.experiment)
+    np.testing.assert_array_equal(pb.target_r2, [0.05, 1e-3])
+    x0 = make_grid(loaded.experiment).points()
+    ref, lanes = _both(pb, x0)
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(ref, field), getattr(lanes, field), err_msg=field)
+    assert {0, 1, 2} <= set(ref.target.tolist())
+    shared = run_batch(build_problem(load_experiment(examples / "duffing_basins.yaml", flags).experiment), x0)
+    left = (ref.target == 1) & (shared.target == 1)
+    later = left & (shared.time_to_capture > 0)               # not already inside the narrow radius at t = 0
+    assert later.sum() > 10 and np.all(ref.time_to_capture[later] < shared.time_to_capture[later])
+
+
 def test_lanes_kernel_from_the_config_is_deterministic_across_threads():
     loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml",
                              ["integrator.kernel=lanes", "grid.axes.q1.n=10", "grid.axes.q2.n=7",

@@ -72,10 +72,9 @@ def _check_against_plant(exp: Experiment) -> list[tuple[str, str]]:
     if bar is not None and bar.normal != "auto" and len(bar.normal) != plant.n_states:
         errors.append(("controller.barriers.normal", f"expected {plant.n_states} components ({known}) or auto, "
                                                      f"got {len(bar.normal)}"))
-    for name, values in exp.classify.targets.items():
+    for key, values in exp.classify.target_states().values():
         if len(values) != plant.n_states:
-            errors.append((f"classify.targets.{name}", f"expected {plant.n_states} values ({known}), "
-                                                        f"got {len(values)}"))
+            errors.append((key, f"expected {plant.n_states} values ({known}), got {len(values)}"))
     return errors
 
 
@@ -160,7 +159,7 @@ def _target_params(exp: Experiment) -> set[str]:
     from ..plants.equations.expressions import ExpressionError, parse_expression
 
     used: set[str] = set()
-    for values in exp.classify.targets.values():
+    for _, values in exp.classify.target_states().values():
         for v in values:
             try:
                 used |= parse_expression(v, list(exp.plant.params)).names
@@ -232,15 +231,22 @@ class TargetError(ValueError):
 @dataclass(frozen=True)
 class TargetTable:
     """The states a trajectory can be captured by: row 0 the controller's target, then
-    ``classify.targets`` (one listed equal to row 0 lends it its name and is not repeated)."""
+    ``classify.targets`` (one listed equal to row 0 lends it its name and is not repeated), and
+    the capture radius squared of each (row 0: ``classify.capture_radius2``)."""
 
     names: tuple[str, ...]
     states: np.ndarray           # (m, n_states)
+    radii2: np.ndarray           # (m,)
 
     @property
     def extra(self) -> np.ndarray:
         """Rows after the controller's target, as the kernel takes them."""
         return np.ascontiguousarray(self.states[1:], dtype=np.float64)
+
+    @property
+    def extra_radii2(self) -> np.ndarray:
+        """The capture radii squared of the rows after the controller's target."""
+        return np.ascontiguousarray(self.radii2[1:], dtype=np.float64)
 
 
 def target_table(exp: Experiment) -> TargetTable:
@@ -257,11 +263,11 @@ def target_table(exp: Experiment) -> TargetTable:
     if not np.all(np.isfinite(main)):
         raise TargetError(key, f"key {key}: the target must be finite, got {main.tolist()}.")
     params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
-    names, rows = ["target"], [main]
-    for name, values in exp.classify.targets.items():
+    names, rows, radii2 = ["target"], [main], [exp.classify.capture_radius2]
+    for name, (key_of_state, values) in exp.classify.target_states().items():
         row = []
         for j, v in enumerate(values):
-            k = f"classify.targets.{name}.{j}"
+            k = f"{key_of_state}.{j}"
             try:
                 row.append(float(evaluate(parse_expression(v, list(params)), params)))
             except ExpressionError as exc:
@@ -269,12 +275,20 @@ def target_table(exp: Experiment) -> TargetTable:
             if not math.isfinite(row[-1]):
                 raise TargetError(k, f"key {k}: expected a finite value, got {row[-1]}.")
         row = np.array(row)
+        r2 = exp.classify.target_radius2(name)
         if np.array_equal(row, main) and names[0] == "target":
+            if r2 != radii2[0]:
+                k = f"classify.targets.{name}.capture_radius2"
+                raise TargetError(k, f"key {k}: {name} is the controller's target, which captures within "
+                                     f"classify.capture_radius2 ({radii2[0]:g}); set that key to {r2:g} instead, "
+                                     "or drop this one.")
             names[0] = name
             continue
         names.append(name)
         rows.append(row)
+        radii2.append(r2)
     if len(set(names)) != len(names):
         raise TargetError("classify.targets", "key classify.targets: the controller's target is called 'target'; "
                                               "give the listed targets other names.")
-    return TargetTable(tuple(names), np.array(rows, dtype=float).reshape(len(rows), plant.n_states))
+    return TargetTable(tuple(names), np.array(rows, dtype=float).reshape(len(rows), plant.n_states),
+                       np.array(radii2, dtype=float))

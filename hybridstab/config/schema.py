@@ -9,8 +9,8 @@ import math
 import re
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import (AllowInfNan, BaseModel, ConfigDict, Field, Strict, StrictFloat, StrictInt, StrictStr,
-                      field_validator, model_serializer, model_validator)
+from pydantic import (AllowInfNan, BaseModel, ConfigDict, Discriminator, Field, Strict, StrictFloat, StrictInt,
+                      StrictStr, Tag, field_validator, model_serializer, model_validator)
 
 from ..plants import EQUATIONS, Plant, get_plant, is_registered, load_plant_file, plant_names
 from .messages import _ValueProblem, excerpt
@@ -444,6 +444,32 @@ class SampleConfig(_Model):
         return self
 
 
+class TargetSpec(_Model):
+    """A ``classify.targets`` entry in its mapping form: ``state`` (numbers or expressions of the
+    plant's parameters) and its own ``capture_radius2`` (None: ``classify.capture_radius2``)."""
+
+    state: list[NumberOrExpression]
+    capture_radius2: Real | None = Field(default=None, gt=0)
+
+
+def _target_form(value: Any) -> str | None:
+    if isinstance(value, (list, tuple)):
+        return "list[state]"
+    if isinstance(value, (dict, TargetSpec)):
+        return "dict[target]"
+    return None
+
+
+#: a ``classify.targets`` entry: a state (a list), or a TargetSpec mapping. The tags are written
+#: like pydantic's own type names, which error messages leave out of the keys they name.
+TargetEntry = Annotated[
+    Union[Annotated[list[NumberOrExpression], Tag("list[state]")], Annotated[TargetSpec, Tag("dict[target]")]],
+    Discriminator(_target_form, custom_error_type="target_form",
+                  custom_error_message="expected a state (a list of numbers or expressions) or a mapping "
+                                       "{state: [...], capture_radius2: r2}"),
+]
+
+
 class ClassifyConfig(_Model):
     """``classify``: capture when in the linear patch with |x - target|^2 < capture_radius2, or,
     with ``hold_time`` set, when the trajectory has stayed in the linear patch for hold_time (the
@@ -451,16 +477,17 @@ class ClassifyConfig(_Model):
     |x - target|^2 < capture_radius2 (the classical basin of the target); escape when
     |x - target| > escape_radius or a coordinate leaves its ``bounds``.
 
-    ``targets`` names further states (numbers or expressions of the plant's parameters): a
-    trajectory inside the bounds that comes within capture_radius2 of one is captured by it.
-    The controller's target comes first; it takes the name of a listed target equal to it, and
-    is called ``target`` otherwise."""
+    ``targets`` names further states (numbers or expressions of the plant's parameters), each a
+    list or ``{state: [...], capture_radius2: r2}``: a trajectory inside the bounds that the
+    controller's target did not capture is captured by the nearest of the listed targets within
+    their own capture radius (r2, else capture_radius2). The controller's target comes first; it
+    takes the name of a listed target equal to it, and is called ``target`` otherwise."""
 
     capture_radius2: Real = Field(default=1e-8, gt=0)
     escape_radius: ExtendedReal = Field(default=10.0, gt=0)
     bounds: dict[str, tuple[ExtendedReal, ExtendedReal]] = {}
     hold_time: Real | None = Field(default=None, ge=0)
-    targets: dict[str, list[NumberOrExpression]] = Field(default={}, max_length=100)
+    targets: dict[str, TargetEntry] = Field(default={}, max_length=100)
 
     @field_validator("targets")
     @classmethod
@@ -469,6 +496,18 @@ class ClassifyConfig(_Model):
             if not SAFE_NAME.fullmatch(name):
                 raise ValueError(f"target name {name[:40]!r} must be an identifier (letters, digits, _)")
         return v
+
+    def target_states(self) -> dict[str, tuple[str, list]]:
+        """Name -> (dotted key of its state values, the values) of each listed target."""
+        return {name: (f"classify.targets.{name}", entry) if isinstance(entry, list)
+                else (f"classify.targets.{name}.state", entry.state) for name, entry in self.targets.items()}
+
+    def target_radius2(self, name: str) -> float:
+        """The capture radius squared of the listed target ``name``."""
+        entry = self.targets[name]
+        if isinstance(entry, TargetSpec) and entry.capture_radius2 is not None:
+            return entry.capture_radius2
+        return self.capture_radius2
 
 
 class NoiseConfig(_Model):

@@ -106,6 +106,7 @@ PROBLEM_FIELDS = (
     ("seed", int64),            # of every point's random stream
     ("hold_steps", int64),      # capture after this many steps in the linear patch (-1: by capture_r2)
     ("targets", float64[:, ::1]),  # the extra targets, shape (m, n)
+    ("target_r2", _f1),         # each extra target's capture radius squared, shape (m,)
 )
 #: the problem's arrays and numbers in one record, read by name inside the kernels
 KernelProblem = namedtuple("KernelProblem", [name for name, _ in PROBLEM_FIELDS])
@@ -468,10 +469,10 @@ def automaton_step(x, d, step, mode, linear_since, target, angle_mask, normal, l
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def extra_target_hit_lane(X, i, targets, angle_mask, num):
-    """(k, r2): the extra target nearest to lane (column) i of X (row k - 1 of ``targets``, shape
-    (m, n); the first of equals) and its squared distance |x - target|^2, angles wrapped when
-    ``num.wrap``; (-1, inf) without extra targets."""
+def extra_target_hit_lane(X, i, targets, target_r2, angle_mask, num):
+    """k: the extra target capturing lane (column) i of X, row k - 1 of ``targets`` (shape (m, n)),
+    or -1 for none. Among the targets within their own radius (|x - target_k|^2 < target_r2[k],
+    angles wrapped when ``num.wrap``) the nearest one captures; the first of equals."""
     best = -1
     best_r2 = np.inf
     for k in range(targets.shape[0]):
@@ -481,24 +482,25 @@ def extra_target_hit_lane(X, i, targets, angle_mask, num):
             if num.wrap and angle_mask[j]:
                 dv = wrap_angle(dv)
             r2 += dv * dv
-        if r2 < best_r2:
+        if r2 < target_r2[k] and r2 < best_r2:
             best, best_r2 = k + 1, r2
-    return best, best_r2
+    return best
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def step_verdict(x, d, step, mode, linear_since, target, angle_mask, normal, levels, controls, gains, lower, upper,
-                 targets, num):
+                 targets, target_r2, num):
     """``automaton_step``, then the extra targets (``classify.targets``): a state inside the bounds
-    that the automaton did not capture is captured by the nearest extra target within
-    capture_r2 (checked at the horizon too). Returns automaton_step's tuple and the index of the
-    capturing target (0 the controller's, k >= 1 row k - 1 of ``p.targets``, -1 none)."""
+    that the automaton did not capture is captured by the nearest extra target among those within
+    their own radius ``target_r2`` (``extra_target_hit_lane``; checked at the horizon too). Returns
+    automaton_step's tuple and the index of the capturing target (0 the controller's, k >= 1 row
+    k - 1 of ``p.targets``, -1 none)."""
     verdict, mode, linear_since, ns, tc, u0 = automaton_step(x, d, step, mode, linear_since, target, angle_mask,
                                                              normal, levels, controls, gains, lower, upper, num)
     which = 0 if verdict == CAPTURED else -1
     if targets.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
-        hit, r2 = extra_target_hit_lane(x.reshape((x.shape[0], 1)), 0, targets, angle_mask, num)
-        if r2 < num.capture_r2:
+        hit = extra_target_hit_lane(x.reshape((x.shape[0], 1)), 0, targets, target_r2, angle_mask, num)
+        if hit > 0:
             return CAPTURED, mode, linear_since, ns, step * num.dt, 0.0, hit
     return verdict, mode, linear_since, ns, tc, u0, which
 
@@ -601,7 +603,7 @@ def integrate(rhs, x, p, rng_state, rec_x, rec_mode, rec_u, stop):
     while True:
         verdict, mode, linear_since, ns, tc, u0, which = step_verdict(
             x, d, step, mode, linear_since, p.target, p.angle_mask, p.normal, p.levels, p.controls, p.gains, p.lower,
-            p.upper, p.targets, num)
+            p.upper, p.targets, p.target_r2, num)
         switches += ns
         if verdict >= 0:
             outcome = verdict
@@ -869,7 +871,7 @@ def begin_point(x0, point, x, d, p):
     mode = initial_mode(h, r2, p.levels, p.has_linear, p.enter_r2, p.rule)
     since = 0 if mode == p.levels.shape[0] else -1
     return step_verdict(x, d, 0, mode, since, p.target, p.angle_mask, p.normal, p.levels, p.controls, p.gains,
-                        p.lower, p.upper, p.targets, num)
+                        p.lower, p.upper, p.targets, p.target_r2, num)
 
 
 @njit(cache=True, error_model="numpy")
@@ -998,8 +1000,8 @@ def sweep_lanes(rhs_lanes, x0, p, first_index, lanes, n_chunks, stop, outcome, t
                     verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, p.levels, num)
                     which = 0 if verdict == CAPTURED else -1
                     if n_extra > 0 and (verdict < 0 or verdict == BOUNDED):
-                        hit, hr2 = extra_target_hit_lane(X, i, p.targets, p.angle_mask, num)
-                        if hr2 < p.capture_r2:
+                        hit = extra_target_hit_lane(X, i, p.targets, p.target_r2, p.angle_mask, num)
+                        if hit > 0:
                             verdict, tc, which = CAPTURED, step[i] * p.dt, hit
                 if verdict < 0:
                     mode[i] = md
