@@ -97,9 +97,10 @@ def _include_path(folder: Path, name: str, where: str) -> Path:
     return (folder / name).resolve()
 
 
-def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources) -> None:
-    """Replace string values at includable keys by the mapping in the file they name."""
-    for path in _INCLUDABLE:
+def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources,
+                     includable: Sequence[tuple] = _INCLUDABLE) -> None:
+    """Replace string values at the ``includable`` keys by the mapping in the file they name."""
+    for path in includable:
         value = _get(tree, path)
         key = ".".join(path)
         if isinstance(value, str) and path == ("plant",) and is_registered(value):
@@ -127,6 +128,24 @@ def _inline_includes(tree: dict, base_dir: Path, origin: str, sources: _Sources)
                     where = Path(sources.origin(("plant", "python")))
                     folder = where.parent if where.is_file() else base_dir
                     plant["python"] = str(_include_path(folder, plant["python"], f"{origin}: key plant.python"))
+
+
+def _sets_include(override: tuple, includable: tuple) -> bool:
+    """Whether an override at key path ``override`` may name a file for the ``includable`` key:
+    it writes that key or a mapping holding it, or the plant's ``model`` or ``python`` path."""
+    return (includable[: len(override)] == override
+            or (includable == ("plant",) and override in (("plant", "model"), ("plant", "python"))))
+
+
+def _inline_override_includes(tree: dict, overrides: Sequence[str], sources: _Sources) -> None:
+    """Inline the files that ``--set`` values name at includable keys (``--set plant=x.yaml``,
+    ``--set controller.linear=gains.yaml``, ``--set plant.python=p.py``): a relative path given on
+    the command line is relative to the working folder, like any path argument."""
+    paths = [parse_override(text)[0] for text in overrides]
+    for includable in _INCLUDABLE:
+        setting = [path for path in paths if _sets_include(path, includable)]
+        if setting:
+            _inline_includes(tree, Path.cwd(), f"--set {_dotted(setting[-1])}", sources, (includable,))
 
 
 def _merge_plant_params(included: dict, plant: dict, file: str, origin: str, sources: _Sources) -> dict:
@@ -242,6 +261,7 @@ def load_experiment(path: str | Path, overrides: Sequence[str] = ()) -> LoadedCo
     tree = _read_mapping(path, "config")
     _inline_includes(tree, path.parent, str(path), sources)
     tree = apply_overrides(tree, overrides, sources)
+    _inline_override_includes(tree, overrides, sources)
     execution = _pop_execution(tree, sources)
     exp = validate_tree(tree, sources)
     text = canonical_yaml(exp)
@@ -259,6 +279,7 @@ def experiment_from_mapping(tree: Mapping, *, base_dir: str | Path = ".", overri
     tree = copy.deepcopy(dict(tree))
     _inline_includes(tree, Path(base_dir), origin, sources)
     tree = apply_overrides(tree, overrides, sources)
+    _inline_override_includes(tree, overrides, sources)
     execution = _pop_execution(tree, sources)
     exp = validate_tree(tree, sources)
     text = canonical_yaml(exp)
