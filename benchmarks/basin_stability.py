@@ -49,7 +49,7 @@ from hybridstab.config import SampleConfig, load_experiment
 from hybridstab.kernel import run_batch
 from hybridstab.problem import build_problem
 from hybridstab.sampling import fraction_of, planned_size
-from hybridstab.surveying import make_design
+from hybridstab.initial_conditions import make_design
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_FIGURE = HERE / "results" / "basin_stability_convergence.png"

@@ -53,7 +53,7 @@ def task_overhead(tiny_points: int, tiny_steps: int, repeat: int) -> dict:
     from hybridstab.config import load_experiment
     from hybridstab.execution.tasks import compute_tile, prepared
     from hybridstab.kernel import run_batch
-    from hybridstab.surveying import set_threads
+    from hybridstab.execution.backends import set_threads
 
     loaded = load_experiment(CONFIG, [f"integrator.t_max={tiny_steps * 0.01}", "grid.axes.q1.n=41",
                                       "grid.axes.q2.n=41", "classify.capture_radius2=1e-300"])
@@ -92,7 +92,7 @@ def square(n: int) -> dict:
     from hybridstab.execution.backends import DaskBackend
     from hybridstab.kernel import load_kernel
     from hybridstab.problem import build_problem
-    from hybridstab.surveying import run_survey
+    from hybridstab.survey import run_survey
 
     loaded = load_experiment(CONFIG, [f"grid.axes.q1.n={n}", f"grid.axes.q2.n={n}"])
     problem = build_problem(loaded.experiment)
@@ -128,7 +128,7 @@ def square(n: int) -> dict:
 def predict(doc: dict, workers=(1, 2, 4, 8, 16, 32, 64, 128)) -> dict:
     """The model of the module docstring (part 3) from a run's numbers."""
     from hybridstab.execution.backends import distributed_tile_size
-    from hybridstab.surveying import DEFAULT_TILE
+    from hybridstab.execution.tiles import DEFAULT_TILE
 
     points = doc["square"]["points"]
     t1 = doc["square"]["runs"]["dask_1_worker"]["wall_s"]

@@ -48,7 +48,7 @@ def main(argv=None) -> dict:
 
     from hybridstab import __version__
     from hybridstab.kernel import run_batch
-    from hybridstab.surveying import set_threads
+    from hybridstab.execution.backends import set_threads
 
     _, quiet, x0 = W.load_workload(args.n, args.steps)
     _, noisy, _ = W.load_workload(args.n, args.steps, extra=noisy_overrides(args.sigma, args.steps, tuple(args.coords.split(","))))

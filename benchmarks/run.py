@@ -483,7 +483,7 @@ COUNT_SCRIPT = textwrap.dedent("""
     sys.path.insert(0, sys.argv[1])
     import numpy as np
     import workload as W
-    from hybridstab.surveying import set_threads
+    from hybridstab.execution.backends import set_threads
     lib = ctypes.CDLL(sys.argv[2])
     def counts():
         return [ctypes.c_ulong.in_dll(lib, n).value for n in ("n_sin", "n_cos", "n_sincos")]
@@ -603,7 +603,7 @@ def main(argv=None) -> int:
     t_start = time.perf_counter()
     WAIT_BUDGET["left"] = args.wait_budget if args.wait_quiet > 0 else 0.0
 
-    from hybridstab.surveying import set_threads
+    from hybridstab.execution.backends import set_threads
 
     T = W.threads_all()
     exp, pb, x0 = W.load_workload(args.n, args.steps)

@@ -55,7 +55,7 @@ def load_workload(n: int = 64, steps: int = 10_000, lo: float = 2.5, hi: float =
     ``extra``: further config overrides (``key=value``), applied after the workload's own."""
     from hybridstab.config import load_experiment
     from hybridstab.problem import build_problem
-    from hybridstab.surveying import make_grid
+    from hybridstab.initial_conditions import make_grid
 
     loaded = load_experiment(CONFIG, [
         f"grid.axes.q1.n={n}", f"grid.axes.q2.n={n}",
@@ -237,7 +237,7 @@ def run_c(exe: Path, problem, x0: np.ndarray, repeats: int = 1, env: dict | None
 def run_kernel(problem, x0, threads: int, repeats: int = 1) -> Result:
     """hybridstab.kernel.run_batch on ``threads`` numba threads; best of ``repeats``."""
     from hybridstab.kernel import run_batch
-    from hybridstab.surveying import set_threads
+    from hybridstab.execution.backends import set_threads
 
     set_threads(threads)
     times, cpus = [], []

@@ -13,13 +13,6 @@ from .common import (EXIT_FAILED, Progress, echo_json, execution_options, json_o
                      set_option, user_errors)
 
 
-class _Bar(Progress):
-    def start(self, done: int, total: int) -> None:
-        from .run import start_bar
-
-        start_bar(self, done, total)
-
-
 class _SharedBar:
     """One bar for the experiments of a distributed batch, which run at the same time: each
     experiment adds its points to the total and its finished points to the count."""
@@ -99,7 +92,7 @@ def batch_command(configs, out_dir, force, overrides, threads, as_json, quiet, n
     from hybridstab.execution.cluster import open_backend
     from hybridstab.execution.options import execution_for
     from hybridstab.workflows.batch import run_batch_configs
-    from hybridstab.surveying import set_threads
+    from hybridstab.execution.backends import set_threads
 
     from .signals import graceful_stop
 
@@ -112,7 +105,7 @@ def batch_command(configs, out_dir, force, overrides, threads, as_json, quiet, n
             shared = _SharedBar(quiet or as_json)
             factory = shared.factory
         else:
-            factory = lambda name, n: _Bar(n, name, quiet or as_json)    # noqa: E731
+            factory = lambda name, n: Progress(n, name, quiet or as_json)    # noqa: E731
         try:
             report = run_batch_configs(
                 configs, out_dir, force=force, threads=threads, overrides=overrides, plot=not no_plot,

@@ -45,7 +45,8 @@ def check_command(configs, baselines_file, update, resolution, threads, junit_fi
     from hybridstab.workflows.baselines import update as write_update
     from hybridstab.config import ConfigError
     from hybridstab.io.atomic import refuse_unreplaceable
-    from hybridstab.surveying import SurveyInterrupted, set_threads
+    from hybridstab.execution.backends import set_threads
+    from hybridstab.survey import SurveyInterrupted
     from hybridstab.workflows.check_reports import comparison_text, size_change_text, write_failure_figures, write_junit
 
     from .signals import graceful_stop

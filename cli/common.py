@@ -148,6 +148,13 @@ class Progress:
     def __call__(self, k: int) -> None:
         self.bar.update(k)
 
+    def start(self, done: int, total: int) -> None:
+        """Start the bar (again, at each round of a sampled run) at ``done`` of ``total`` points, so
+        its rate and ETA count new points only."""
+        self.bar.total = total
+        self.bar.initial = self.bar.n = done
+        self.bar.refresh()
+
     def close(self) -> None:
         self.bar.close()
 

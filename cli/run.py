@@ -102,94 +102,44 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     clock = time.perf_counter()
     timings = {"cli_start": clock - STARTED}
     from hybridstab.config import load_experiment
-    from hybridstab.execution.cluster import open_backend
     from hybridstab.execution.options import execution_for
-    from hybridstab.workflows.run import run_to_file
-    from hybridstab.surveying import initial_conditions
+    from hybridstab.workflows.run import ExperimentRun
 
-    from .signals import EXIT_SIGINT, graceful_stop, resume_command
+    from .signals import EXIT_SIGINT, graceful_stop
 
     timings["imports"] = time.perf_counter() - clock
     clock = time.perf_counter()
     output_folder(out_dir)
     loaded = load_experiment(config, overrides)
     timings["load_config"] = time.perf_counter() - clock
-    name = loaded.experiment.name
-    h5 = out_dir / f"{name}.h5"
-    png = h5.with_suffix(".png")
-    from hybridstab.io.atomic import ResultExistsError, refuse_unreplaceable
-
-    if not no_plot:
-        refuse_unreplaceable(png)          # before the run, not after it
-    if not (no_plot or force or resume) and png.exists():
-        raise ResultExistsError(f"{png} already exists; pass --force to overwrite it (or --no-plot).")
-    execution = execution_for(loaded.execution, scheduler, cluster)
-    n_points = initial_conditions(loaded.experiment).n_points
-    fr, signame, code, where = None, None, EXIT_SIGINT, None
+    run = ExperimentRun(loaded, out_dir, execution=execution_for(loaded.execution, scheduler, cluster), resume=resume,
+                        force=force, plot=not no_plot, verify=verify, threads=threads, tile_size=tile_size)
+    report, signame, code = None, None, EXIT_SIGINT
     with graceful_stop() as stop:
-        bar = None
         try:
-            with open_backend(execution, threads) as backend:
-                where = backend.describe() if backend.distributed else None
-                bar = Progress(n_points, name, quiet or as_json)
-                fr = run_to_file(loaded, h5, resume=resume, force=force, threads=threads, tile_size=tile_size,
-                                 progress=bar, on_start=lambda done, total: start_bar(bar, done, total),
-                                 should_stop=stop.requested, backend=backend,
-                                 on_slow_load=None if quiet else lambda: click.echo(
-                                     "compiling the kernel (first run only; later runs load it from numba's cache) ...",
-                                     err=True))
-            if fr.interrupted:
+            report = run.run(progress=lambda n: Progress(n, loaded.experiment.name, quiet or as_json),
+                             should_stop=stop.requested,
+                             on_slow_load=None if quiet else lambda: click.echo(
+                                 "compiling the kernel (first run only; later runs load it from numba's cache) ...",
+                                 err=True))
+            if report.interrupted:
                 signame, code = stop.name, stop.exit_code
         except KeyboardInterrupt:
             signame = "SIGINT (twice)"
-        finally:
-            if bar is not None:
-                bar.close()
-    if fr is not None:
-        for note in fr.notes:
+    if report is not None:
+        for note in report.file_run.notes:
             click.echo(f"note: {note}", err=True)
     if signame is not None:
-        from hybridstab.io.partial import partial_path, read_partial_info
-
-        partial = partial_path(h5)
-        info = read_partial_info(partial) if partial.exists() else {"done_points": 0, "n_points": n_points}
-        done, n_points = info["done_points"], info["n_points"]
-        cmd = resume_command(config, out_dir, overrides, extra=execution_flags(scheduler, cluster))
-        click.echo(f"interrupted by {signame} after {done} of {n_points} points; the partial result is "
-                   f"{partial}. Resume with:\n  {cmd}", err=True)
-        if as_json:
-            echo_json({"name": name, "status": "interrupted", "n_points": n_points, "done_points": done,
-                       "partial": str(partial), "output": str(h5), "resume_command": cmd})
+        _report_interrupted(run, config, out_dir, overrides, signame, as_json, execution_flags(scheduler, cluster))
         sys.exit(code)
-    result = fr.result
-    timings.update(fr.timings)
-    if not no_plot and not (fr.already_complete and png.exists()):
-        clock = time.perf_counter()
-        from hybridstab.plots.basin import plot_result
-
-        plot_result(png, result)
-        timings["plot"] = time.perf_counter() - clock
-    report = None
-    if verify:
-        clock = time.perf_counter()
-        from hybridstab.workflows.verify import verify_file
-
-        report = verify_file(h5, inferred=1000 if result.refine is not None else None,
-                             plant_python=loaded.experiment.plant.python)
-        timings["verify"] = time.perf_counter() - clock
-    timings["total"] = time.perf_counter() - STARTED
-    summary = result.summary() | {"output": str(h5), "figure": None if no_plot else str(png),
-                                  "resumed": fr.resumed, "computed_points": fr.computed_points,
-                                  "timings": timings}
-    if where is not None:
-        summary["execution"] = where
-    if report is not None:
-        summary["verify"] = report.as_dict()
+    summary = report.summary
+    summary["timings"] = {**timings, **report.timings, "total": time.perf_counter() - STARTED}
     if as_json:
         echo_json(summary)
-        if report is not None and not report.passed:
+        if not report.passed:
             sys.exit(EXIT_FAILED)
         return
+    fr, where = report.file_run, report.execution
     click.echo(f"{summary['name']}: {summary['n_points']} points ({_grid_text(summary)}) "
                f"in {summary['wall_seconds']:.2f} s on "
                + (f"{summary['threads']} thread(s)" if where is None else
@@ -199,21 +149,27 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
     click.echo(_fractions_text(summary))
     if _refine_text(summary):
         click.echo(_refine_text(summary))
-    if report is not None:
+    if report.verification is not None:
         from .verify import format_verification
 
-        click.echo(format_verification(report.as_dict()))
-    click.echo(f"wrote {h5}" + ("" if no_plot else f" and {png}"))
-    if report is not None and not report.passed:
+        click.echo(format_verification(summary["verify"]))
+    click.echo(f"wrote {run.output}" + ("" if no_plot else f" and {run.figure}"))
+    if not report.passed:
         sys.exit(EXIT_FAILED)
 
 
-def start_bar(bar: Progress, done: int, total: int) -> None:
-    """Start ``bar`` (again, at each round of a sampled run) at ``done`` of ``total`` points, so its
-    rate and ETA count new points only."""
-    bar.bar.total = total
-    bar.bar.initial = bar.bar.n = done
-    bar.bar.refresh()
+def _report_interrupted(run, config, out_dir, overrides, signame: str, as_json: bool, extra) -> None:
+    """Say how far an interrupted run got and how to resume it (and, with --json, the same as JSON)."""
+    from .signals import resume_command
+
+    done, n_points = run.partial_progress()
+    cmd = resume_command(config, out_dir, overrides, extra=extra)
+    click.echo(f"interrupted by {signame} after {done} of {n_points} points; the partial result is "
+               f"{run.partial}. Resume with:\n  {cmd}", err=True)
+    if as_json:
+        echo_json({"name": run.loaded.experiment.name, "status": "interrupted", "n_points": n_points,
+                   "done_points": done, "partial": str(run.partial), "output": str(run.output),
+                   "resume_command": cmd})
 
 
 @click.command("show")

@@ -63,7 +63,7 @@ def survey(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None 
     when stderr is a terminal; ``True`` always, ``False`` never (nothing is printed)."""
     from .execution.cluster import open_backend
     from .execution.options import execution_for
-    from .surveying import run_survey
+    from .survey import run_survey
 
     threads = positive_int_argument(threads, "survey: threads")
     progress = flag_argument(progress, "survey: progress")
@@ -89,7 +89,7 @@ def show_progress(progress: bool | None) -> bool:
 def progress_total(loaded: LoadedConfig) -> int | None:
     """The points a survey of ``loaded`` computes, when known before it runs: a grid's, or a fixed
     sample's (None for a refined grid or a sample run in rounds to a precision)."""
-    from .surveying import make_grid, sample_rounds
+    from .initial_conditions import make_grid, sample_rounds
 
     exp = loaded.experiment
     if exp.sampled:

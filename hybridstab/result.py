@@ -15,7 +15,7 @@ from .points import PointResults
 from .sampling import Fraction, SampleDesign, fraction_of
 
 if TYPE_CHECKING:
-    from .surveying import Grid
+    from .initial_conditions import Grid
 
 def category_fractions(points: PointResults, target_names: tuple[str, ...], design: SampleDesign,
                        confidence: float) -> tuple[dict[str, Fraction], dict[str, Fraction]]:

@@ -274,16 +274,16 @@ def test_run_says_when_it_compiles_and_the_short_options(tmp_path, monkeypatch):
     -q; -o, -j and -q are the short forms of --out, --json and --quiet."""
     import time
 
-    import hybridstab.workflows.run as run_module
+    import hybridstab.survey.driver as driver_module
 
-    real_load = run_module.load_kernel
+    real_load = driver_module.load_kernel
 
     def slow_load(problem):                     # what a compile looks like from outside: a slow load
         time.sleep(0.5)
         real_load(problem)
 
-    monkeypatch.setattr(run_module, "load_kernel", slow_load)
-    monkeypatch.setattr(run_module, "SLOW_LOAD_SECONDS", 0.05)
+    monkeypatch.setattr(driver_module, "load_kernel", slow_load)
+    monkeypatch.setattr(driver_module, "SLOW_LOAD_SECONDS", 0.05)
     args = ["run", str(DISK), "-o", str(tmp_path), "--no-plot", "--force"]
     loud = CliRunner().invoke(cli, [*args, "-j"])
     assert loud.exit_code == 0, loud.output

@@ -13,7 +13,7 @@ import pytest
 from hybridstab.config import load_experiment
 from hybridstab.design import normal_form, switching_normal
 from hybridstab.design.report import design_report
-from hybridstab.surveying import run_survey
+from hybridstab.survey import run_survey
 
 from .conftest import REPO, experiment
 
@@ -72,7 +72,7 @@ def test_a_pair_traps_the_strip_exactly_when_c_exceeds_e(c, e, traps):
     assert pair["c_over_e"] == pytest.approx(c / e) and pair["oriented"] and pair["ok"] is traps
     from hybridstab.kernel import run_batch
     from hybridstab.problem import build_problem
-    from hybridstab.surveying import make_grid
+    from hybridstab.initial_conditions import make_grid
 
     x0 = make_grid(exp).points()[:, 0]
     res = run_batch(build_problem(exp), x0[:, None])

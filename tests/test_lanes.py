@@ -9,7 +9,9 @@ from hybridstab.config import load_experiment
 from hybridstab.kernel import run_batch, run_trajectory
 from hybridstab.plants.double_pendulum import sincos
 from hybridstab.problem import build_problem
-from hybridstab.surveying import make_grid, run_survey, set_threads
+from hybridstab.execution.backends import set_threads
+from hybridstab.initial_conditions import make_grid
+from hybridstab.survey import run_survey
 
 from .conftest import PAPER_CONFIGS, linear_tree, problem
 

@@ -9,7 +9,7 @@ from scipy import stats
 
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.kernel import CAPTURED, engine, run_batch, run_trajectory
-from hybridstab.surveying import run_survey
+from hybridstab.survey import run_survey
 
 from .conftest import PAPER_CONFIGS, linear_tree, problem
 
@@ -237,7 +237,7 @@ def test_noise_results_do_not_depend_on_threads_or_tiles():
     # and the trajectory of point i with index i is the same as in the sweep
     pb_point = 13
     from hybridstab.problem import build_problem
-    from hybridstab.surveying import make_grid
+    from hybridstab.initial_conditions import make_grid
     tr = run_trajectory(build_problem(loaded.experiment), make_grid(loaded.experiment).points()[pb_point],
                         index=pb_point)
     np.testing.assert_array_equal(tr.x[-1], a.final_state.reshape(-1, 4)[pb_point])

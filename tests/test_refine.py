@@ -18,8 +18,8 @@ from click.testing import CliRunner
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.io.results import open_survey
 from hybridstab.refine import decode, labels, needed_points, refine
-from hybridstab.surveying import make_grid, run_survey
-from hybridstab.workflows.run import run_to_file
+from hybridstab.initial_conditions import make_grid
+from hybridstab.survey import run_survey, run_to_file
 from hybridstab_cli.main import cli
 
 from .conftest import PAPER_CONFIGS, REPO, experiment, stop_after, write_yaml

@@ -12,7 +12,8 @@ from hybridstab_cli.main import cli
 from hybridstab.config import experiment_from_yaml_text, load_experiment
 from hybridstab.outcomes import OUTCOME_NAMES
 from hybridstab.io.results import ResultExistsError, read_result, write_result
-from hybridstab.surveying import make_grid, run_survey
+from hybridstab.initial_conditions import make_grid
+from hybridstab.survey import run_survey
 
 
 @pytest.fixture(scope="module")

@@ -22,8 +22,8 @@ from hybridstab_cli.main import cli
 from hybridstab.config import load_experiment
 from hybridstab.outcomes import OUTCOME_NAMES
 from hybridstab.io.partial import PartialFile, partial_path, read_partial_info
-from hybridstab.workflows.run import run_to_file
-from hybridstab.surveying import tile_spans
+from hybridstab.survey import run_to_file
+from hybridstab.execution.tiles import tile_spans
 
 from .conftest import stop_after, wait_for_partial_progress, write_yaml
 

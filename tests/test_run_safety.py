@@ -16,8 +16,7 @@ from click.testing import CliRunner
 from hybridstab.config import load_experiment
 from hybridstab.io.lock import lock_path, run_lock
 from hybridstab.io.partial import PartialFile, partial_path
-from hybridstab.surveying import run_survey
-from hybridstab.workflows.run import run_to_file
+from hybridstab.survey import run_survey, run_to_file
 from hybridstab_cli.main import cli
 
 
@@ -230,7 +229,7 @@ def test_io_mistakes_are_one_paragraph_errors(tmp_path, tiny_pendulum_config):
 
 
 def test_long_horizons_get_smaller_tiles_so_a_stop_is_answered_soon():
-    from hybridstab.surveying import DEFAULT_TILE, TILE_STEP_BUDGET, default_tile_size
+    from hybridstab.execution.tiles import DEFAULT_TILE, TILE_STEP_BUDGET, default_tile_size
 
     assert default_tile_size(30_000) == DEFAULT_TILE == 8192           # the paper's horizon: unchanged
     assert default_tile_size(1_000_000) == int(TILE_STEP_BUDGET // 1_000_000) == 2000

@@ -11,7 +11,7 @@ from numba.core import codegen
 from hybridstab.config import load_experiment
 from hybridstab.kernel import run_batch
 from hybridstab.problem import build_problem
-from hybridstab.surveying import make_grid
+from hybridstab.initial_conditions import make_grid
 
 from .conftest import PAPER_CONFIGS
 
@@ -30,7 +30,7 @@ if sys.argv[1] == "run":
     from hybridstab.config import load_experiment
     from hybridstab.kernel import run_batch
     from hybridstab.problem import build_problem
-    from hybridstab.surveying import make_grid
+    from hybridstab.initial_conditions import make_grid
     loaded = load_experiment(sys.argv[2], sys.argv[3:])
     r = run_batch(build_problem(loaded.experiment), make_grid(loaded.experiment).points())
     out.update(final_state=np.asarray(r.final_state).tobytes().hex(), steps=np.asarray(r.steps).tolist(),

@@ -65,6 +65,19 @@ class TileJob:
         return int(self.design.n_points)
 
 
+def set_threads(threads: int | None) -> int:
+    """Set numba's thread count in this process (None: all available); returns the count in force."""
+    import numba
+
+    limit = numba.config.NUMBA_NUM_THREADS
+    if threads is None:
+        threads = limit
+    if not 1 <= threads <= limit:
+        raise ConfigError(f"--threads: expected an integer from 1 to {limit} (this machine's limit), got {threads}.")
+    numba.set_num_threads(threads)
+    return threads
+
+
 class LocalBackend:
     """The tiles run in this process, one after another, on numba's threads."""
 
@@ -72,8 +85,6 @@ class LocalBackend:
 
     def set_threads(self, threads: int | None) -> int:
         """Set numba's thread count in this process (None: all cores); the count in force."""
-        from ..surveying import set_threads
-
         return set_threads(threads)
 
     def tile_size(self, n_points: int, default: int) -> int:

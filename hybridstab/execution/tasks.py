@@ -23,7 +23,7 @@ def prepared(config_yaml: str, n_points: int):
     from ..config import experiment_from_yaml_text
     from ..kernel import load_kernel
     from ..problem import build_problem
-    from ..surveying import make_design, make_grid
+    from ..initial_conditions import make_design, make_grid
 
     exp = experiment_from_yaml_text(config_yaml, origin="<config sent to the worker>")
     problem = build_problem(exp)

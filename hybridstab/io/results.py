@@ -37,7 +37,7 @@ from .. import __version__
 from ..outcomes import OUTCOME_NAMES
 from ..points import FIELD_NAMES, PointResults
 from ..result import fraction_table, time_unit
-from ..surveying import SurveyResult
+from ..result import SurveyResult
 from .atomic import ResultExistsError, atomic_hdf5, atomic_write_text
 from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, time_attrs, udunits
 from .stored import StoredFile, StoredResultError, inspect_open, inspect_result, open_hdf5
@@ -290,7 +290,7 @@ def _stored_design(stored: StoredFile, config_yaml: str, n_points: int):
     import yaml
 
     from ..config import ConfigError, GridConfig, SampleConfig, safe_load_unique, yaml_problem
-    from ..surveying import grid_of, sample_design_of
+    from ..initial_conditions import grid_of, sample_design_of
 
     try:
         tree = safe_load_unique(config_yaml)

@@ -277,7 +277,7 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backen
     """Run the entry's reduced survey and compare its counts with the entry's (if any);
     ``backend``: where its tiles run (:mod:`hybridstab.execution`). When ``should_stop()`` turns
     true the survey ends with :class:`hybridstab.surveying.SurveyInterrupted`."""
-    from ..surveying import run_survey
+    from ..survey import run_survey
 
     t0 = time.perf_counter()
     try:

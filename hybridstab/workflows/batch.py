@@ -200,7 +200,7 @@ def _plan(config: Path, out_dir: Path, report: BatchReport, names: dict[str, str
 
 def _decide(config: Path, out_dir: Path, row: BatchRow, names: dict[str, str], overrides,
             force: bool) -> _Planned | None:
-    from ..surveying import points_sha256
+    from ..initial_conditions import points_sha256
 
     loaded = load_experiment(config, overrides)
     name = row.name = loaded.experiment.name
@@ -245,8 +245,8 @@ def _execute(plan: _Planned, *, threads, plot, tile_size, progress_factory, shou
     row = plan.row
 
     def work():
-        from .run import run_to_file
-        from ..surveying import initial_conditions
+        from ..survey import run_to_file
+        from ..initial_conditions import initial_conditions
 
         bar = (progress_factory(row.name, initial_conditions(plan.loaded.experiment).n_points)
                if progress_factory else None)

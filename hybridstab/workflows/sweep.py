@@ -208,12 +208,13 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
     """
     import threading
     from ..io.results import write_result
-    from ..surveying import initial_conditions, run_survey
+    from ..initial_conditions import initial_conditions
+    from ..survey import run_survey
 
     keys, values, runs = prepared or prepare_sweep(config, vary, resolution, overrides)
     distributed = backend is not None and backend.distributed
     if not distributed:
-        from ..surveying import set_threads
+        from ..execution.backends import set_threads
 
         set_threads(threads)
     name = runs[0][1].experiment.name

@@ -230,7 +230,7 @@ def test_case_03_the_reserved_names_are_every_variable_the_writer_creates(tmp_pa
 
 def _fresh_reference(tmp_path, config: Path) -> Path:
     from hybridstab.config import load_experiment
-    from hybridstab.workflows.run import run_to_file
+    from hybridstab.survey import run_to_file
 
     reference = tmp_path / "reference" / f"{config.stem}.h5"
     run_to_file(load_experiment(config), reference)
@@ -242,13 +242,14 @@ def test_case_03_a_failed_final_write_keeps_a_resumable_partial(tmp_path, monkey
     """The final write fails once: every computed point stays in the .h5.partial and --resume writes the result computing none."""
     from hybridstab.config import load_experiment
     from hybridstab.io.partial import PartialFile, partial_path
-    from hybridstab.workflows import run as run_module
+    from hybridstab import survey
+    from hybridstab.survey import sinks
     from tests.conftest import assert_same_datasets
 
     config = linear_config(tmp_path, axes={"x1": {"min": -1.0, "max": 1.0, "n": 4},
                                            "x2": {"min": -1.0, "max": 1.0, "n": 3}})
     out = tmp_path / "o" / "lin.h5"
-    real, calls = run_module.write_result, []
+    real, calls = sinks.write_result, []
 
     def fails_once(*args, **kwargs):
         calls.append(args[0])
@@ -256,11 +257,11 @@ def test_case_03_a_failed_final_write_keeps_a_resumable_partial(tmp_path, monkey
             raise failure
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(run_module, "write_result", fails_once)
+    monkeypatch.setattr(sinks, "write_result", fails_once)
     with pytest.raises(type(failure)) as raised:
-        run_module.run_to_file(load_experiment(config), out)
+        survey.run_to_file(load_experiment(config), out)
     if isinstance(failure, OSError):              # the message says where the points are and how to finish
-        assert isinstance(raised.value, run_module.ResultWriteError) and raised.value.filename == str(out)
+        assert isinstance(raised.value, sinks.ResultWriteError) and raised.value.filename == str(out)
         assert str(partial_path(out)) in raised.value.strerror and "--resume" in raised.value.strerror
     assert not out.exists()
     pf = PartialFile.open(partial_path(out))
@@ -268,7 +269,7 @@ def test_case_03_a_failed_final_write_keeps_a_resumable_partial(tmp_path, monkey
         assert pf.done.all() and pf.n_points == 12
     finally:
         pf.close()
-    fr = run_module.run_to_file(load_experiment(config), out, resume=True)
+    fr = survey.run_to_file(load_experiment(config), out, resume=True)
     assert fr.resumed and fr.computed_points == 0 and not fr.interrupted and len(calls) == 2
     assert not partial_path(out).exists()
     assert_same_datasets(out, _fresh_reference(tmp_path, config))

@@ -191,7 +191,7 @@ def test_case_09_sample_limit_applies_after_rounding():
     with pytest.raises(ConfigError, match="rounds up to 100000256"):
         load_experiment(SAMPLED, ["sample.n=100000000", "sample.method=latin"])
     fits = load_experiment(SAMPLED, ["sample.n=67108864", "sample.method=sobol"]).experiment
-    from hybridstab.surveying import sample_rounds
+    from hybridstab.initial_conditions import sample_rounds
 
     assert sample_rounds(fits) == [67108864]
 
@@ -199,7 +199,7 @@ def test_case_09_sample_limit_applies_after_rounding():
 def test_case_09_precision_rounds_stay_within_limit():
     """Precision mode's doubling rounds never exceed 10^8 points, with n_max at the limit."""
     from hybridstab.config import MAX_SAMPLES
-    from hybridstab.surveying import sample_rounds
+    from hybridstab.initial_conditions import sample_rounds
 
     for method in ("sobol", "latin", "halton", "uniform"):
         exp = load_experiment(SAMPLED, ["sample.n=1000", f"sample.method={method}", "sample.precision=0.0001",

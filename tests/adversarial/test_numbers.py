@@ -207,7 +207,7 @@ def test_case_14_axis_values_closer_than_double_precision_refused():
 ])
 def test_case_14_along_directions_of_extreme_norm_are_normalized(along, expected):
     """along: directions whose squared norm underflows or overflows still give the unit direction (finite states)."""
-    from hybridstab.surveying import make_grid
+    from hybridstab.initial_conditions import make_grid
 
     tree = _pendulum()
     tree["grid"]["axes"] = {"d": {"min": -1.0, "max": 1.0, "n": 3, "along": along}}

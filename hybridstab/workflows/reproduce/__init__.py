@@ -93,7 +93,7 @@ def reproduce(out: str | Path = DEFAULT_OUT, *, quick: bool = False, threads: in
     ``report`` defaults to :func:`default_report_path`; ``root`` (where ``configs/`` is) to
     :func:`repo_root`; ``log`` receives one line per step.
     """
-    from ...surveying import set_threads
+    from ...execution.backends import set_threads
     from .figures import plot_side_by_side, write_small_copies
 
     t0 = time.perf_counter()

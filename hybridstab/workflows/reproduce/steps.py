@@ -101,7 +101,7 @@ def run_basin(ctx: Context, config: str, overrides: Sequence[str] = (), *, plot:
     """
     from ...plots.basin import plot_result
     from ...io.results import write_result
-    from ...surveying import run_survey
+    from ...survey import run_survey
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     name = loaded.experiment.name
