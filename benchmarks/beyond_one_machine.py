@@ -13,7 +13,7 @@ One command (see benchmarks/README.md; needs the extra: pip install 'hybridstab[
    on a LocalCluster of 1 worker process whose problem and kernel are already loaded. The
    overhead is the median difference: scheduling, serialization and the two network hops.
 2. The hybrid square. ``configs/paper/double_pendulum_hybrid.yaml`` at ``--n`` x ``--n`` points,
-   through :func:`hybridstab.surveying.run_survey` locally on 1 and on all threads, and on
+   through :func:`hybridstab.surveys.run_survey` locally on 1 and on all threads, and on
    LocalClusters of 1 and 2 single-threaded worker processes. Timed apart: the cluster's start-up,
    and the cold workers' cost (each builds the problem and loads the kernel from numba's cache,
    what its first tile would pay), then the survey on warm workers. Every distributed result is
@@ -92,7 +92,7 @@ def square(n: int) -> dict:
     from hybridstab.execution.backends import DaskBackend
     from hybridstab.kernel import load_kernel
     from hybridstab.problem import build_problem
-    from hybridstab.survey import run_survey
+    from hybridstab.surveys import run_survey
 
     loaded = load_experiment(CONFIG, [f"grid.axes.q1.n={n}", f"grid.axes.q2.n={n}"])
     problem = build_problem(loaded.experiment)

@@ -46,7 +46,7 @@ def check_command(configs, baselines_file, update, resolution, threads, junit_fi
     from hybridstab.config import ConfigError
     from hybridstab.io.atomic import refuse_unreplaceable
     from hybridstab.execution.backends import set_threads
-    from hybridstab.survey import SurveyInterrupted
+    from hybridstab.surveys import SurveyInterrupted
     from hybridstab.workflows.check_reports import comparison_text, size_change_text, write_failure_figures, write_junit
 
     from .signals import graceful_stop

@@ -147,6 +147,7 @@ def export_command(file, csv_path, parquet_path, force, as_json):
     outcome, time to capture, final state, final mode, switches, steps and capturing target."""
     from hybridstab.config import ConfigError
     from hybridstab.io.atomic import atomic_path, refuse_existing
+    from hybridstab.io.frames import to_dataframe
     from hybridstab.io.results import open_survey
 
     if csv_path is None and parquet_path is None:
@@ -155,7 +156,7 @@ def export_command(file, csv_path, parquet_path, force, as_json):
         if target is not None:
             refuse_existing(target, force=force)
     try:
-        df = open_survey(file).to_dataframe()
+        df = to_dataframe(open_survey(file))
     except ImportError as exc:
         raise ConfigError(f"export: {exc}.") from None
     if parquet_path is not None:

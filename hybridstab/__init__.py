@@ -24,7 +24,7 @@ _API = {
     "open_result": ("hybridstab.api", "open_result"),
     "design_for": ("hybridstab.api", "design_for"),
     "bound": ("hybridstab.api", "bound"),
-    "SurveyResult": ("hybridstab.result", "SurveyResult"),
+    "SurveyResult": ("hybridstab.api", "SurveyResult"),
     "ConfigError": ("hybridstab.config", "ConfigError"),
 }
 __all__ = ["__version__", *_API]

@@ -16,14 +16,63 @@ from __future__ import annotations
 import os
 import sys
 from contextlib import contextmanager
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
-from .arguments import flag_argument, override_strings, path_argument, positive_int_argument, real_argument
+from . import result as _result
+from .arguments import (figure_path_argument, flag_argument, override_strings, path_argument, positive_int_argument,
+                        real_argument)
 from .config import ConfigError, LoadedConfig, experiment_from_mapping, load_experiment
-from .result import SurveyResult
 
 ConfigLike = LoadedConfig | str | Path | Mapping[str, Any]
+
+
+@dataclass(frozen=True, repr=False)
+class SurveyResult(_result.SurveyResult):
+    """A finished survey (:class:`hybridstab.result.SurveyResult`, what :func:`survey` and
+    :func:`open_result` return) with the Python API's conveniences: :meth:`to_xarray`,
+    :meth:`to_dataframe`, :meth:`plot` and :meth:`save`."""
+
+    @classmethod
+    def of(cls, result: _result.SurveyResult) -> "SurveyResult":
+        """``result``'s record with these conveniences."""
+        return cls(**{f.name: getattr(result, f.name) for f in fields(_result.SurveyResult)})
+
+    def to_xarray(self):
+        """The result as an :class:`xarray.Dataset` laid out like the file's ``/basin`` (or
+        ``/samples``) group: coordinates, CF flag attributes, per-point variables (needs xarray)."""
+        from .io.frames import to_dataset
+
+        return to_dataset(self)
+
+    def to_dataframe(self):
+        """One row per point (needs pandas): the initial state, ``outcome`` (categorical),
+        ``time_to_capture``, ``final_<state>``, ``final_mode`` and ``target`` (categoricals),
+        ``switches``, ``steps`` (and the grid axes, or the sample's ``replicate``)."""
+        from .io.frames import to_dataframe
+
+        return to_dataframe(self)
+
+    def plot(self, path=None):
+        """The basin map (grid) or the samples figure as a matplotlib Figure; written to ``path``
+        too when given (format from its suffix: .png, .svg or .pdf)."""
+        from .plots.basin import result_figure
+        from .plots.output import save_figure
+
+        if path is not None:
+            path = figure_path_argument(path, "SurveyResult.plot: path")
+        fig = result_figure(self)
+        if path is not None:
+            save_figure(fig, path)
+        return fig
+
+    def save(self, path, *, force: bool = False):
+        """Write the result file (netCDF-4 layout, atomically); refuses to overwrite unless ``force``."""
+        from .io.results import write_result
+
+        return write_result(path_argument(path, "SurveyResult.save", "a result file"), self,
+                            force=flag_argument(force, "SurveyResult.save: force"))
 
 
 def load_config(source: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None,
@@ -63,14 +112,14 @@ def survey(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None 
     when stderr is a terminal; ``True`` always, ``False`` never (nothing is printed)."""
     from .execution.cluster import open_backend
     from .execution.options import execution_for
-    from .survey import run_survey
+    from .surveys import run_survey
 
     threads = positive_int_argument(threads, "survey: threads")
     progress = flag_argument(progress, "survey: progress")
     loaded = load_config(config, set=set)
     with open_backend(execution_for(loaded.execution, scheduler, cluster), threads) as backend, \
             progress_bar(loaded, show_progress(progress)) as advance:
-        return run_survey(loaded, threads=threads, backend=backend, progress=advance)
+        return SurveyResult.of(run_survey(loaded, threads=threads, backend=backend, progress=advance))
 
 
 def in_notebook() -> bool:
@@ -115,7 +164,7 @@ def open_result(path: str | Path) -> SurveyResult:
     """The :class:`SurveyResult` stored in a result file (``hybridstab run``'s ``.h5``)."""
     from .io.results import open_survey
 
-    return open_survey(path_argument(path, "open_result", "a result file"))
+    return SurveyResult.of(open_survey(path_argument(path, "open_result", "a result file")))
 
 
 def design_for(config: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None) -> dict:

@@ -1,6 +1,6 @@
-"""A finished survey's results: the per-point record, the summary, the fractions, and the
-conveniences of the Python API (:meth:`SurveyResult.to_xarray`, ``to_dataframe``, ``plot``,
-``save``)."""
+"""A finished survey's results: the per-point record, the summary and the fractions (a plain
+record: the Python API's conveniences, ``save``, ``plot``, ``to_xarray``, ``to_dataframe``, are
+:class:`hybridstab.api.SurveyResult`'s)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .arguments import figure_path_argument, flag_argument, path_argument
 from .outcomes import OUTCOME_NAMES
 from .points import PointResults
 from .sampling import Fraction, SampleDesign, fraction_of
@@ -218,7 +217,7 @@ class SurveyResult:
             "config_sha256": self.config_sha256,
         }
 
-    # -- the Python API's conveniences (hybridstab.open_result gives the same object from a file)
+    # -- how it shows (one line, a notebook's table)
 
     def _points_text(self) -> str:
         """How many points and how they were chosen: ``"1681 (grid q1 x q2 = 41 x 41)"``."""
@@ -263,39 +262,3 @@ class SurveyResult:
                              percent(sum(counts[TARGETS_LISTED:]), self.outcome.size)))
         rows.append(("config_sha256", self.config_sha256[:16]))
         return html_table("SurveyResult", rows)
-
-
-    def to_xarray(self):
-        """The result as an :class:`xarray.Dataset` laid out like the file's ``/basin`` (or
-        ``/samples``) group: coordinates, CF flag attributes, per-point variables (needs xarray)."""
-        from .io.frames import to_dataset
-
-        return to_dataset(self)
-
-    def to_dataframe(self):
-        """One row per point (needs pandas): the initial state, ``outcome`` (categorical),
-        ``time_to_capture``, ``final_<state>``, ``final_mode`` and ``target`` (categoricals),
-        ``switches``, ``steps`` (and the grid axes, or the sample's ``replicate``)."""
-        from .io.frames import to_dataframe
-
-        return to_dataframe(self)
-
-    def plot(self, path=None):
-        """The basin map (grid) or the samples figure as a matplotlib Figure; written to ``path``
-        too when given (format from its suffix: .png, .svg or .pdf)."""
-        from .plots.basin import result_figure
-        from .plots.output import save_figure
-
-        if path is not None:
-            path = figure_path_argument(path, "SurveyResult.plot: path")
-        fig = result_figure(self)
-        if path is not None:
-            save_figure(fig, path)
-        return fig
-
-    def save(self, path, *, force: bool = False):
-        """Write the result file (netCDF-4 layout, atomically); refuses to overwrite unless ``force``."""
-        from .io.results import write_result
-
-        return write_result(path_argument(path, "SurveyResult.save", "a result file"), self,
-                            force=flag_argument(force, "SurveyResult.save: force"))

@@ -274,7 +274,7 @@ def test_run_says_when_it_compiles_and_the_short_options(tmp_path, monkeypatch):
     -q; -o, -j and -q are the short forms of --out, --json and --quiet."""
     import time
 
-    import hybridstab.survey.driver as driver_module
+    import hybridstab.surveys.driver as driver_module
 
     real_load = driver_module.load_kernel
 

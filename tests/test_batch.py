@@ -12,7 +12,7 @@ from hybridstab_cli.main import cli
 from hybridstab.config import load_experiment
 from hybridstab.io.partial import partial_path
 from hybridstab.io.results import read_result
-from hybridstab.survey import run_to_file
+from hybridstab.surveys import run_to_file
 
 from .conftest import write_yaml
 

@@ -13,7 +13,7 @@ import pytest
 from hybridstab.config import load_experiment
 from hybridstab.design import normal_form, switching_normal
 from hybridstab.design.report import design_report
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 from .conftest import REPO, experiment
 

@@ -117,7 +117,7 @@ def test_a_worker_killed_mid_run_changes_nothing(tmp_path, scheduler):
     from hybridstab.config import load_experiment
     from hybridstab.execution.cluster import open_backend
     from hybridstab.execution.options import ExecutionOptions
-    from hybridstab.survey import run_to_file
+    from hybridstab.surveys import run_to_file
 
     cfg = _config(tmp_path, name="kill", n=(12, 10), source="double_pendulum_barriers_only.yaml", t_max=60.0)
     loaded = load_experiment(cfg)

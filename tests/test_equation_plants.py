@@ -16,7 +16,7 @@ import yaml
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.problem import build_problem
 from hybridstab.initial_conditions import make_grid
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 from .conftest import REPO, experiment, write_yaml
 

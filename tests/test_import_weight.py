@@ -33,7 +33,7 @@ def test_survey_run_does_not_import_scipy_optimize():
     mods = _modules_after(
         "from hybridstab.config import load_experiment\n"
         "from hybridstab.problem import build_problem\n"
-        "import hybridstab.workflows.run, hybridstab.survey, hybridstab.io.results\n"
+        "import hybridstab.workflows.run, hybridstab.surveys, hybridstab.io.results\n"
         f"build_problem(load_experiment({str(PAPER_CONFIGS / 'double_pendulum_hybrid.yaml')!r}).experiment)\n")
     assert "hybridstab.design.gains" in mods and "hybridstab.design.normal_form" in mods
     assert not {"scipy.optimize", "scipy.special"} & mods

@@ -11,7 +11,7 @@ from hybridstab.plants.double_pendulum import sincos
 from hybridstab.problem import build_problem
 from hybridstab.execution.backends import set_threads
 from hybridstab.initial_conditions import make_grid
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 from .conftest import PAPER_CONFIGS, linear_tree, problem
 

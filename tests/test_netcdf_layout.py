@@ -11,7 +11,7 @@ import pytest
 
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.io.results import RESULT_FORMAT, read_result, write_result
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 from .conftest import PAPER_CONFIGS, REPO, experiment
 

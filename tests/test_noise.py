@@ -9,7 +9,7 @@ from scipy import stats
 
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.kernel import CAPTURED, engine, run_batch, run_trajectory
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 from .conftest import PAPER_CONFIGS, linear_tree, problem
 

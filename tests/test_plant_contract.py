@@ -92,7 +92,7 @@ def test_plant_checks_itself():
 
 def test_a_python_plant_file_runs_a_survey_relative_to_the_config(tmp_path):
     from hybridstab.config import load_experiment
-    from hybridstab.survey import run_survey
+    from hybridstab.surveys import run_survey
 
     (tmp_path / "my_plant.py").write_text(PYTHON_PLANT.read_text())
     (tmp_path / "exp.yaml").write_text(yaml.safe_dump({

@@ -6,7 +6,7 @@ import numpy as np
 
 import hybridstab.kernel as kernel
 from hybridstab.config import load_experiment
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 from .conftest import PAPER_CONFIGS
 

@@ -19,7 +19,7 @@ from hybridstab.config import ConfigError, load_experiment
 from hybridstab.io.results import open_survey
 from hybridstab.refine import decode, labels, needed_points, refine
 from hybridstab.initial_conditions import make_grid
-from hybridstab.survey import run_survey, run_to_file
+from hybridstab.surveys import run_survey, run_to_file
 from hybridstab_cli.main import cli
 
 from .conftest import PAPER_CONFIGS, REPO, experiment, stop_after, write_yaml

@@ -13,7 +13,7 @@ from hybridstab.config import experiment_from_yaml_text, load_experiment
 from hybridstab.outcomes import OUTCOME_NAMES
 from hybridstab.io.results import ResultExistsError, read_result, write_result
 from hybridstab.initial_conditions import make_grid
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 
 @pytest.fixture(scope="module")

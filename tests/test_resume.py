@@ -22,7 +22,7 @@ from hybridstab_cli.main import cli
 from hybridstab.config import load_experiment
 from hybridstab.outcomes import OUTCOME_NAMES
 from hybridstab.io.partial import PartialFile, partial_path, read_partial_info
-from hybridstab.survey import run_to_file
+from hybridstab.surveys import run_to_file
 from hybridstab.execution.tiles import tile_spans
 
 from .conftest import stop_after, wait_for_partial_progress, write_yaml

@@ -16,7 +16,7 @@ from click.testing import CliRunner
 from hybridstab.config import load_experiment
 from hybridstab.io.lock import lock_path, run_lock
 from hybridstab.io.partial import PartialFile, partial_path
-from hybridstab.survey import run_survey, run_to_file
+from hybridstab.surveys import run_survey, run_to_file
 from hybridstab_cli.main import cli
 
 

@@ -21,7 +21,7 @@ from hybridstab.problem import build_problem
 from hybridstab.sampling import LATIN_BLOCK, planned_size, replicate_t, round_sizes, wilson
 from hybridstab.sampling.intervals import fraction_of
 from hybridstab.initial_conditions import make_design
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 
 from .conftest import REPO, write_yaml
 
@@ -234,7 +234,7 @@ def test_precision_mode_stops_at_the_closed_form_size(tmp_path):
 
 def test_extension_reuses_the_earlier_points_bitwise(tmp_path):
     from hybridstab.io.results import ResultExistsError, read_sample_points
-    from hybridstab.survey import run_to_file
+    from hybridstab.surveys import run_to_file
 
     out = tmp_path / "out" / "disk.h5"
     first = run_to_file(load_experiment(_disk(tmp_path, method="sobol", n=512)), out)
@@ -255,7 +255,7 @@ def test_extension_reuses_the_earlier_points_bitwise(tmp_path):
 
 
 def test_an_interrupted_precision_run_resumes_to_the_same_result(tmp_path):
-    from hybridstab.survey import run_to_file
+    from hybridstab.surveys import run_to_file
 
     cfg = _disk(tmp_path, method="uniform", n=300, precision=0.02)
     out = tmp_path / "out" / "disk.h5"

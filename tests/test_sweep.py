@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from hybridstab_cli.main import cli
 from hybridstab.config import ConfigError, load_experiment, parse_override
-from hybridstab.survey import run_survey
+from hybridstab.surveys import run_survey
 from hybridstab.workflows.sweep import override_text, parse_vary
 
 from .conftest import PAPER_CONFIGS

@@ -417,7 +417,7 @@ def plot_basin(path, outcome, axes: Mapping[str, Sequence[float]], *,
 
 
 def result_figure(result) -> Figure:
-    """The figure of a :class:`~hybridstab.surveying.SurveyResult`: its basin map, or for a sampled
+    """The figure of a :class:`~hybridstab.result.SurveyResult`: its basin map, or for a sampled
     survey the figure of :mod:`hybridstab.plots.samples`."""
     if result.sampled:
         from .samples import samples_figure

@@ -35,7 +35,7 @@ def _category_colors(names) -> list[str]:
 
 
 def samples_figure(result) -> Figure:
-    """The two-panel figure of a sampled :class:`~hybridstab.surveying.SurveyResult`."""
+    """The two-panel figure of a sampled :class:`~hybridstab.result.SurveyResult`."""
     design, summary = result.design, result.summary()
     codes, names = np.asarray(result.outcome), OUTCOME_NAMES
     if len(result.target_names) > 1:

@@ -276,8 +276,8 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backen
             should_stop: Callable[[], bool] | None = None) -> Measured:
     """Run the entry's reduced survey and compare its counts with the entry's (if any);
     ``backend``: where its tiles run (:mod:`hybridstab.execution`). When ``should_stop()`` turns
-    true the survey ends with :class:`hybridstab.surveying.SurveyInterrupted`."""
-    from ..survey import run_survey
+    true the survey ends with :class:`hybridstab.surveys.SurveyInterrupted`."""
+    from ..surveys import run_survey
 
     t0 = time.perf_counter()
     try:

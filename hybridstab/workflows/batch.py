@@ -8,7 +8,7 @@ plant) is loaded once. For each config, in order:
 * a stored result ``DIR/<name>.h5`` with the same ``config_sha256`` and ``hybridstab_version``
   is ``skipped`` (reported with its stored summary) unless ``force``; a stored result of another
   config or version is stale and is recomputed and replaced (that is what a batch is for);
-* otherwise the experiment runs through :func:`hybridstab.workflows.run.run_to_file` (``ran``): a
+* otherwise the experiment runs through :func:`hybridstab.surveys.run_to_file` (``ran``): a
   partial result of the same config left by an interrupted run or batch is continued, a partial
   result of another config is discarded.
 
@@ -241,11 +241,11 @@ def _decide(config: Path, out_dir: Path, row: BatchRow, names: dict[str, str], o
 
 def _execute(plan: _Planned, *, threads, plot, tile_size, progress_factory, should_stop, backend,
              report: BatchReport) -> None:
-    """Run a planned experiment through :func:`~hybridstab.workflows.run.run_to_file` and fill its row."""
+    """Run a planned experiment through :func:`~hybridstab.surveys.run_to_file` and fill its row."""
     row = plan.row
 
     def work():
-        from ..survey import run_to_file
+        from ..surveys import run_to_file
         from ..initial_conditions import initial_conditions
 
         bar = (progress_factory(row.name, initial_conditions(plan.loaded.experiment).n_points)

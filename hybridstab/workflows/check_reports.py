@@ -89,6 +89,8 @@ def write_failure_figures(folder: str | Path, measured: Sequence[Measured]) -> d
     """The basin figure (or samples figure) of each failing entry of ``measured``, written as
     ``folder/<name>.png`` (``<name>_2.png``, ... for entries of the same name; a file there is
     replaced); returns index -> path. Entries measured without their result are skipped."""
+    from ..plots.basin import plot_result
+
     folder = Path(folder)
     written: dict[int, Path] = {}
     used: set[str] = set()
@@ -102,7 +104,7 @@ def write_failure_figures(folder: str | Path, measured: Sequence[Measured]) -> d
             name = f"{stem}_{k}"
         used.add(name)
         folder.mkdir(parents=True, exist_ok=True)
-        m.result.plot(folder / f"{name}.png")
+        plot_result(folder / f"{name}.png", m.result)
         written[i] = folder / f"{name}.png"
     return written
 

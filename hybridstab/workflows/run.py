@@ -1,5 +1,5 @@
 """``hybridstab run``: one experiment's survey into ``DIR/<name>.h5`` (through its partial file,
-resumable: :func:`hybridstab.survey.run_to_file`), then its figure ``DIR/<name>.png``, its
+resumable: :func:`hybridstab.surveys.run_to_file`), then its figure ``DIR/<name>.png``, its
 verification (``--verify``) and its summary, as one :class:`ExperimentRun`.
 """
 
@@ -16,7 +16,7 @@ from ..execution.options import ExecutionOptions
 from ..initial_conditions import initial_conditions
 from ..io.atomic import ResultExistsError, refuse_unreplaceable
 from ..io.partial import partial_path, read_partial_info
-from ..survey import FileRun, run_to_file
+from ..surveys import FileRun, run_to_file
 
 #: inferred points of a refined grid that ``--verify`` recomputes at dt
 VERIFIED_INFERRED_POINTS = 1000
@@ -56,7 +56,7 @@ class RunReport:
 class ExperimentRun:
     """The run of ``loaded`` into ``out_dir``: ``<name>.h5`` and, with ``plot``, ``<name>.png``.
 
-    ``resume``, ``force``, ``threads``, ``tile_size``: as for :func:`~hybridstab.survey.run_to_file`;
+    ``resume``, ``force``, ``threads``, ``tile_size``: as for :func:`~hybridstab.surveys.run_to_file`;
     ``execution``: where the tiles run (:func:`hybridstab.execution.options.execution_for`);
     ``verify``: recompute points at dt / 2 afterwards (:func:`hybridstab.workflows.verify.verify_file`,
     a refined grid also :data:`VERIFIED_INFERRED_POINTS` inferred points at dt).
@@ -101,7 +101,7 @@ class ExperimentRun:
             on_slow_load: Callable[[], None] | None = None) -> RunReport:
         """Survey, figure, verification, summary. ``progress(n_points)`` makes the progress
         display once the backend is open (closed when the survey ends); ``should_stop`` and
-        ``on_slow_load`` as for :class:`~hybridstab.survey.driver.SurveyDriver`."""
+        ``on_slow_load`` as for :class:`~hybridstab.surveys.driver.SurveyDriver`."""
         self.check_figure_path()
         with open_backend(self.execution, self.threads) as backend:
             where = backend.describe() if backend.distributed else None

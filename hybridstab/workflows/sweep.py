@@ -209,7 +209,7 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
     import threading
     from ..io.results import write_result
     from ..initial_conditions import initial_conditions
-    from ..survey import run_survey
+    from ..surveys import run_survey
 
     keys, values, runs = prepared or prepare_sweep(config, vary, resolution, overrides)
     distributed = backend is not None and backend.distributed

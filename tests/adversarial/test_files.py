@@ -230,7 +230,7 @@ def test_case_03_the_reserved_names_are_every_variable_the_writer_creates(tmp_pa
 
 def _fresh_reference(tmp_path, config: Path) -> Path:
     from hybridstab.config import load_experiment
-    from hybridstab.survey import run_to_file
+    from hybridstab.surveys import run_to_file
 
     reference = tmp_path / "reference" / f"{config.stem}.h5"
     run_to_file(load_experiment(config), reference)
@@ -242,8 +242,8 @@ def test_case_03_a_failed_final_write_keeps_a_resumable_partial(tmp_path, monkey
     """The final write fails once: every computed point stays in the .h5.partial and --resume writes the result computing none."""
     from hybridstab.config import load_experiment
     from hybridstab.io.partial import PartialFile, partial_path
-    from hybridstab import survey
-    from hybridstab.survey import sinks
+    from hybridstab import surveys
+    from hybridstab.surveys import sinks
     from tests.conftest import assert_same_datasets
 
     config = linear_config(tmp_path, axes={"x1": {"min": -1.0, "max": 1.0, "n": 4},
@@ -259,7 +259,7 @@ def test_case_03_a_failed_final_write_keeps_a_resumable_partial(tmp_path, monkey
 
     monkeypatch.setattr(sinks, "write_result", fails_once)
     with pytest.raises(type(failure)) as raised:
-        survey.run_to_file(load_experiment(config), out)
+        surveys.run_to_file(load_experiment(config), out)
     if isinstance(failure, OSError):              # the message says where the points are and how to finish
         assert isinstance(raised.value, sinks.ResultWriteError) and raised.value.filename == str(out)
         assert str(partial_path(out)) in raised.value.strerror and "--resume" in raised.value.strerror
@@ -269,7 +269,7 @@ def test_case_03_a_failed_final_write_keeps_a_resumable_partial(tmp_path, monkey
         assert pf.done.all() and pf.n_points == 12
     finally:
         pf.close()
-    fr = survey.run_to_file(load_experiment(config), out, resume=True)
+    fr = surveys.run_to_file(load_experiment(config), out, resume=True)
     assert fr.resumed and fr.computed_points == 0 and not fr.interrupted and len(calls) == 2
     assert not partial_path(out).exists()
     assert_same_datasets(out, _fresh_reference(tmp_path, config))

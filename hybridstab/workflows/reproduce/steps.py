@@ -7,8 +7,8 @@ printed in REPRODUCTION.md regenerates the number printed beside it:
 ========================  ===========================================================================
 step                      library calls (as the command)
 ========================  ===========================================================================
-``hybridstab run``        ``load_experiment(config, overrides)`` -> ``run_survey`` -> ``write_result``
-                          (``DIR/<name>.h5``) and ``plot_result`` (``DIR/<name>.png``)
+``hybridstab run``        ``load_experiment(config, overrides)`` -> ``ExperimentRun(...).run()``
+                          (``DIR/<name>.h5`` and ``DIR/<name>.png``)
 ``hybridstab sweep``      ``run_sweep(config, vary, resolution=..)`` -> ``write_sweep``
 ``hybridstab trajectory`` ``record_trajectory`` -> ``write_trajectory`` and ``plot_trajectory``
 ``hybridstab phase``      ``phase_portrait_data`` -> ``plot_phase``
@@ -16,8 +16,6 @@ step                      library calls (as the command)
 ``hybridstab bound``      ``cycle_threshold`` per lambda
 ========================  ===========================================================================
 
-(``hybridstab run`` computes through a tile-by-tile partial file, :func:`hybridstab.workflows.run.run_to_file`;
-its result is identical to :func:`hybridstab.surveying.run_survey`'s, which the reproduction uses in memory.)
 Outputs are always overwritten (the printed commands carry ``--force``): a reproduction regenerates
 everything.
 """
@@ -94,27 +92,24 @@ def run_command(ctx: Context, config: str, overrides: Sequence[str]) -> str:
 
 
 def run_basin(ctx: Context, config: str, overrides: Sequence[str] = (), *, plot: bool = True) -> dict:
-    """``hybridstab run CONFIG --set ... --force``: survey, ``DIR/<name>.h5`` and ``.png``.
+    """``hybridstab run CONFIG --set ... --force``: survey, ``DIR/<name>.h5`` and ``.png``, through
+    the command's own workflow (:class:`~hybridstab.workflows.run.ExperimentRun`, in this process).
 
     Returns the survey summary with ``command``, ``output``, ``figure``, ``config``, ``overrides``
-    and, under ``_result`` (dropped from the JSON), the :class:`~hybridstab.surveying.SurveyResult`.
+    and, under ``_result`` (dropped from the JSON), the :class:`~hybridstab.result.SurveyResult`.
     """
-    from ...plots.basin import plot_result
-    from ...io.results import write_result
-    from ...survey import run_survey
+    from ...execution.options import ExecutionOptions
+    from ..run import ExperimentRun
 
     loaded = load_experiment(ctx.config(config), list(overrides))
-    name = loaded.experiment.name
-    result = ctx.timed(f"run {name}", lambda: run_survey(loaded, threads=ctx.threads))
-    h5 = Path(ctx.out) / f"{name}.h5"
-    write_result(h5, result, force=True)
-    png = None
-    if plot:
-        png = plot_result(h5.with_suffix(".png"), result)
+    run = ExperimentRun(loaded, Path(ctx.out), execution=ExecutionOptions(), force=True, plot=plot,
+                        threads=ctx.threads)
+    report = ctx.timed(f"run {loaded.experiment.name}", run.run)
+    result = report.file_run.result
     exp = loaded.experiment
     return result.summary() | {
         "command": run_command(ctx, config, overrides), "config": config, "overrides": list(overrides),
-        "output": str(h5), "figure": None if png is None else str(png),
+        "output": str(run.output), "figure": None if report.figure is None else str(report.figure),
         "dt": exp.integrator.dt, "t_max": exp.integrator.t_max, "_result": result, "_loaded": loaded,
     }
 

@@ -1,11 +1,11 @@
-"""Where a survey's points go (the sinks of :class:`hybridstab.survey.driver.SurveyDriver`).
+"""Where a survey's points go (the sinks of :class:`hybridstab.surveys.driver.SurveyDriver`).
 
 :class:`MemorySink` keeps them in arrays (``hs.survey``, ``sweep``, ``check``, ``reproduce``).
 :class:`PartialFileSink` writes each tile into ``DIR/<name>.h5.partial`` (layout and kill -9
 robustness: :mod:`hybridstab.io.partial`) and, when every point is done, writes the finished
 ``DIR/<name>.h5`` in the contract layout and deletes the partial file (``run``, ``batch``). It is
 opened by :meth:`PartialFileSink.open` under the run lock of its output
-(:func:`hybridstab.survey.run_to_file` takes it): a partial file of the *same* resolved config
+(:func:`hybridstab.surveys.run_to_file` takes it): a partial file of the *same* resolved config
 (same ``config_sha256``; for a sample the same ``points_sha256``) and hybridstab version is
 continued, only its points not flagged done are computed, and the finished file holds exactly the
 datasets an uninterrupted run would have written. The partial file is deleted only once the

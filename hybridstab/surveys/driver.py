@@ -4,7 +4,7 @@
 problem and the compiled kernel, the thread count, the initial conditions (a grid, a refined
 grid's levels, or a sample's rounds up to a precision), the tiles, where they run (the backend:
 this process or a cluster, :mod:`hybridstab.execution`), progress and stop requests. The points
-go to a *sink* (:mod:`hybridstab.survey.sinks`), which keeps them and says which are done:
+go to a *sink* (:mod:`hybridstab.surveys.sinks`), which keeps them and says which are done:
 
 * ``done``: bool flags over the points of the round (flat), true where a point is finished;
 * ``preferred_tile_size``: the tile size to use when none is asked for (None: the default);
