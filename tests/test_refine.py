@@ -15,6 +15,7 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
+from hybridstab.api import open_result
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.io.results import open_survey
 from hybridstab.refine import decode, labels, needed_points, refine
@@ -328,7 +329,7 @@ def test_refined_file_layout_and_round_trip(line_file):
         assert "inferred" in ds.final_mode.attrs["flag_meanings"].split()
         computed = ds.computed.values.astype(bool)
         assert np.isnan(ds.time_to_capture.values[~computed]).all()
-    back = open_survey(h5)
+    back = open_result(h5)                      # the API's result: to_xarray, to_dataframe, plot
     np.testing.assert_array_equal(back.refine.computed, computed)
     assert back.summary()["refine"] == _basin(h5)[1]["refine"]
     assert back.to_xarray().computed.dims == ("x", "y")
