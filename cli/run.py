@@ -101,8 +101,7 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
 
     clock = time.perf_counter()
     timings = {"cli_start": clock - STARTED}
-    from hybridstab.config import load_experiment
-    from hybridstab.execution.options import execution_for
+    from hybridstab.config import execution_for, load_experiment
     from hybridstab.workflows.run import ExperimentRun
 
     from .signals import EXIT_SIGINT, graceful_stop
@@ -187,7 +186,7 @@ def show_command(file, as_json):
     if file.exists() and is_partial_file(file):
         return _show_partial(file, as_json)
     stored = read_result(file)
-    from hybridstab.workflows.verify import read_verification
+    from hybridstab.io.verification import read_verification
 
     summary = stored.summary | {"output": str(file), "created": stored.created,
                                 "hybridstab_version": stored.version, "verify": read_verification(file)}
@@ -201,7 +200,7 @@ def show_command(file, as_json):
     click.echo(_fractions_text(summary))
     if _refine_text(summary):
         click.echo(_refine_text(summary))
-    from hybridstab.workflows.verify import read_verification
+    from hybridstab.io.verification import read_verification
 
     verification = read_verification(file)
     if verification is not None:

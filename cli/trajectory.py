@@ -41,7 +41,9 @@ def _refuse_existing(paths, force: bool) -> None:
 def trajectory_command(config, x0_text, overrides, png, h5, t_max, force, no_plot, as_json):
     """Integrate one trajectory of CONFIG from --x0, store it (HDF5) and draw it (like the paper's Fig. 4)."""
     from hybridstab.config import load_experiment
-    from hybridstab.trajectory import parse_x0, record_trajectory, write_trajectory
+    from hybridstab.arguments import parse_x0
+    from hybridstab.io.trajectories import write_trajectory
+    from hybridstab.trajectory import record_trajectory
 
     if t_max is not None and not (math.isfinite(t_max) and t_max > 0):
         from hybridstab.config import ConfigError
@@ -98,7 +100,7 @@ def phase_command(config, overrides, png, force, as_json):
     cycle: the command says so, draws the portrait without it, and exits 0.
     """
     from hybridstab.config import load_experiment
-    from hybridstab.design.normal_form_study import normal_form_pair, phase_portrait_data
+    from hybridstab.workflows.normal_form_study import normal_form_pair, phase_portrait_data
     from hybridstab.plots.phase import phase_caption, plot_phase
 
     loaded = load_experiment(config, overrides)

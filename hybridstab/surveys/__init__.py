@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__
-from ..config import ConfigError, LoadedConfig
+from ..arguments import positive_int_argument
+from ..config import LoadedConfig
 from ..initial_conditions import points_sha256
 from ..io.atomic import refuse_unreplaceable
 from ..io.lock import remove_stale_temporaries, run_lock
@@ -110,15 +111,15 @@ def run_to_file(loaded: LoadedConfig, output: str | Path, *, resume: bool = Fals
     output = Path(output)
     for path in (output, partial_path(output)):
         refuse_unreplaceable(path)
-    if tile_size is not None and tile_size < 1:
-        raise ConfigError(f"--tile-size: expected a positive integer, got {tile_size}.")
+    tile_size = positive_int_argument(tile_size, "--tile-size")
     with run_lock(output):
         notes = [f"removed {t}, a temporary left by an interrupted run" for t in
                  remove_stale_temporaries(output, partial_path(output))]
         identity = points_sha256(loaded)
         earlier, overwrite = None, force
         if output.exists() and not force:
-            if resume and read_stored_identity(output) == (loaded.sha256, __version__):
+            stored = read_stored_identity(output) if resume else None
+            if stored is not None and stored.same_config(loaded.sha256, __version__):
                 result = open_survey(output)      # nothing to do: the finished result of this very config
                 return FileRun(output, partial_path(output), result.points.size, result.points.size, 0, True, False,
                                result, (*notes, f"{output} is already complete for this config; nothing computed"),

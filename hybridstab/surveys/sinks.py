@@ -23,6 +23,7 @@ import numpy as np
 from .. import __version__
 from ..config import LoadedConfig
 from ..initial_conditions import make_grid
+from ..io.identity import identity_from_attrs
 from ..io.partial import PartialFile, PartialResultError, partial_path
 from ..io.results import ResultExistsError, read_sample_points, write_result
 from ..points import PointResults
@@ -211,7 +212,7 @@ def extensible_result(output: Path, loaded: LoadedConfig, identity: str):
         points, attrs = read_sample_points(output)
     except (OSError, KeyError):
         return None
-    if attrs.get("points_sha256") != identity or attrs.get("hybridstab_version") != __version__:
+    if not identity_from_attrs(attrs).same_points(identity, __version__):
         return None
     return points, np.ones(points.size, dtype=bool), float(attrs.get("wall_seconds", 0.0))
 

@@ -10,9 +10,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Protocol
 
-from ..config import LoadedConfig
+from ..config import ExecutionOptions, LoadedConfig
 from ..execution.cluster import open_backend
-from ..execution.options import ExecutionOptions
 from ..initial_conditions import initial_conditions
 from ..io.atomic import ResultExistsError, refuse_unreplaceable
 from ..io.partial import partial_path, read_partial_info
@@ -57,7 +56,7 @@ class ExperimentRun:
     """The run of ``loaded`` into ``out_dir``: ``<name>.h5`` and, with ``plot``, ``<name>.png``.
 
     ``resume``, ``force``, ``threads``, ``tile_size``: as for :func:`~hybridstab.surveys.run_to_file`;
-    ``execution``: where the tiles run (:func:`hybridstab.execution.options.execution_for`);
+    ``execution``: where the tiles run (:func:`hybridstab.config.execution_for`);
     ``verify``: recompute points at dt / 2 afterwards (:func:`hybridstab.workflows.verify.verify_file`,
     a refined grid also :data:`VERIFIED_INFERRED_POINTS` inferred points at dt).
     """

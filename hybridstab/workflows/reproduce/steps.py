@@ -98,7 +98,7 @@ def run_basin(ctx: Context, config: str, overrides: Sequence[str] = (), *, plot:
     Returns the survey summary with ``command``, ``output``, ``figure``, ``config``, ``overrides``
     and, under ``_result`` (dropped from the JSON), the :class:`~hybridstab.result.SurveyResult`.
     """
-    from ...execution.options import ExecutionOptions
+    from ...config import ExecutionOptions
     from ..run import ExperimentRun
 
     loaded = load_experiment(ctx.config(config), list(overrides))
@@ -189,7 +189,9 @@ def run_trajectory_step(ctx: Context, config: str, x0: Sequence[float], override
     """``hybridstab trajectory CONFIG --x0 ... --force``: ``DIR/<name>_trajectory.h5`` and ``.png``
     (``plot=False``: ``--no-plot``, no figure)."""
     from ...plots.trajectory import plot_trajectory
-    from ...trajectory import parse_x0, record_trajectory, write_trajectory
+    from ...arguments import parse_x0
+    from ...io.trajectories import write_trajectory
+    from ...trajectory import record_trajectory
 
     loaded = load_experiment(ctx.config(config), list(overrides))
     exp = loaded.experiment
@@ -213,7 +215,7 @@ def run_trajectory_step(ctx: Context, config: str, x0: Sequence[float], override
 
 def run_phase_step(ctx: Context, config: str, overrides: Sequence[str] = ()) -> dict:
     """``hybridstab phase CONFIG --force``: the normal-form portrait ``DIR/<name>_phase.png`` and its numbers."""
-    from ...design.normal_form_study import normal_form_pair, phase_portrait_data
+    from ..normal_form_study import normal_form_pair, phase_portrait_data
     from ...plots.phase import plot_phase
 
     loaded = load_experiment(ctx.config(config), list(overrides))
