@@ -100,12 +100,19 @@ def override_strings(overrides: Any) -> list[str]:
     return list(overrides)
 
 
+def override_text(key: str, value: Any) -> str:
+    """A ``--set`` string that parses back to exactly ``value``."""
+    import yaml
+
+    text = yaml.safe_dump(value, default_flow_style=True, width=math.inf)
+    text = text.removesuffix("\n").removesuffix("\n...")        # a scalar's document end marker
+    return f"{key}={text}"
+
+
 def _override_text(key: Any, value: Any) -> str:
     """The ``--set`` string of one ``set`` entry (a ConfigError for a key that is not a dotted key
     string or a value YAML cannot write)."""
     import yaml
-
-    from .workflows.sweep import override_text
 
     if not isinstance(key, str) or "=" in key:
         raise ConfigError(f"set: {SET_EXPECTED}; the key {excerpt(key)} is not a dotted key string.")

@@ -23,11 +23,20 @@ def clip(text: str, limit: int = FIELD_LIMIT) -> str:
     return shown[1:-1] if shown.endswith(("'", '"')) else shown[1:]
 
 
+def stored_plant(config_yaml: str) -> dict:
+    """The ``plant`` mapping of a resolved config's text ({} when it has none or is not YAML)."""
+    import yaml
+
+    try:
+        plant = (yaml.safe_load(config_yaml) or {}).get("plant")
+    except (yaml.YAMLError, AttributeError):
+        return {}
+    return plant if isinstance(plant, dict) else {}
+
+
 def plant_label(config_yaml: str) -> str:
     """What the plant of a resolved config is called: its ``name``, its ``model``, or the Python
     file it comes from (``"?"`` when the text has no plant)."""
-    from .result import stored_plant
-
     plant = stored_plant(config_yaml)
     label = plant.get("name") or plant.get("model") or (f"python {plant['python']}" if plant.get("python") else "?")
     return clip(label)

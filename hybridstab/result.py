@@ -36,19 +36,10 @@ def fraction_table(summary: dict) -> tuple[list[str], list[dict]]:
     return categories, [*summary["fractions"].values(), *summary["fractions_by_target"].values()]
 
 
-def stored_plant(config_yaml: str) -> dict:
-    """The ``plant`` mapping of a resolved config's text ({} when it has none or is not YAML)."""
-    import yaml
-
-    try:
-        plant = (yaml.safe_load(config_yaml) or {}).get("plant")
-    except (yaml.YAMLError, AttributeError):
-        return {}
-    return plant if isinstance(plant, dict) else {}
-
-
 def time_unit(config_yaml: str) -> str:
     """The time unit a resolved config's plant names (``units: {t: ...}``), "" when it names none."""
+    from .display import stored_plant
+
     units = stored_plant(config_yaml).get("units")
     unit = units.get("t") if isinstance(units, dict) else None
     return unit if isinstance(unit, str) else ""

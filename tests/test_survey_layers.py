@@ -89,3 +89,64 @@ def test_both_sinks_of_the_driver_give_the_same_points_for_a_sample_in_rounds(tm
     assert memory.sample_run.rounds == filed.sample_run.rounds == (16, 32, 64)
     for field, a in memory.points.items():
         np.testing.assert_array_equal(a, getattr(filed.points, field.name), err_msg=field.name)
+
+
+def import_graph(package: Path = PACKAGE, root: Path = REPO) -> dict[str, set[str]]:
+    """Module -> the package's modules it imports (lazy imports included)."""
+    modules = {}
+    for path in package.rglob("*.py"):
+        name = ".".join(path.relative_to(root).with_suffix("").parts).removesuffix(".__init__")
+        modules[name] = path
+    graph = {}
+    for name, path in modules.items():
+        deps = set()
+        for imported in imported_modules(path, root):
+            while imported and imported not in modules:
+                imported = imported.rpartition(".")[0]
+            if imported and imported not in (name, package.name):
+                deps.add(imported)
+        graph[name] = deps
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while not component or w != v:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.add(w)
+            if len(component) > 1:
+                found.append(component)
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_cycles_finds_a_cycle_and_only_cycles():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert cycles(graph) == [{"a", "b", "c"}]
+
+
+def test_no_import_cycle_runs_through_the_survey_layers():
+    """The driver, its sinks, the initial conditions, the tiles and backends, the result record,
+    the run workflow and the API are in no import cycle."""
+    around = ("hybridstab.surveys", "hybridstab.initial_conditions", "hybridstab.execution", "hybridstab.result",
+              "hybridstab.workflows.run", "hybridstab.api", "hybridstab.arguments")
+    caught = [sorted(c) for c in cycles(import_graph()) if any(m.startswith(around) for m in c)]
+    assert not caught

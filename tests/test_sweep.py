@@ -11,7 +11,8 @@ from click.testing import CliRunner
 from hybridstab_cli.main import cli
 from hybridstab.config import ConfigError, load_experiment, parse_override
 from hybridstab.surveys import run_survey
-from hybridstab.workflows.sweep import override_text, parse_vary
+from hybridstab.arguments import override_text
+from hybridstab.workflows.sweep import parse_vary
 
 from .conftest import PAPER_CONFIGS
 

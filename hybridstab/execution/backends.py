@@ -23,6 +23,7 @@ import numpy as np
 from ..config import ConfigError
 from ..errors import ClusterLostError
 from ..points import PointResults
+from .tiles import Tile, tile_length, tile_points
 
 #: seconds between two looks at a stop request while a distributed run waits for tiles
 STOP_POLL_SECONDS = 0.2
@@ -31,23 +32,7 @@ TILES_PER_WORKER_THREAD = 4
 #: ... but never fewer points than this in a tile (each task costs a round trip to a worker)
 MIN_DISTRIBUTED_TILE = 1024
 
-Tile = Union[tuple[int, int], np.ndarray]
 OnTile = Callable[[Union[slice, np.ndarray], PointResults], None]
-
-
-def tile_points(design, tile: Tile, has_noise: bool) -> tuple[Union[slice, np.ndarray], np.ndarray, int]:
-    """(where, initial states, first index) of a tile of ``design``. With noise a point's random
-    stream is chosen by its flat index, counted from the tile's first: only spans carry noise."""
-    if isinstance(tile, np.ndarray):
-        if has_noise:
-            raise ValueError("gathered tiles cannot carry noise (a point's stream is its flat index)")
-        return tile, design.points_at(tile), 0
-    start, stop = tile
-    return slice(start, stop), design.points(start, stop), start
-
-
-def tile_length(tile: Tile) -> int:
-    return int(tile.size) if isinstance(tile, np.ndarray) else int(tile[1] - tile[0])
 
 
 @dataclass(frozen=True)

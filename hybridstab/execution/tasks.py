@@ -50,7 +50,7 @@ def compute_tile(config_yaml: str, n_points: int, tile, threads: int | None):
     import numba
 
     from ..kernel import run_batch
-    from .backends import tile_points
+    from .tiles import tile_points
 
     with _ONE_AT_A_TIME:
         problem, design = prepared(config_yaml, n_points)

@@ -9,6 +9,8 @@ so a survey's results are identical for any tile size and thread count.
 
 from __future__ import annotations
 
+from typing import Union
+
 import numpy as np
 
 from ..config import ConfigError
@@ -20,6 +22,9 @@ DEFAULT_TILE = 8192
 #: a tile's worst case, in RK4 steps (points x horizon): Ctrl-C and SIGTERM are answered between
 #: tiles, so a long horizon gets smaller tiles (at 30000 steps, the paper's, tiles stay 8192)
 TILE_STEP_BUDGET = 2e9
+
+#: a span (start, stop) of consecutive flat points, or an increasing array of gathered flat indices
+Tile = Union[tuple[int, int], np.ndarray]
 
 
 def default_tile_size(n_steps: int) -> int:
@@ -44,3 +49,18 @@ def tile_spans(n_points: int, tile_size: int, todo: np.ndarray | None = None) ->
         edges = np.flatnonzero(np.diff(np.concatenate(([0], todo.view(np.int8), [0]))))
         runs = list(zip(edges[0::2].tolist(), edges[1::2].tolist()))
     return [(s, min(stop, s + tile_size)) for start, stop in runs for s in range(start, stop, tile_size)]
+
+
+def tile_points(design, tile: Tile, has_noise: bool) -> tuple[Union[slice, np.ndarray], np.ndarray, int]:
+    """(where, initial states, first index) of a tile of ``design``. With noise a point's random
+    stream is chosen by its flat index, counted from the tile's first: only spans carry noise."""
+    if isinstance(tile, np.ndarray):
+        if has_noise:
+            raise ValueError("gathered tiles cannot carry noise (a point's stream is its flat index)")
+        return tile, design.points_at(tile), 0
+    start, stop = tile
+    return slice(start, stop), design.points(start, stop), start
+
+
+def tile_length(tile: Tile) -> int:
+    return int(tile.size) if isinstance(tile, np.ndarray) else int(tile[1] - tile[0])

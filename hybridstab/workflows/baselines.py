@@ -90,7 +90,8 @@ class Entry:
     hybridstab_version: str | None = None
 
     def overrides(self) -> list[str]:
-        from .sweep import override_text, resolution_overrides
+        from ..arguments import override_text
+        from .sweep import resolution_overrides
 
         base = [override_text(k, v) for k, v in self.set.items()]
         return resolution_overrides(self.path, base, self.resolution)

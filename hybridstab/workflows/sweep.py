@@ -25,6 +25,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import yaml
 
+from ..arguments import override_text
 from ..config import ConfigError, excerpt, load_experiment, safe_load_unique
 from ..outcomes import OUTCOME_NAMES
 from ..io.atomic import atomic_write_text
@@ -48,13 +49,6 @@ def parse_vary(text: str) -> tuple[str, list[Any]]:
     if not isinstance(values, list) or not values:
         raise ConfigError(f"--vary {excerpt(text)}: expected at least one value after '='.")
     return key, values
-
-
-def override_text(key: str, value: Any) -> str:
-    """A ``--set`` string that parses back to exactly ``value``."""
-    text = yaml.safe_dump(value, default_flow_style=True, width=math.inf)
-    text = text.removesuffix("\n").removesuffix("\n...")        # a scalar's document end marker
-    return f"{key}={text}"
 
 
 def value_label(value: Any) -> str:
@@ -306,4 +300,4 @@ def key_units(keys, plant) -> dict[str, str]:
 
 
 __all__ = ["SweepResult", "SweepRow", "parse_vary", "prepare_sweep", "run_sweep", "write_sweep",
-           "override_text", "value_label", "resolution_overrides", "key_units"]
+           "value_label", "resolution_overrides", "key_units"]

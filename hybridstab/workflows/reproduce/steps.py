@@ -139,7 +139,7 @@ def named_run(ctx: Context, config: str, overrides: Sequence[str], n: int | None
 # --------------------------------------------------------------------------------------------
 
 def vary_text(key: str, values: Sequence[Any]) -> str:
-    from ..sweep import override_text
+    from ...arguments import override_text
 
     return key + "=" + ",".join(override_text(key, v).partition("=")[2] for v in values)
 
