@@ -13,7 +13,7 @@ One command (see benchmarks/README.md; needs the extra: pip install 'hybridstab[
    on a LocalCluster of 1 worker process whose problem and kernel are already loaded. The
    overhead is the median difference: scheduling, serialization and the two network hops.
 2. The hybrid square. ``configs/paper/double_pendulum_hybrid.yaml`` at ``--n`` x ``--n`` points,
-   through :func:`hybridstab.surveying.run_survey` locally on 1 and on all threads, and on
+   through :func:`hybridstab.surveys.run_survey` locally on 1 and on all threads, and on
    LocalClusters of 1 and 2 single-threaded worker processes. Timed apart: the cluster's start-up,
    and the cold workers' cost (each builds the problem and loads the kernel from numba's cache,
    what its first tile would pay), then the survey on warm workers. Every distributed result is
@@ -53,7 +53,7 @@ def task_overhead(tiny_points: int, tiny_steps: int, repeat: int) -> dict:
     from hybridstab.config import load_experiment
     from hybridstab.execution.tasks import compute_tile, prepared
     from hybridstab.kernel import run_batch
-    from hybridstab.surveying import set_threads
+    from hybridstab.execution.backends import set_threads
 
     loaded = load_experiment(CONFIG, [f"integrator.t_max={tiny_steps * 0.01}", "grid.axes.q1.n=41",
                                       "grid.axes.q2.n=41", "classify.capture_radius2=1e-300"])
@@ -92,7 +92,7 @@ def square(n: int) -> dict:
     from hybridstab.execution.backends import DaskBackend
     from hybridstab.kernel import load_kernel
     from hybridstab.problem import build_problem
-    from hybridstab.surveying import run_survey
+    from hybridstab.surveys import run_survey
 
     loaded = load_experiment(CONFIG, [f"grid.axes.q1.n={n}", f"grid.axes.q2.n={n}"])
     problem = build_problem(loaded.experiment)
@@ -128,7 +128,7 @@ def square(n: int) -> dict:
 def predict(doc: dict, workers=(1, 2, 4, 8, 16, 32, 64, 128)) -> dict:
     """The model of the module docstring (part 3) from a run's numbers."""
     from hybridstab.execution.backends import distributed_tile_size
-    from hybridstab.surveying import DEFAULT_TILE
+    from hybridstab.execution.tiles import DEFAULT_TILE
 
     points = doc["square"]["points"]
     t1 = doc["square"]["runs"]["dask_1_worker"]["wall_s"]

@@ -8,7 +8,7 @@ from click.testing import CliRunner
 from hybridstab_cli.main import cli
 from hybridstab.config import ConfigError, load_experiment
 from hybridstab.workflows.batch import run_batch_configs
-from hybridstab.workflows.run import run_to_file
+from hybridstab.surveys import run_to_file
 
 from .conftest import write_yaml
 from .test_batch import nf

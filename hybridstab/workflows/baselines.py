@@ -90,7 +90,8 @@ class Entry:
     hybridstab_version: str | None = None
 
     def overrides(self) -> list[str]:
-        from .sweep import override_text, resolution_overrides
+        from ..arguments import override_text
+        from .sweep import resolution_overrides
 
         base = [override_text(k, v) for k, v in self.set.items()]
         return resolution_overrides(self.path, base, self.resolution)
@@ -276,8 +277,8 @@ def measure(entry: Entry, tolerance: dict, *, threads: int | None = None, backen
             should_stop: Callable[[], bool] | None = None) -> Measured:
     """Run the entry's reduced survey and compare its counts with the entry's (if any);
     ``backend``: where its tiles run (:mod:`hybridstab.execution`). When ``should_stop()`` turns
-    true the survey ends with :class:`hybridstab.surveying.SurveyInterrupted`."""
-    from ..surveying import run_survey
+    true the survey ends with :class:`hybridstab.surveys.SurveyInterrupted`."""
+    from ..surveys import run_survey
 
     t0 = time.perf_counter()
     try:
