@@ -8,7 +8,7 @@ import html
 import math
 from typing import Iterable
 
-from .config import excerpt
+from .excerpts import excerpt
 
 #: the longest text of one field (a name, a plant, the axes) in a repr or a table
 FIELD_LIMIT = 60
@@ -17,7 +17,7 @@ TARGETS_LISTED = 8
 
 
 def clip(text: str, limit: int = FIELD_LIMIT) -> str:
-    """``text`` in at most ``limit`` characters on one line (:func:`hybridstab.config.excerpt`,
+    """``text`` in at most ``limit`` characters on one line (:func:`hybridstab.excerpts.excerpt`,
     without its quotes)."""
     shown = excerpt(str(text), limit + 2)
     return shown[1:-1] if shown.endswith(("'", '"')) else shown[1:]

@@ -30,7 +30,7 @@ from .execution import ExecutionOptions, execution_for
 from .keypaths import _Sources
 from .loading import (LoadedConfig, apply_overrides, canonical_yaml, experiment_from_mapping, experiment_from_yaml_text,
                       load_experiment, parse_override, validate_tree)
-from .messages import excerpt
+from ..excerpts import excerpt
 from .reading import (MAX_ALIAS_VALUES, MAX_CONFIG_BYTES, MAX_INT_CHARS, _read_mapping, read_text_file,
                       safe_load_unique, yaml_problem)
 from .schema import (MAX_SAMPLES, MAX_STEPS, EquilibriumSolve, Experiment, GridConfig, PlantConfig, SampleConfig,

@@ -12,7 +12,7 @@ from pydantic import ValidationError
 
 from ..plants import EQUATIONS, Plant
 from .keypaths import _get
-from .messages import excerpt
+from ..excerpts import excerpt
 from .schema import REFINE_DIMS, SAFE_NAME, SAFE_NAME_RULE, Experiment, PlantConfig, equation_spec, resolve_plant
 
 

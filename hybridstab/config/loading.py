@@ -20,7 +20,8 @@ from .checks import TargetError, _check_against_plant, _huge_integer_keys, _unkn
 from .equilibria import TargetWarning, target_problems
 from .execution import ExecutionOptions
 from .keypaths import _get, _set, _Sources
-from .messages import _dotted, _format_validation, excerpt
+from .messages import _dotted, _format_validation
+from ..excerpts import excerpt
 from .reading import _read_mapping, safe_load_unique, yaml_problem
 from .schema import BarrierConfig, Experiment, LinearConfig, PlantConfig
 

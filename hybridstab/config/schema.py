@@ -13,7 +13,8 @@ from pydantic import (AllowInfNan, BaseModel, ConfigDict, Discriminator, Field, 
                       StrictStr, Tag, field_validator, model_serializer, model_validator)
 
 from ..plants import EQUATIONS, Plant, get_plant, is_registered, load_plant_file, plant_names
-from .messages import _ValueProblem, excerpt
+from .messages import _ValueProblem
+from ..excerpts import excerpt
 
 
 class _Model(BaseModel):
