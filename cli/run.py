@@ -70,6 +70,32 @@ def _fractions_text(summary: dict) -> str:
     return "\n".join(rows)
 
 
+def _attractors_text(summary: dict) -> str | None:
+    """The attractors found (``classify.attractors``): one line each, kind, where, share (None
+    without attractor detection)."""
+    found = summary.get("attractors")
+    if found is None:
+        return None
+    named = [a for a in found if a["kind"] is not None]
+    rows = [f"attractors ({len(named)} found):"]
+    width = max(len(a["name"]) for a in found)
+    for a in found:
+        f = a["fraction"]
+        share = f"{100 * f['fraction']:6.2f}%"
+        if f["method"] != "grid":
+            share += f"  [{100 * f['low']:.2f}, {100 * f['high']:.2f}]"
+        if a["kind"] is None:
+            what = "no fixed point, periodic orbit or set established"
+        elif a["kind"] == "divergence":
+            what = "divergence (escaped or diverged)"
+        else:
+            where = ", ".join(f"{v:.4g}" for v in a["point"])
+            at = "at" if a["kind"] == "fixed point" else "point"
+            what = a["kind"] + (f", period {a['period']:.6g}" if a["period"] is not None else "") + f" {at} ({where})"
+        rows.append(f"  {a['name']:<{width}}  {a['count']:>9}  {share}  {what}")
+    return "\n".join(rows)
+
+
 @click.command("run")
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", "-o", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
@@ -146,6 +172,8 @@ def run_command(config, out_dir, overrides, threads, force, resume, as_json, qui
                + (f", resumed ({fr.computed_points} points computed now)" if fr.resumed else ""))
     click.echo(format_counts(summary))
     click.echo(_fractions_text(summary))
+    if _attractors_text(summary):
+        click.echo(_attractors_text(summary))
     if _refine_text(summary):
         click.echo(_refine_text(summary))
     if report.verification is not None:
@@ -198,6 +226,8 @@ def show_command(file, as_json):
                f"{summary['wall_seconds']:.2f} s on {summary['threads']} thread(s)")
     click.echo(format_counts(summary))
     click.echo(_fractions_text(summary))
+    if _attractors_text(summary):
+        click.echo(_attractors_text(summary))
     if _refine_text(summary):
         click.echo(_refine_text(summary))
     from hybridstab.io.verification import read_verification

@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .orbits import OrbitSummary
 from .outcomes import OUTCOME_NAMES
 
 
@@ -43,7 +44,9 @@ FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in POINT_FIELDS)
 @dataclass
 class PointResults:
     """Per-point results of ``N`` points (flat, C order over a grid) or shaped like a grid:
-    one array per :data:`POINT_FIELDS` entry (``final_state`` has a trailing state axis)."""
+    one array per :data:`POINT_FIELDS` entry (``final_state`` has a trailing state axis), and,
+    when the survey looks for attractors (``classify.attractors``), each point's orbit summary
+    (``orbits``, :class:`hybridstab.orbits.OrbitSummary`, flat or shaped alike; None otherwise)."""
 
     outcome: np.ndarray
     time_to_capture: np.ndarray
@@ -52,13 +55,16 @@ class PointResults:
     switches: np.ndarray
     steps: np.ndarray
     target: np.ndarray
+    orbits: OrbitSummary | None = None
 
     @classmethod
-    def empty(cls, n_points: int, n_states: int, *, filled: bool = True) -> "PointResults":
-        """Arrays for ``n_points`` points, holding each field's fill value (or uninitialized)."""
+    def empty(cls, n_points: int, n_states: int, *, filled: bool = True, orbits: bool = False) -> "PointResults":
+        """Arrays for ``n_points`` points, holding each field's fill value (or uninitialized),
+        with empty orbit summaries when ``orbits``."""
         make = np.full if filled else (lambda shape, fill, dtype: np.empty(shape, dtype=dtype))
         return cls(**{f.name: make((n_points, n_states) if f.per_state else (n_points,), f.fill, dtype=f.dtype)
-                      for f in POINT_FIELDS})
+                      for f in POINT_FIELDS},
+                   orbits=OrbitSummary.empty(n_points, n_states) if orbits else None)
 
     @classmethod
     def from_mapping(cls, arrays) -> "PointResults":
@@ -78,24 +84,35 @@ class PointResults:
         return ((f, getattr(self, f.name)) for f in POINT_FIELDS)
 
     def fill(self, where: "slice | np.ndarray", other: "PointResults") -> None:
-        """Copy ``other`` (flat) into the points ``where`` (a slice or an index array)."""
+        """Copy ``other`` (flat) into the points ``where`` (a slice or an index array), its orbit
+        summaries too when these results keep them."""
         for f, array in self.items():
             array[where] = getattr(other, f.name)
+        if self.orbits is not None:
+            for mine, theirs in zip(self.orbits.arrays(), other.orbits.arrays()):
+                mine[where] = theirs
+
+    def taken(self, where: "slice | np.ndarray") -> "PointResults":
+        """The points ``where`` (flat), orbit summaries included."""
+        orbits = None if self.orbits is None else OrbitSummary(*(a[where] for a in self.orbits.arrays()))
+        return PointResults(**{f.name: a[where] for f, a in self.items()}, orbits=orbits)
 
     def resized(self, n_points: int) -> "PointResults":
         """Flat arrays of ``n_points`` points: these points first (cut or padded with fill values)."""
-        out = PointResults.empty(n_points, self.final_state.shape[-1])
+        out = PointResults.empty(n_points, self.final_state.shape[-1], orbits=self.orbits is not None)
         m = min(n_points, self.size)
-        out.fill(slice(0, m), PointResults(**{f.name: a[:m] for f, a in self.items()}))
+        out.fill(slice(0, m), self.taken(slice(0, m)))
         return out
 
     def reshaped(self, shape: tuple[int, ...]) -> "PointResults":
         """The same data shaped like a grid (``final_state``: grid shape + (n_states,))."""
-        return PointResults(**{f.name: a.reshape(shape + a.shape[1:]) for f, a in self.items()})
+        orbits = None if self.orbits is None else OrbitSummary(
+            *(a.reshape(shape + a.shape[1:]) for a in self.orbits.arrays()))
+        return PointResults(**{f.name: a.reshape(shape + a.shape[1:]) for f, a in self.items()}, orbits=orbits)
 
     @property
     def size(self) -> int:
         return int(self.outcome.size)
 
 
-assert tuple(f.name for f in fields(PointResults)) == FIELD_NAMES
+assert tuple(f.name for f in fields(PointResults)) == FIELD_NAMES + ("orbits",)

@@ -11,6 +11,7 @@ import numpy as np
 
 from .outcomes import OUTCOME_NAMES
 from .points import PointResults
+from .attractors.fractions import UNRESOLVED_NAME, grid_attractor_fractions, sampled_attractor_fractions
 from .sampling import Fraction, SampleDesign, fraction_of
 
 if TYPE_CHECKING:
@@ -114,6 +115,10 @@ class SurveyResult:
     points_sha256: str = ""
     #: for a refined grid: which points were computed (the others inferred)
     refine: RefineRun | None = None
+    #: with ``classify.attractors``: the attractors found (:class:`hybridstab.attractors.Attractor`,
+    #: canonical order) and each point's label (shaped like the points; -1 unresolved)
+    attractors: tuple | None = None
+    attractor_labels: np.ndarray | None = None
 
     outcome = property(lambda self: self.points.outcome)
     time_to_capture = property(lambda self: self.points.time_to_capture)
@@ -158,6 +163,33 @@ class SurveyResult:
                 {k: exact(v) for k, v in self.captured_by_target.items()})
 
     @property
+    def attractor_fractions(self) -> dict[str, Fraction]:
+        """The fraction of the points that reaches each attractor, then ``unresolved`` (as
+        :attr:`fractions`: with its interval for a sampled survey); {} without attractors."""
+        if self.attractors is None:
+            return {}
+        if self.sampled:
+            return sampled_attractor_fractions(self.attractor_labels, self.attractors, self.design,
+                                               self.sample_run.confidence)
+        return grid_attractor_fractions(self.attractor_labels, self.attractors)
+
+    def attractor_summary(self) -> list[dict]:
+        """Each attractor as JSON: name, kind, period, point, box, spread, count and fraction
+        (with ``low``, ``high``, ``method``), then the unresolved points' count and fraction."""
+        fractions = self.attractor_fractions
+        out = []
+        for a in self.attractors or ():
+            out.append({"name": a.name, "kind": a.kind, "period": _number(a.period), "point": _numbers(a.point),
+                        "lower": _numbers(a.lower), "upper": _numbers(a.upper), "spread": _numbers(a.spread),
+                        "count": a.count, "fraction": fractions[a.name].as_dict()})
+        if self.attractors is not None:
+            unresolved = fractions[UNRESOLVED_NAME]
+            out.append({"name": UNRESOLVED_NAME, "kind": None,
+                        "count": int((np.asarray(self.attractor_labels) < 0).sum()),
+                        "fraction": unresolved.as_dict()})
+        return out
+
+    @property
     def counts(self) -> dict[str, int]:
         c = np.bincount(self.outcome.ravel(), minlength=len(OUTCOME_NAMES))
         return {name: int(c[i]) for i, name in enumerate(OUTCOME_NAMES)}
@@ -197,6 +229,8 @@ class SurveyResult:
                      "axes": {n: [float(v[0]), float(v[-1]), len(v)] for n, v in zip(self.grid.names, self.grid.values)}}
             if self.refine is not None:
                 head["refine"] = self.refine.summary()
+        if self.attractors is not None:
+            head["attractors"] = self.attractor_summary()
         return head | {
             "counts": self.counts,
             "captured_fraction": self.captured_fraction,
@@ -253,3 +287,12 @@ class SurveyResult:
                              percent(sum(counts[TARGETS_LISTED:]), self.outcome.size)))
         rows.append(("config_sha256", self.config_sha256[:16]))
         return html_table("SurveyResult", rows)
+
+
+def _number(x: float) -> float | None:
+    """``x`` for JSON: None where it is NaN."""
+    return None if x is None or (isinstance(x, float) and x != x) else float(x)
+
+
+def _numbers(xs) -> list:
+    return [_number(float(x)) for x in xs]

@@ -10,7 +10,7 @@ import pytest
 from hybridstab.design.linearize import fd_jacobian
 from hybridstab.kernel import run_batch
 from hybridstab.problem import build_problem
-from hybridstab.surveying import make_grid
+from hybridstab.initial_conditions import make_grid
 
 from .conftest import experiment
 

@@ -11,7 +11,13 @@ CONVENTIONS = "CF-1.8"
 #: the variables :func:`hybridstab.io.results.write_result` creates in ``/basin`` and ``/samples``
 #: besides the per-point fields (:data:`hybridstab.points.FIELD_NAMES`) and the swept axes
 LAYOUT_VARIABLES = ("state", "target_name", "target_state", "computed",
-                    "sample", "x0", "replicate", "category", "fraction", "fraction_low", "fraction_high")
+                    "sample", "x0", "replicate", "category", "fraction", "fraction_low", "fraction_high",
+                    "attractor", "orbit_kind", "orbit_period", "orbit_point", "orbit_spread", "orbit_lower",
+                    "orbit_upper")
+#: the per-point orbit summaries of a survey that looks for attractors: variable -> field of
+#: :class:`hybridstab.orbits.OrbitSummary`
+ORBIT_VARIABLES = {"orbit_kind": "kind", "orbit_period": "period", "orbit_point": "point",
+                   "orbit_spread": "spread", "orbit_lower": "lower", "orbit_upper": "upper"}
 
 
 def reserved_variable_names() -> frozenset[str]:

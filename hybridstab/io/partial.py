@@ -3,6 +3,7 @@ interruption (the layout and its kill -9 robustness are described below)."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import numpy as np
 from .. import __version__
 from ..config import ConfigError
 from ..outcomes import OUTCOME_NAMES
+from ..orbits import OrbitSummary
 from ..points import POINT_FIELDS, PointResults
 from .atomic import atomic_hdf5
 from .identity import FileIdentity, identity_from_attrs
@@ -49,6 +51,10 @@ PARTIAL_FORMAT = "hybridstab-partial/1"
 
 class PartialResultError(ConfigError):
     """A partial result that cannot be used as asked (other config, other version, unreadable, busy)."""
+
+
+#: the datasets of the ``orbits`` group, in :class:`~hybridstab.orbits.OrbitSummary` field order
+ORBIT_FIELDS = tuple(f.name for f in dataclasses.fields(OrbitSummary))
 
 
 def partial_path(path: str | Path) -> Path:
@@ -113,26 +119,28 @@ class PartialFile:
                grid_shape: tuple[int, ...], axes: dict[str, np.ndarray], state_names, state_units,
                target, gains=None, normal=None, tile_size: int, points_sha256: str = "",
                sampled: bool = False, prefill: "tuple[PointResults, np.ndarray, float] | None" = None,
-               ) -> "PartialFile":
+               orbits: bool = False) -> "PartialFile":
         """Set up ``path`` (replacing any file there) with every dataset allocated, and open it.
 
         ``prefill`` = (points, done, compute_seconds): results of earlier points (of the same
         ``points_sha256``: a partial or finished run of a smaller sampled survey) written in
-        before the file appears under its name, their done flags set.
+        before the file appears under its name, their done flags set. With ``orbits`` (a survey
+        that looks for attractors) the points' orbit summaries are kept too, in the group
+        ``orbits`` (one flat dataset per field of :class:`~hybridstab.orbits.OrbitSummary`).
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         n = int(np.prod(grid_shape))
         dim = len(state_names)
-        arrays = PointResults.empty(n, dim)
+        arrays = PointResults.empty(n, dim, orbits=orbits)
         done = np.zeros(n, dtype=np.uint8)
         seconds = 0.0
         if prefill is not None:
             earlier, earlier_done, seconds = prefill
             m = min(n, earlier.size)
             keep = np.asarray(earlier_done[:m], dtype=bool)
-            for fld, array in arrays.items():
-                array[:m][keep] = getattr(earlier, fld.name)[:m][keep]
+            kept = np.flatnonzero(keep)
+            arrays.fill(kept, earlier.taken(kept))
             done[:m] = keep
         with atomic_hdf5(path, force=True) as f:
             # data= makes HDF5 allocate and write each (contiguous) dataset now
@@ -140,6 +148,10 @@ class PartialFile:
             for fld, array in arrays.items():
                 basin.create_dataset(fld.name, data=array)
             basin["outcome"].attrs["names"] = list(OUTCOME_NAMES)
+            if arrays.orbits is not None:
+                group = f.create_group("orbits")
+                for name, array in zip(ORBIT_FIELDS, arrays.orbits.arrays()):
+                    group.create_dataset(name, data=array)
             prog = f.create_group("progress")
             prog.create_dataset("done", data=done)
             prog.create_dataset("compute_seconds", data=np.array([float(seconds)]))
@@ -183,6 +195,10 @@ class PartialFile:
                 if field.name not in f["basin"] or f["basin"][field.name].shape[0] != pf.n_points:
                     raise PartialResultError(f"{path}: dataset basin/{field.name} does not have "
                                              f"{pf.n_points} points. Pass --force to start over.")
+            for name in ORBIT_FIELDS if "orbits" in f else ():
+                if name not in f["orbits"] or f["orbits"][name].shape[0] != pf.n_points:
+                    raise PartialResultError(f"{path}: dataset orbits/{name} does not have "
+                                             f"{pf.n_points} points. Pass --force to start over.")
             return pf
         except BaseException:
             f.close()
@@ -198,6 +214,9 @@ class PartialFile:
         basin = self.f["basin"]
         for fld, array in r.items():
             basin[fld.name][where] = array
+        if r.orbits is not None:
+            for name, array in zip(ORBIT_FIELDS, r.orbits.arrays()):
+                self.f["orbits"][name][where] = array
         finished = np.asarray(r.outcome) >= 0
         self.f.flush()                       # the data are on disk (in the OS) before ...
         self.f["progress/done"][where] = finished.astype(self.f["progress/done"].dtype)
@@ -214,7 +233,10 @@ class PartialFile:
 
     def read_points(self, stop: int | None = None) -> PointResults:
         """The flat per-point results (of points ``:stop``) as stored."""
-        return PointResults.from_mapping({field.name: self.f["basin"][field.name][:stop] for field in POINT_FIELDS})
+        points = PointResults.from_mapping({field.name: self.f["basin"][field.name][:stop] for field in POINT_FIELDS})
+        if "orbits" in self.f:
+            points.orbits = OrbitSummary(*(self.f["orbits"][name][:stop] for name in ORBIT_FIELDS))
+        return points
 
     def invalid_done(self, *, n_targets: int, n_modes: int, n_steps: int) -> np.ndarray:
         """Points flagged done whose stored values no finished trajectory can have: an outcome code

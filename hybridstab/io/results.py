@@ -34,13 +34,16 @@ import h5py
 import numpy as np
 
 from .. import __version__
+from ..orbits import ORBIT_KIND_NAMES, OrbitSummary
 from ..outcomes import OUTCOME_NAMES
 from ..points import FIELD_NAMES, PointResults
 from ..result import fraction_table, time_unit
 from ..result import SurveyResult
 from .atomic import ResultExistsError, atomic_hdf5, atomic_write_text
+from .attractors import read_attractor_labels, read_attractors, write_attractor_labels, write_attractors
 from .identity import FileIdentity, identity_from_attrs
-from .netcdf import COMPUTED_ATTRS, CONVENTIONS, coordinate, flags, mode_flags, time_attrs, udunits
+from .netcdf import (COMPUTED_ATTRS, CONVENTIONS, ORBIT_VARIABLES, coordinate, flags, mode_flags, time_attrs,
+                     udunits)
 from .stored import StoredFile, StoredResultError, inspect_open, inspect_result, open_hdf5
 
 __all__ = ["ResultExistsError", "StoredResult", "StoredResultError", "atomic_write_text", "open_survey", "read_result",
@@ -70,6 +73,8 @@ def write_result(path: str | Path, result: SurveyResult, *, force: bool = False,
             _write_samples(f, result, summary)
         else:
             _write_basin(f, result)
+        if result.attractors is not None:
+            write_attractors(f, result.attractors, result.state_names, time_unit=time_unit(result.config_yaml))
         ctrl = f.create_group("controller")
         if result.gains is not None or result.normal is not None:
             cstate = coordinate(ctrl, "state", np.array(result.state_names, dtype=h5py.string_dtype()))
@@ -111,6 +116,9 @@ def _write_points(group, result: SurveyResult, scales, state) -> None:
                 ds.dims[k].attach_scale(scale)
         if fld.per_state:
             ds.dims[len(scales)].attach_scale(state)
+    if result.attractors is not None:
+        write_attractor_labels(group, result.attractor_labels, result.attractors, scales)
+        _write_orbits(group, result, scales, state)
     out = group["outcome"]
     out.attrs["names"] = list(OUTCOME_NAMES)
     out.attrs["codes"] = np.arange(len(OUTCOME_NAMES), dtype=np.int8)
@@ -131,6 +139,46 @@ def _write_points(group, result: SurveyResult, scales, state) -> None:
         ts.attrs["long_name"] = "state of each target (row 0: the controller's target)"
         ts.dims[0].attach_scale(tnames)
         ts.dims[1].attach_scale(state)
+
+
+_ORBIT_LONG_NAMES = {
+    "kind": "what the trajectory's steady state was established to be",
+    "period": "period of the trajectory's periodic orbit (NaN unless one)",
+    "point": "canonical point of the trajectory's orbit (a fixed point, a section point, or a mean)",
+    "spread": "standard deviation of the trajectory's observed states",
+    "lower": "lower corner of the box of the trajectory's observed states",
+    "upper": "upper corner of the box of the trajectory's observed states"}
+
+
+def _write_orbits(group, result: SurveyResult, scales, state) -> None:
+    """Each point's orbit summary (:data:`ORBIT_VARIABLES`), from which its attractor label came."""
+    orbits = result.points.orbits
+    for name, key in ORBIT_VARIABLES.items():
+        array = getattr(orbits, key)
+        ds = group.create_dataset(name, data=array, **({} if key == "kind" else {"fillvalue": np.nan}))
+        ds.attrs["long_name"] = _ORBIT_LONG_NAMES[key]
+        for k, sc in enumerate(scales):
+            for scale in sc:
+                ds.dims[k].attach_scale(scale)
+        if array.ndim == len(scales) + 1:
+            ds.dims[len(scales)].attach_scale(state)
+    flags(group["orbit_kind"], ORBIT_KIND_NAMES.keys(), ORBIT_KIND_NAMES.values())
+    group["orbit_period"].attrs.update(time_attrs(time_unit(result.config_yaml)))
+
+
+def _read_orbits(group, path, n_points: int, n_states: int) -> OrbitSummary | None:
+    """The flat orbit summaries stored in ``group`` (None when it has none), checked first."""
+    if "orbit_kind" not in group:
+        return None
+    arrays = {}
+    for name, key in ORBIT_VARIABLES.items():
+        ds = group.get(name)
+        shape = (n_points,) if key in ("kind", "period") else (n_points, n_states)
+        if not isinstance(ds, h5py.Dataset) or ds.size != int(np.prod(shape)) or ds.dtype.kind not in "iuf":
+            raise StoredResultError(f"{path}: not a valid hybridstab result file: /{group.name.strip('/')}/{name} "
+                                    "is not one number per point (and state).")
+        arrays[key] = ds[()].reshape(shape).astype(np.int8 if key == "kind" else np.float64)
+    return OrbitSummary(**arrays)
 
 
 def _write_basin(f, result: SurveyResult) -> None:
@@ -279,6 +327,7 @@ def read_sample_points(path: str | Path) -> tuple[PointResults, dict]:
             raise StoredResultError(f"{path}: a grid result, not a sampled one.")
         group = f["samples"]
         points = PointResults.from_mapping({k: group[k][()] for k in FIELD_NAMES if k in group})
+        points.orbits = _read_orbits(group, path, points.size, len(stored.state_names))
         return points, stored.attrs
 
 
@@ -343,6 +392,11 @@ def open_survey(path: str | Path) -> SurveyResult:
         flat = {k: group[k][()].reshape((-1, n_states) if k == "final_state" else (-1,))
                 for k in FIELD_NAMES if k in group}
         points = PointResults.from_mapping(flat)
+        points.orbits = _read_orbits(group, path, points.size, n_states)
+        attractors = labels = None
+        if "attractors" in f:
+            attractors = read_attractors(f, path, n_states)
+            labels = read_attractor_labels(group, path, tuple(stored.shape), len(attractors))
         target_names = tuple(str(t) for t in _plain_list(group["target"].attrs.get("names", ["target"]))) \
             if "target" in group else ("target",)
         targets = group["target_state"][()] if "target_state" in group else None
@@ -388,7 +442,8 @@ def open_survey(path: str | Path) -> SurveyResult:
         target=np.asarray(attrs["target"], dtype=np.float64), gains=gains, normal=normal, points=points,
         wall_seconds=_number(attrs.get("wall_seconds", 0.0)), threads=int(_number(attrs.get("threads", 0))),
         target_names=target_names, targets=targets, mode_names=tuple(meanings[1:]),
-        sample_run=sample_run, points_sha256=text("points_sha256"), refine=refine)
+        sample_run=sample_run, points_sha256=text("points_sha256"), refine=refine,
+        attractors=attractors, attractor_labels=labels)
 
 
 def _plain_list(value) -> list:

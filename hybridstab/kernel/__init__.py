@@ -24,11 +24,11 @@ def lane_chunks(n_points: int, lanes: int = engine.LANES) -> int:
     return max(1, min(-(-n_points // lanes), numba.get_num_threads()))
 
 
-def load_kernel(problem, observed: bool = False) -> None:
+def load_kernel(problem) -> None:
     """Compile, or load from numba's cache, the kernel and right-hand side ``problem`` runs with
-    (otherwise the first ``run_batch`` does it), so that timing a survey can leave it out. With
-    ``observed``, the observing kernel of :func:`run_observed_batch` instead."""
-    if observed:
+    (otherwise the first ``run_batch`` does it), so that timing a survey can leave it out: the
+    observing kernel of :func:`run_observed_batch` when the problem looks for attractors."""
+    if problem.observation is not None:
         problem.plant.rhs.get()
         engine.sweep_observed.get()
     elif problem.kernel == "lanes":
@@ -59,7 +59,15 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0,
     points it had not finished keep outcome :data:`~hybridstab.kernel.engine.NOT_FINISHED`
     (-1). Signal handlers run in this thread meanwhile, so Ctrl-C is answered within a poll.
     The progress calls add up to the points finished.
+
+    A problem that looks for attractors (``problem.observation``) runs through the observing
+    kernel (:func:`run_observed_batch`), and the results carry each point's orbit summary
+    (``orbits``).
     """
+    if problem.observation is not None:
+        out, orbits = run_observed_batch(problem, problem.observation.spec, x0, first_index, progress, should_stop)
+        out.orbits = orbits
+        return out
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     n_points = x0.shape[0]
     out = PointResults.empty(n_points, x0.shape[1], filled=False)

@@ -30,7 +30,8 @@ from matplotlib.patches import Patch
 
 from ..outcomes import OUTCOME_NAMES
 from .output import save_png
-from .style import CAPTURED_BY, OUTCOME_COLORS, TARGET_COLORS, outcomes_by_target, quantity_label
+from .style import (BASIN_OF, CAPTURED_BY, OUTCOME_COLORS, TARGET_COLORS, attractor_categories, outcomes_by_target,
+                    quantity_label)
 
 __all__ = ["basin_figure", "cell_edges", "plot_basin"]
 
@@ -76,9 +77,11 @@ def _colors_for(names: Sequence[str]) -> list[str]:
     colors = []
     n_targets = 0
     for i, name in enumerate(names):
-        if name.startswith(CAPTURED_BY):
+        if name.startswith((CAPTURED_BY, BASIN_OF)):
             colors.append(TARGET_COLORS[n_targets % len(TARGET_COLORS)])
             n_targets += 1
+        elif name in ("divergence", "unresolved"):
+            colors.append(OUTCOME_COLORS["escaped" if name == "divergence" else "bounded"])
         else:
             colors.append(OUTCOME_COLORS.get(name, _FALLBACK_COLORS[i % len(_FALLBACK_COLORS)]))
     return colors
@@ -405,11 +408,15 @@ def result_figure(result) -> Figure:
         if j < 0:        # a line axis: say along which direction, from the fixed state
             title += f"\n{name} along (" + ", ".join(f"{w:+.3g} {n}" for n, w in zip(names, u) if w) + ")"
     codes, outcome_names = result.outcome, OUTCOME_NAMES
-    if len(result.target_names) > 1:
+    captured = result.captured_fraction
+    if result.attractors is not None:
+        codes, outcome_names = attractor_categories(result.attractor_labels, result.attractors)
+        captured = None
+    elif len(result.target_names) > 1:
         codes, outcome_names = outcomes_by_target(result.outcome, result.target_index, result.target_names)
     return basin_figure(codes, dict(zip(grid.names, grid.values)), outcome_names=outcome_names,
                         units=dict(zip(grid.names, grid.units)), target=target_coordinates(result, result.target),
-                        targets=result_targets(result), title=title, captured_fraction=result.captured_fraction,
+                        targets=result_targets(result), title=title, captured_fraction=captured,
                         fixed=fixed, computed=None if result.refine is None else result.refine.computed)
 
 

@@ -9,7 +9,8 @@ import numpy as np
 
 from ..outcomes import OUTCOME_NAMES, Outcome
 
-__all__ = ["CAPTURED_BY", "OUTCOME_COLORS", "TARGET_COLORS", "outcomes_by_target", "quantity_label"]
+__all__ = ["BASIN_OF", "CAPTURED_BY", "OUTCOME_COLORS", "TARGET_COLORS", "attractor_categories", "outcomes_by_target",
+           "quantity_label"]
 
 # Colour-blind-friendly (Okabe-Ito green and orange, a quiet grey-blue, a dark red), chosen so the
 # four also differ clearly in lightness: the usual bulk ("escaped") is the light background, the
@@ -25,6 +26,16 @@ OUTCOME_COLORS: dict[str, str] = {outcome.label: _OUTCOME_COLOR[outcome] for out
 #: with several targets, the basin of target k is drawn as category "captured: <name>" in colour k
 TARGET_COLORS = ("#009E73", "#0072B2", "#CC79A7", "#56B4E9", "#F0E442", "#D55E00", "#000000")
 CAPTURED_BY = "captured: "
+#: with attractors (``classify.attractors``), the basin of attractor k is drawn as category
+#: "basin: <name>" in colour k; divergence in the colour of ``escaped``, unresolved points in that of ``bounded``
+BASIN_OF = "basin: "
+
+
+def attractor_categories(labels, attractors) -> tuple[np.ndarray, tuple[str, ...]]:
+    """(codes, names): each point's attractor label as a category code, 0 ``unresolved`` (label
+    -1), then "basin: <name>" of every attractor but divergence, which is ``divergence``."""
+    names = ("unresolved", *(a.name if a.kind == "divergence" else BASIN_OF + a.name for a in attractors))
+    return (np.asarray(labels).astype(np.int64) + 1).astype(np.int16), names
 
 
 def outcomes_by_target(outcome, target_index, target_names: Sequence[str]):

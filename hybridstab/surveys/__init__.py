@@ -45,7 +45,7 @@ def run_survey(loaded: LoadedConfig, *, threads: int | None = None, tile_size: i
     """
     driver = SurveyDriver(loaded, backend=backend, problem=problem, threads=threads, tile_size=tile_size,
                           progress=progress, should_stop=should_stop).prepare()
-    outcome = driver.run(MemorySink(driver.problem.plant.n_states))
+    outcome = driver.run(MemorySink(driver.problem.plant.n_states, orbits=driver.problem.observation is not None))
     if outcome.interrupted:
         raise SurveyInterrupted(f"{loaded.experiment.name}: stopped on request")
     return outcome.result

@@ -32,6 +32,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from ..attractors.group import find_attractors
 from ..config import LoadedConfig
 from ..execution.backends import LocalBackend, TileJob
 from ..execution.tiles import default_tile_size, tile_spans
@@ -233,6 +234,12 @@ def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesig
     if refined is not None:
         arrays = fill_inferred(arrays, refined, len(problem.target_names))
         refine_run = RefineRun(levels=exp.grid.refine.levels, computed=refined.computed, by_level=refined.by_level)
+    attractors = labels = None
+    if problem.observation is not None:
+        attractors, labels = find_attractors(
+            arrays.orbits, arrays.outcome, arrays.target, problem.target_names, problem.all_targets,
+            problem.angle_mask, problem.observation.tolerances, section=problem.observation.section)
+        labels = labels.reshape(design.shape)
     return SurveyResult(
         name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, design=design,
         state_names=problem.plant.state_names, state_units=problem.plant.state_units,
@@ -243,6 +250,7 @@ def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesig
         target_names=problem.target_names, targets=problem.all_targets,
         mode_names=tuple(f"patch_{i}" for i in range(len(problem.levels))) + (("linear",) if problem.has_linear else ()),
         sample_run=sample_run, points_sha256=points_sha256(loaded), refine=refine_run,
+        attractors=attractors, attractor_labels=labels,
     )
 
 

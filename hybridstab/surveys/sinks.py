@@ -47,8 +47,8 @@ class MemorySink:
 
     preferred_tile_size = None
 
-    def __init__(self, n_states: int):
-        self.arrays = PointResults.empty(0, n_states)
+    def __init__(self, n_states: int, *, orbits: bool = False):
+        self.arrays = PointResults.empty(0, n_states, orbits=orbits)
         self.started = time.perf_counter()
 
     @property
@@ -200,7 +200,8 @@ class PartialFileSink:
             target=problem.target,
             gains=problem.gains if exp.controller.linear is not None else None,
             normal=problem.normal if exp.controller.barriers is not None else None,
-            tile_size=tile_size, points_sha256=self.identity, sampled=exp.sampled, prefill=source)
+            tile_size=tile_size, points_sha256=self.identity, sampled=exp.sampled, prefill=source,
+            orbits=problem.observation is not None)
 
 
 def extensible_result(output: Path, loaded: LoadedConfig, identity: str):
