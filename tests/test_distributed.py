@@ -113,7 +113,9 @@ def _worker_pids(address) -> list[int]:
 
 
 def test_a_worker_killed_mid_run_changes_nothing(tmp_path, scheduler):
-    """SIGKILL one worker process after the first tile arrived: dask runs its tiles again."""
+    """SIGKILL one worker process after the first tile arrived: dask runs its tiles again. (The
+    config looks for attractors: their labels and orbit summaries come out of the cluster as they
+    do locally.)"""
     from hybridstab.config import load_experiment
     from hybridstab.execution.cluster import open_backend
     from hybridstab.config import ExecutionOptions
@@ -138,7 +140,9 @@ def test_a_worker_killed_mid_run_changes_nothing(tmp_path, scheduler):
 
 
 def test_client_killed_mid_run_resumes_locally(tmp_path, scheduler):
-    cfg = _config(tmp_path, name="client", n=(14, 12), source="double_pendulum_barriers_only.yaml", t_max=80.0)
+    # without attractor detection: its early stop would end the run before it can be killed mid-way
+    cfg = _config(tmp_path, name="client", n=(14, 12), source="double_pendulum_barriers_only.yaml", t_max=80.0,
+                  classify={"capture_radius2": 1.0e-8, "escape_radius": 10.0})
     out = tmp_path / "out"
     partial = partial_path(out / "client.h5")
     proc = subprocess.Popen([sys.executable, "-m", "hybridstab", "run", str(cfg), "--out", str(out), "--scheduler",

@@ -130,18 +130,19 @@ def test_c7(ratio, expected):
     assert v.verdict_c7(width_ratio=ratio) == expected
 
 
-@pytest.mark.parametrize("bounded, captured, inner, spread, expected", [
-    (1.0, 0, True, 0.03, R),
-    (1.0, 0, True, 0.05, P),                 # spread not below 0.05
-    (1.0, 0, True, None, P),
-    (1.0, 0, False, 0.03, P),
-    (1.0, 1, True, 0.03, P),
-    (0.9, 0, True, 0.03, P),
-    (0.0, 0, True, 0.03, N),
+@pytest.mark.parametrize("bounded, captured, inner, spread, cycle, expected", [
+    (1.0, 0, True, 0.03, True, R),
+    (1.0, 0, True, 0.05, True, P),           # spread not below 0.05
+    (1.0, 0, True, None, True, P),
+    (1.0, 0, False, 0.03, True, P),
+    (1.0, 1, True, 0.03, True, P),
+    (1.0, 0, True, 0.03, False, P),          # the survey found no single periodic attractor
+    (0.9, 0, True, 0.03, True, P),
+    (0.0, 0, True, 0.03, True, N),
 ])
-def test_c8(bounded, captured, inner, spread, expected):
+def test_c8(bounded, captured, inner, spread, cycle, expected):
     assert v.verdict_c8(bounded_fraction=bounded, n_captured=captured, only_inner_pair=inner,
-                        period_spread=spread) == expected
+                        period_spread=spread, one_periodic_attractor=cycle) == expected
 
 
 @pytest.mark.parametrize("fraction, larger, expected", [

@@ -93,8 +93,8 @@ def public(d: dict) -> dict:
 
 def basin_entry(run: dict) -> dict:
     """The numbers of one survey that the report quotes."""
-    keep = ("name", "n_points", "grid_shape", "axes", "counts", "captured_fraction", "wall_seconds", "dt", "t_max",
-            "command", "output", "figure", "config", "overrides")
+    keep = ("name", "n_points", "grid_shape", "axes", "counts", "captured_fraction", "attractors", "wall_seconds",
+            "dt", "t_max", "command", "output", "figure", "config", "overrides")
     return {k: run[k] for k in keep if k in run}
 
 
@@ -483,10 +483,15 @@ def claim_c8(ctx: Context, plan: Plan) -> dict:
     counts = survey["counts"]
     bounded = fraction(counts, "bounded")
     periodic = c8_periodic(late["period_spread"])
+    found = [a for a in survey.get("attractors", []) if a["kind"] is not None]
+    one_cycle = (len(found) == 1 and found[0]["kind"] == "periodic orbit" and found[0]["count"] == survey["n_points"])
     inputs = {"bounded_fraction": bounded, "n_captured": counts["captured"],
-              "only_inner_pair": bool(late["only_inner_pair"]), "period_spread": late["period_spread"]}
-    key = (f"{100 * bounded:.0f}% bounded, {counts['captured']} captured; late period of h "
-           + (f"{late['period']:.3f}" if late["period"] else "—"))
+              "only_inner_pair": bool(late["only_inner_pair"]), "period_spread": late["period_spread"],
+              "one_periodic_attractor": one_cycle}
+    key = (f"{100 * bounded:.0f}% bounded, {counts['captured']} captured; "
+           + (f"one attractor, a periodic orbit of period {found[0]['period']:.3f}, reached by every point; "
+              if one_cycle else f"{len(found)} attractors; ")
+           + "late period of h " + (f"{late['period']:.3f}" if late["period"] else "—"))
     return {"id": "C8", **verdict_fields("C8", inputs), "key": key, "survey": basin_entry(survey),
             "bounded_fraction": bounded, "trajectory": {k: v for k, v in public(tr).items()
                                                         if k in ("outcome", "t_end", "switches", "command",

@@ -525,6 +525,14 @@ def sec_c8(c: dict, ln: Links) -> list[str]:
               + (_count_text(cnt["captured"], "captured") + (" (this config has no linear controller to capture with)"
                                                               if cnt["captured"] == 0 else ""))
               + " and " + _count_text(fell, "escaped or diverged") + ".")
+    found = [a for a in s.get("attractors", []) if a["kind"] is not None]
+    listed = "; ".join(f"{a['name']}, a {a['kind']}" + (f" of period {a['period']:.5f}" if a["period"] else "")
+                       + f", reached by {a['count']} of {s['n_points']} points" for a in found)
+    attractors = (f"- **Attractors** (the survey's `classify.attractors`, found with no point given): "
+                  f"{len(found)} found" + (f": {listed}" if found else "") + ".")
+    if len(found) == 1 and found[0]["period"] and late["period"]:
+        attractors += (f" Its period is {found[0]['period'] / late['period']:.5f} times the trajectory's late period "
+                       "of h below.")
     modes = ", ".join(late["late_mode_labels"])
     if inner and late["only_inner_pair"]:
         over = max(late["h_max"] - inner[1], inner[0] - late["h_min"])
@@ -557,7 +565,7 @@ def sec_c8(c: dict, ln: Links) -> list[str]:
     varies = (f"- **Cycle to cycle** the per-cycle maximum distance ranges over {_rng(cmax)} (see the distance panel of "
               "the figure)." if cmax else "- **Cycle to cycle**: no complete h cycle in the late window.")
     body = [
-        survey, trajectory,
+        survey, attractors, trajectory,
         varies + " The same trajectory with finer steps shows how much of that is the automaton's switching delay (a "
         "switch happens at the first RK4 step past a level, an O(dt) jitter); per h cycle over the same late window:",
         "",

@@ -129,8 +129,12 @@ def c8_periodic(period_spread: float | None) -> bool:
     return period_spread is not None and period_spread < PERIOD_SPREAD
 
 
-def verdict_c8(bounded_fraction: float, n_captured: int, only_inner_pair: bool, period_spread: float | None) -> str:
-    if bounded_fraction == 1.0 and n_captured == 0 and only_inner_pair and c8_periodic(period_spread):
+def verdict_c8(bounded_fraction: float, n_captured: int, only_inner_pair: bool, period_spread: float | None,
+               one_periodic_attractor: bool) -> str:
+    """``one_periodic_attractor``: the survey's ``classify.attractors`` found exactly one
+    attractor, a periodic orbit, and every point reaches it."""
+    if (bounded_fraction == 1.0 and n_captured == 0 and only_inner_pair and c8_periodic(period_spread)
+            and one_periodic_attractor):
         return REPRODUCED
     return PARTLY if bounded_fraction > 0 else NOT_REPRODUCED
 
@@ -190,7 +194,8 @@ def _criteria() -> dict[str, str]:
                "point of both maps; otherwise not reproduced"),
         "C7": (f"reproduced when hybrid width / linear width ≥ {paper.PAPER_WIDTH_RATIO:g}; partly when the ratio "
                "is above 1; otherwise not reproduced"),
-        "C8": ("reproduced when every point of the survey ends bounded and none captured, the late trajectory uses "
+        "C8": ("reproduced when every point of the survey ends bounded and none captured, the survey's attractor "
+               "detection finds one attractor, a periodic orbit, that every point reaches, the late trajectory uses "
                "only the innermost barrier pair and the intervals between up-crossings of h through 0 have relative "
                f"spread below {PERIOD_SPREAD:g}; partly when some point ends bounded; otherwise not reproduced"),
         "C9": (f"reproduced when the paper's {paper.PAPER_ENTER_RADIUS2:g} / {paper.PAPER_EXIT_RADIUS2:g} captures "
