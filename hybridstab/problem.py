@@ -92,6 +92,9 @@ class Observation:
     tolerances: Tolerances
     section: bool
     period: float
+    #: the templates' names and initial states, shape (k, n) (``classify.templates``)
+    template_names: tuple[str, ...] = ()
+    templates: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
 
 def section_step(exp: Experiment) -> tuple[float, float]:
@@ -144,7 +147,34 @@ def observation_of(exp: Experiment, dt: float) -> Observation | None:
         early_stop=int(a.early_stop))
     tolerances = Tolerances(match_tolerance=float(a.match_tolerance), period_tolerance=float(a.period_tolerance),
                             set_tolerance=float(a.set_tolerance))
-    return Observation(spec=spec, tolerances=tolerances, section=section, period=period)
+    names, states = template_states(exp)
+    return Observation(spec=spec, tolerances=tolerances, section=section, period=period, template_names=names,
+                       templates=states)
+
+
+def template_states(exp: Experiment) -> tuple[tuple[str, ...], np.ndarray]:
+    """The names and initial states (k, n) of ``classify.templates`` (ConfigError naming the key
+    of a value that does not evaluate to a finite number, or of a template of the wrong length)."""
+    from .plants.equations.expressions import ExpressionError, evaluate, parse_expression
+
+    plant = exp.plant_model
+    params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
+    rows = []
+    for name, values in exp.classify.templates.items():
+        if len(values) != plant.n_states:
+            raise ConfigError(f"key classify.templates.{name}: expected {plant.n_states} values (one per state "
+                              f"{', '.join(plant.state_names)}), got {len(values)}.")
+        row = []
+        for j, v in enumerate(values):
+            key = f"classify.templates.{name}.{j}"
+            try:
+                row.append(float(evaluate(parse_expression(v, list(params)), params)))
+            except ExpressionError as exc:
+                raise ConfigError(exc.describe("", key).lstrip(": ")) from None
+            if not math.isfinite(row[-1]):
+                raise ConfigError(f"key {key}: expected a finite value, got {row[-1]}.")
+        rows.append(row)
+    return tuple(exp.classify.templates), np.array(rows, dtype=np.float64).reshape(len(rows), plant.n_states)
 
 
 def _f(values) -> np.ndarray:

@@ -119,6 +119,8 @@ class SurveyResult:
     #: canonical order) and each point's label (shaped like the points; -1 unresolved)
     attractors: tuple | None = None
     attractor_labels: np.ndarray | None = None
+    #: with ``classify.templates``: the name of the attractor each template reaches (None: unresolved)
+    templates: dict | None = None
 
     outcome = property(lambda self: self.points.outcome)
     time_to_capture = property(lambda self: self.points.time_to_capture)
@@ -231,6 +233,8 @@ class SurveyResult:
                 head["refine"] = self.refine.summary()
         if self.attractors is not None:
             head["attractors"] = self.attractor_summary()
+        if self.templates is not None:
+            head["templates"] = dict(self.templates)
         return head | {
             "counts": self.counts,
             "captured_fraction": self.captured_fraction,

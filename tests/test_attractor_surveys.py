@@ -206,3 +206,34 @@ def test_a_refined_grid_with_attractors_is_refused(tmp_path):
     cfg.write_text(json.dumps(tree))
     res = CliRunner().invoke(cli, ["run", str(cfg), "--out", str(tmp_path), "--no-plot"])
     assert res.exit_code == 2 and "grid.refine" in res.stderr, res.output
+
+
+def test_templates_name_the_attractors_they_reach_and_change_no_label():
+    tree = {"name": "wells", "plant": DUFFING, "integrator": {"dt": 0.02, "t_max": 200.0},
+            "grid": {"axes": {"x": {"min": -2.0, "max": 2.0, "n": 10}, "v": {"min": -2.0, "max": 2.0, "n": 10}}},
+            "classify": {"capture_radius2": 1e-12, "attractors": {"tolerance": 1e-5}}}
+    plain = run_survey(loaded(tree), threads=2)
+    tree["classify"]["templates"] = {"left": [-1.1, 0.0], "right": ["1 - delta", 0.05]}
+    named = run_survey(loaded(tree), threads=2)
+    assert named.templates == {"left": "left", "right": "right"}
+    by_point = {round(a.point[0]): a.name for a in named.attractors}
+    assert by_point == {-1: "left", 1: "right"}
+    # the same grouping as without templates: only the names change, and the counts are the grid's
+    np.testing.assert_array_equal(named.attractor_labels, plain.attractor_labels)
+    assert [a.count for a in named.attractors] == [a.count for a in plain.attractors]
+    assert sum(a.count for a in named.attractors) == named.outcome.size
+
+
+@pytest.mark.parametrize("classify, key", [
+    ({"templates": {"a": [1.0, 0.0]}}, "classify"),                                   # without attractors
+    ({"attractors": "auto", "templates": {"fp1": [1.0, 0.0]}}, "classify.templates"),  # an automatic name
+    ({"attractors": "auto", "templates": {"a": [1.0]}}, "classify.templates.a"),       # one value short
+])
+def test_bad_templates_exit_2_naming_the_key(tmp_path, classify, key):
+    tree = rings(n=3)
+    tree["classify"] = {"escape_radius": 50.0, **classify}
+    cfg = tmp_path / "bad.json"
+    cfg.write_text(json.dumps(tree))
+    res = CliRunner().invoke(cli, ["run", str(cfg), "--out", str(tmp_path), "--no-plot"])
+    assert res.exit_code == 2, res.output
+    assert key in res.stderr and "Traceback" not in res.output

@@ -42,6 +42,7 @@ the target when no summary reached it. Escaped and diverged points get the label
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -51,7 +52,8 @@ from ..errors import ConfigError
 from ..orbits import OrbitKind, OrbitSummary
 from ..outcomes import Outcome
 
-__all__ = ["ATTRACTOR_KINDS", "UNRESOLVED", "Attractor", "Tolerances", "find_attractors", "wrap_angles"]
+__all__ = ["ATTRACTOR_KINDS", "UNRESOLVED", "Attractor", "Tolerances", "find_attractors", "name_by_templates",
+           "wrap_angles"]
 
 #: every attractor kind, by code (the orbit kinds 0, 1, 2, then divergence)
 ATTRACTOR_KINDS: tuple[str, ...] = ("fixed point", "periodic orbit", "set", "divergence")
@@ -436,3 +438,28 @@ def _attractor(name: str, table: dict, row: int) -> Attractor:
     return Attractor(name=name, kind=ATTRACTOR_KINDS[int(table["code"][row])], period=float(table["period"][row]),
                      point=values("point"), lower=values("lower"), upper=values("upper"), spread=values("spread"),
                      count=int(table["count"][row]))
+
+
+def name_by_templates(attractors: tuple[Attractor, ...], labels: np.ndarray, template_names: tuple[str, ...]
+                      ) -> tuple[tuple[Attractor, ...], np.ndarray, dict[str, str | None]]:
+    """Attractors named after the templates that reach them (bSTAB's supervised mode).
+
+    ``labels`` are :func:`find_attractors`' labels of the survey's points followed by those of the
+    templates (``len(template_names)`` trajectories from the templates' states, grouped with the
+    survey's points). Each attractor a template reaches takes the template's name (the first
+    template's, when several reach one); the templates are then taken out again: the counts are the
+    survey points' own, and an attractor that only a template reached stays with count 0.
+    Returns (attractors, the survey points' labels, template -> the name of the attractor it
+    reaches, None when it is unresolved)."""
+    k = len(template_names)
+    survey, reached = labels[: labels.size - k], labels[labels.size - k:]
+    counts = np.bincount(survey.astype(np.int64) + 1, minlength=len(attractors) + 1)[1:]
+    named: dict[int, str] = {}
+    for name, label in zip(template_names, reached.tolist()):
+        if label != UNRESOLVED and label not in named:
+            named[label] = name
+    renamed = tuple(dataclasses.replace(a, name=named.get(i, a.name), count=int(counts[i]))
+                    for i, a in enumerate(attractors))
+    reaches = {name: (renamed[label].name if label != UNRESOLVED else None)
+               for name, label in zip(template_names, reached.tolist())}
+    return renamed, survey, reaches

@@ -445,6 +445,10 @@ class SampleConfig(_Model):
         return self
 
 
+#: the names attractor detection gives by itself (``hybridstab.attractors.group``), which a template may not take
+AUTOMATIC_ATTRACTOR_NAME = re.compile(r"(fp|po|set)[0-9]+|divergence|unresolved")
+
+
 class AttractorsConfig(_Model):
     """``classify.attractors``: find the attractors the trajectories reach, with no point given
     (``attractors: auto`` takes every default). Each trajectory is summarized on its own (a fixed
@@ -525,6 +529,9 @@ class ClassifyConfig(_Model):
     #: the period T of a time-periodic (forced) plant: attractors are detected on the
     #: stroboscopic section t = kT (a number or an expression of the plant's parameters)
     period: NumberOrExpression | None = None
+    #: initial states (numbers or expressions of the plant's parameters) whose trajectories name
+    #: the attractors they reach (with ``attractors``)
+    templates: dict[str, list[NumberOrExpression]] = Field(default={}, max_length=100)
 
     @field_validator("targets")
     @classmethod
@@ -539,7 +546,19 @@ class ClassifyConfig(_Model):
         if self.period is not None and self.attractors is None:
             raise ValueError("period sets the stroboscopic section of attractor detection: set attractors too "
                              "(e.g. attractors: auto), or drop period")
+        if self.templates and self.attractors is None:
+            raise ValueError("templates name the attractors that attractor detection finds: set attractors too "
+                             "(e.g. attractors: auto), or drop templates")
         return self
+
+    @field_validator("templates")
+    @classmethod
+    def _template_names(cls, v: dict) -> dict:
+        for name in v:
+            if not SAFE_NAME.fullmatch(name) or AUTOMATIC_ATTRACTOR_NAME.fullmatch(name):
+                raise ValueError(f"template name {name[:40]!r} must be an identifier (letters, digits, _) other than "
+                                 "the names attractors get without one (fp1, po1, set1, ..., divergence, unresolved)")
+        return v
 
     def target_states(self) -> dict[str, tuple[str, list]]:
         """Name -> (dotted key of its state values, the values) of each listed target."""

@@ -443,7 +443,19 @@ def open_survey(path: str | Path) -> SurveyResult:
         wall_seconds=_number(attrs.get("wall_seconds", 0.0)), threads=int(_number(attrs.get("threads", 0))),
         target_names=target_names, targets=targets, mode_names=tuple(meanings[1:]),
         sample_run=sample_run, points_sha256=text("points_sha256"), refine=refine,
-        attractors=attractors, attractor_labels=labels)
+        attractors=attractors, attractor_labels=labels, templates=_templates(summary, path))
+
+
+def _templates(summary: dict, path) -> dict | None:
+    """The stored summary's template -> attractor name mapping (None when it has none), checked."""
+    found = summary.get("templates")
+    if found is None:
+        return None
+    if not isinstance(found, dict) or not all(isinstance(k, str) and (v is None or isinstance(v, str))
+                                              for k, v in found.items()):
+        raise StoredResultError(f"{path}: not a valid hybridstab result file: the summary's templates are not a "
+                                "mapping of template names to attractor names.")
+    return dict(found)
 
 
 def _plain_list(value) -> list:

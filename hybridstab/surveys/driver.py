@@ -32,7 +32,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from ..attractors.group import find_attractors
+from ..attractors.group import find_attractors, name_by_templates
 from ..config import LoadedConfig
 from ..execution.backends import LocalBackend, TileJob
 from ..execution.tiles import default_tile_size, tile_spans
@@ -234,11 +234,9 @@ def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesig
     if refined is not None:
         arrays = fill_inferred(arrays, refined, len(problem.target_names))
         refine_run = RefineRun(levels=exp.grid.refine.levels, computed=refined.computed, by_level=refined.by_level)
-    attractors = labels = None
+    attractors = labels = reaches = None
     if problem.observation is not None:
-        attractors, labels = find_attractors(
-            arrays.orbits, arrays.outcome, arrays.target, problem.target_names, problem.all_targets,
-            problem.angle_mask, problem.observation.tolerances, section=problem.observation.section)
+        attractors, labels, reaches = group_attractors(problem, arrays)
         labels = labels.reshape(design.shape)
     return SurveyResult(
         name=exp.name, config_yaml=loaded.yaml_text, config_sha256=loaded.sha256, design=design,
@@ -250,8 +248,35 @@ def assemble(loaded: LoadedConfig, problem: Problem, design: "Grid | SampleDesig
         target_names=problem.target_names, targets=problem.all_targets,
         mode_names=tuple(f"patch_{i}" for i in range(len(problem.levels))) + (("linear",) if problem.has_linear else ()),
         sample_run=sample_run, points_sha256=points_sha256(loaded), refine=refine_run,
-        attractors=attractors, attractor_labels=labels,
+        attractors=attractors, attractor_labels=labels, templates=reaches,
     )
+
+
+def group_attractors(problem: Problem, arrays: PointResults):
+    """(attractors, labels, template -> attractor name or None): the points' orbit summaries grouped
+    into attractors (:func:`~hybridstab.attractors.group.find_attractors`); with templates, their
+    trajectories (computed here, in this process) are grouped with the points and name the
+    attractors they reach (:func:`~hybridstab.attractors.group.name_by_templates`)."""
+    obs = problem.observation
+    points = arrays
+    if obs.template_names:
+        from ..kernel import run_batch
+
+        points = concatenated(arrays, run_batch(problem, obs.templates))
+    attractors, labels = find_attractors(points.orbits, points.outcome, points.target, problem.target_names,
+                                         problem.all_targets, problem.angle_mask, obs.tolerances,
+                                         section=obs.section)
+    if not obs.template_names:
+        return attractors, labels, None
+    return name_by_templates(attractors, labels, obs.template_names)
+
+
+def concatenated(a: PointResults, b: PointResults) -> PointResults:
+    """The points of ``a`` then those of ``b`` (flat, with their orbit summaries)."""
+    out = PointResults.empty(a.size + b.size, a.final_state.shape[-1], orbits=True)
+    out.fill(slice(0, a.size), a)
+    out.fill(slice(a.size, None), b)
+    return out
 
 
 def sample_run_info(loaded: LoadedConfig, rounds, met: bool | None) -> SampleRun:
