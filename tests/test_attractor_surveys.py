@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import math
 
-import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
