@@ -54,7 +54,7 @@ def test_hdf5_layout_matches_the_contract(tmp_path, tiny_result):
 def _flipped(result):
     """``result`` with every per-point field reversed along both grid axes: a different, still
     consistent result on the same grid."""
-    fields = {f.name: getattr(result.points, f.name)[::-1, ::-1].copy() for f in dataclasses.fields(result.points)}
+    fields = {f.name: array[::-1, ::-1].copy() for f, array in result.points.items()}
     return dataclasses.replace(result, points=dataclasses.replace(result.points, **fields))
 
 

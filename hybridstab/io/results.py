@@ -27,7 +27,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import h5py
@@ -266,19 +266,14 @@ def _write_samples(f, result: SurveyResult, summary: dict) -> None:
 
 
 @dataclass(frozen=True)
-class StoredResult:
-    """What ``show`` and later tools read back from a result file."""
+class StoredResult(StoredFile):
+    """What ``show`` and later tools read back from a result file: the checked file
+    (:class:`~hybridstab.io.stored.StoredFile`: its summary, config, identity and attributes) and
+    its swept axes, outcomes and times to capture."""
 
-    path: Path
-    summary: dict
-    config_yaml: str
-    config_sha256: str
-    version: str
-    created: str
-    axes: dict[str, np.ndarray]
-    outcome: np.ndarray
-    time_to_capture: np.ndarray
-    attrs: dict
+    axes: dict[str, np.ndarray] = field(default_factory=dict)
+    outcome: np.ndarray | None = None
+    time_to_capture: np.ndarray | None = None
 
 
 def read_result(path: str | Path) -> StoredResult:
@@ -290,17 +285,11 @@ def read_result(path: str | Path) -> StoredResult:
         group = f[stored.group]
         labels = _axis_names(f, stored)
         return StoredResult(
-            path=path,
-            summary=stored.summary,
-            config_yaml=stored.attrs["config"],
-            config_sha256=stored.attrs["config_sha256"],
-            version=stored.attrs["hybridstab_version"],
-            created=str(stored.attrs.get("created", "")),
+            **{f.name: getattr(stored, f.name) for f in fields(StoredFile)},
             axes={name: f["axes"][name][()] for name in labels} if "axes" in f else {},
             outcome=group["outcome"][()],
             time_to_capture=group["time_to_capture"][()] if "time_to_capture" in group else
             np.full(stored.shape, np.nan),
-            attrs=stored.attrs,
         )
 
 

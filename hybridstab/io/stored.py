@@ -89,6 +89,24 @@ class StoredFile:
     def sampled(self) -> bool:
         return self.group == "samples"
 
+    @property
+    def config_yaml(self) -> str:
+        """The resolved config the result was computed from."""
+        return str(self.attrs["config"])
+
+    @property
+    def config_sha256(self) -> str:
+        return str(self.attrs["config_sha256"])
+
+    @property
+    def version(self) -> str:
+        """The hybridstab version that wrote the file."""
+        return str(self.attrs["hybridstab_version"])
+
+    @property
+    def created(self) -> str:
+        return str(self.attrs.get("created", ""))
+
 
 def _fail(path, what: str) -> StoredResultError:
     return StoredResultError(f"{path}: not a valid hybridstab result file: {what}.")
