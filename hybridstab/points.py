@@ -97,6 +97,23 @@ class PointResults:
         orbits = None if self.orbits is None else OrbitSummary(*(a[where] for a in self.orbits.arrays()))
         return PointResults(**{f.name: a[where] for f, a in self.items()}, orbits=orbits)
 
+    def flat(self) -> "PointResults":
+        """The same data flat (C order over a grid), orbit summaries included."""
+        n = self.size
+        def flat_array(a, per_state):
+            return a.reshape((n, a.shape[-1]) if per_state else (n,))
+        orbits = None if self.orbits is None else OrbitSummary(
+            *(flat_array(a, a.ndim > self.outcome.ndim) for a in self.orbits.arrays()))
+        return PointResults(**{f.name: flat_array(a, f.per_state) for f, a in self.items()}, orbits=orbits)
+
+    def then(self, other: "PointResults") -> "PointResults":
+        """These points (flat) followed by ``other``'s, orbit summaries included when both have them."""
+        out = PointResults.empty(self.size + other.size, self.final_state.shape[-1],
+                                 orbits=self.orbits is not None and other.orbits is not None)
+        out.fill(slice(0, self.size), self)
+        out.fill(slice(self.size, None), other)
+        return out
+
     def resized(self, n_points: int) -> "PointResults":
         """Flat arrays of ``n_points`` points: these points first (cut or padded with fill values)."""
         out = PointResults.empty(n_points, self.final_state.shape[-1], orbits=self.orbits is not None)

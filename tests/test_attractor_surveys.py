@@ -236,3 +236,33 @@ def test_bad_templates_exit_2_naming_the_key(tmp_path, classify, key):
     res = CliRunner().invoke(cli, ["run", str(cfg), "--out", str(tmp_path), "--no-plot"])
     assert res.exit_code == 2, res.output
     assert key in res.stderr and "Traceback" not in res.output
+
+
+def test_verify_counts_a_point_that_reaches_another_attractor_as_a_flip(rings_result):
+    """At dt / 2 the rings' points reach the attractors they reached at dt (no flip); a point
+    stored as if it had reached the cycle (its outcome, target and orbit summary those of a point
+    on the cycle) while it reaches the fixed point is one."""
+    import dataclasses
+
+    from hybridstab.workflows.verify import verify_result
+
+    report = verify_result(rings_result, sample=40, seed=1)
+    assert report.groups["sample"]["flips"] == 0
+    orbits = dataclasses.replace(rings_result.points.orbits)
+    for name in ("kind", "period", "point", "spread", "lower", "upper"):
+        setattr(orbits, name, getattr(orbits, name).copy())
+    inside = np.argwhere(rings_result.attractor_labels == 0)       # on the origin's fixed point
+    outside = tuple(np.argwhere(rings_result.attractor_labels == 1)[0])
+    moved = [tuple(i) for i in inside[:3]]
+    for i in moved:                                                # now stored as on the cycle
+        for name in ("kind", "period", "point", "spread", "lower", "upper"):
+            getattr(orbits, name)[i] = getattr(orbits, name)[outside]
+    outcome, target = rings_result.points.outcome.copy(), rings_result.points.target.copy()
+    for i in moved:
+        outcome[i], target[i] = outcome[outside], target[outside]
+    tampered = dataclasses.replace(rings_result, points=dataclasses.replace(
+        rings_result.points, orbits=orbits, outcome=outcome, target=target))
+    report = verify_result(tampered, sample=None, boundary=True)
+    flat = [int(np.ravel_multi_index(i, rings_result.attractor_labels.shape)) for i in moved]
+    assert report.groups["boundary"]["flips"] == len(moved)
+    assert {w["index"] for w in report.worst} == set(flat)

@@ -262,7 +262,7 @@ def group_attractors(problem: Problem, arrays: PointResults):
     if obs.template_names:
         from ..kernel import run_batch
 
-        points = concatenated(arrays, run_batch(problem, obs.templates))
+        points = arrays.then(run_batch(problem, obs.templates))
     attractors, labels = find_attractors(points.orbits, points.outcome, points.target, problem.target_names,
                                          problem.all_targets, problem.angle_mask, obs.tolerances,
                                          section=obs.section)
@@ -270,13 +270,6 @@ def group_attractors(problem: Problem, arrays: PointResults):
         return attractors, labels, None
     return name_by_templates(attractors, labels, obs.template_names)
 
-
-def concatenated(a: PointResults, b: PointResults) -> PointResults:
-    """The points of ``a`` then those of ``b`` (flat, with their orbit summaries)."""
-    out = PointResults.empty(a.size + b.size, a.final_state.shape[-1], orbits=True)
-    out.fill(slice(0, a.size), a)
-    out.fill(slice(a.size, None), b)
-    return out
 
 
 def sample_run_info(loaded: LoadedConfig, rounds, met: bool | None) -> SampleRun:

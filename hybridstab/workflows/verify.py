@@ -2,12 +2,14 @@
 
 Fixed-step RK4 classifies a point by one discrete trajectory; a smaller step must not change the
 outcome where the map is to be trusted. :func:`verify_result` recomputes points of a stored
-result at ``dt x factor`` (the rest of the config unchanged) and counts the outcomes that change:
+result at ``dt x factor`` (the rest of the config unchanged) and counts the points that *flip*:
+whose outcome, capturing target or (for a result with ``classify.attractors``) attractor changes:
 
 * a **random sample** of N points (seeded, without replacement): its flip share is an unbiased
   estimate of the share of the whole map that depends on dt, reported with its Wilson interval;
-* the **boundary** points of a grid (a point with an axis neighbour of another outcome), where
-  flips concentrate: their share says how far the boundaries move.
+* the **boundary** points of a grid (a point with an axis neighbour of another outcome, or of
+  another attractor when the result has attractors), where flips concentrate: their share says
+  how far the boundaries move.
 
 A refined map (``grid.refine``) can also have its **inferred** points checked: a seeded random
 sample of them is integrated at the stored dt (the very trajectories a full grid computes there)
@@ -31,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..attractors.group import find_attractors
 from ..config import ConfigError, excerpt, experiment_from_mapping, safe_load_unique
 from ..io.lock import run_lock
 from ..io.verification import write_verification
@@ -104,9 +107,11 @@ def _stored_tree(result: SurveyResult, plant_python: str | Path | None) -> dict:
 
 def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float,
                plant_python: str | Path | None = None):
-    """(dt, x0, outcome, time to capture, target) of the points ``indices`` integrated at
-    dt x ``dt_factor`` (factor 1: the stored step, the stored config unchanged); a Python plant
-    only from ``plant_python`` (:func:`_stored_tree`)."""
+    """(dt, x0, outcome, time to capture, target, attractor changed) of the points ``indices``
+    integrated at dt x ``dt_factor`` (factor 1: the stored step, the stored config unchanged); a
+    Python plant only from ``plant_python`` (:func:`_stored_tree`). ``attractor changed`` (bool per
+    point) says, for a result with attractors, whether the recomputed trajectory reaches another
+    attractor than the stored one (:func:`attractor_changes`); all False otherwise."""
     tree = _stored_tree(result, plant_python)
     dt = float(tree["integrator"]["dt"])
     overrides = [] if dt_factor == 1.0 else [f"integrator.dt={dt * dt_factor!r}"]
@@ -115,14 +120,29 @@ def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float,
     problem = build_problem(exp)
     x0 = result.design.points(0, result.points.size)[indices]
     if exp.noise.active:               # each point keeps its own noise stream (chosen by its index)
-        parts = [run_batch(problem, x0[k:k + 1], first_index=int(i)) for k, i in enumerate(indices)]
-        outcome = np.concatenate([p.outcome for p in parts])
-        ttc = np.concatenate([p.time_to_capture for p in parts])
-        target = np.concatenate([p.target for p in parts])
+        r = run_batch(problem, x0[:0])
+        for k, i in enumerate(indices):
+            r = r.then(run_batch(problem, x0[k:k + 1], first_index=int(i)))
     else:
         r = run_batch(problem, x0)
-        outcome, ttc, target = r.outcome, r.time_to_capture, r.target
-    return dt, x0, outcome, ttc, target
+    return dt, x0, r.outcome, r.time_to_capture, r.target, attractor_changes(result, problem, indices, r)
+
+
+def attractor_changes(result: SurveyResult, problem, indices: np.ndarray, new) -> np.ndarray:
+    """Whether each recomputed point (``new``, the points ``indices``) reaches another attractor
+    than it did in ``result``: the stored points' orbit summaries and the recomputed ones are
+    grouped together (the stored config's tolerances), and a point's two trajectories are compared
+    by the attractor each belongs to in that one grouping. All False for a result without
+    attractors."""
+    changed = np.zeros(len(indices), dtype=bool)
+    if result.attractors is None or result.points.orbits is None or new.orbits is None:
+        return changed
+    stored = result.points.flat()
+    both = stored.then(new)
+    obs = problem.observation
+    _, labels = find_attractors(both.orbits, both.outcome, both.target, problem.target_names, problem.all_targets,
+                                problem.angle_mask, obs.tolerances, section=obs.section)
+    return labels[stored.size:] != labels[np.asarray(indices)]
 
 
 def _label_name(result: SurveyResult, outcome: int, target: int) -> str:
@@ -151,7 +171,7 @@ def verify_inferred(result: SurveyResult, n: int, seed: int = 0, plant_python: s
         return group
     rng = np.random.default_rng((seed, 1))         # a stream of its own: independent of --sample's
     idx = np.sort(rng.choice(inferred, size=min(n, inferred.size), replace=False))
-    _, x0, new_outcome, _, new_target = _recompute(result, idx, 1.0, plant_python)
+    _, x0, new_outcome, _, new_target, _ = _recompute(result, idx, 1.0, plant_python)
     old_outcome = np.asarray(result.outcome).reshape(-1)[idx]
     old_target = np.asarray(result.target_index).reshape(-1)[idx]
     wrong = np.flatnonzero((new_outcome != old_outcome) | (new_target != old_target))
@@ -196,21 +216,25 @@ def verify_result(result: SurveyResult, *, dt_factor: float = 0.5, sample: int |
         rng = np.random.default_rng(seed)
         chosen["sample"] = np.sort(rng.choice(n, size=min(sample, n), replace=False))
     if boundary:
-        chosen["boundary"] = np.flatnonzero(boundary_mask(np.asarray(result.outcome)).reshape(-1))
+        basins = result.attractor_labels if result.attractors is not None else result.outcome
+        chosen["boundary"] = np.flatnonzero(boundary_mask(np.asarray(basins)).reshape(-1))
     every = np.unique(np.concatenate(list(chosen.values()))) if chosen else np.zeros(0, np.int64)
     if every.size == 0:
         raise ConfigError("verify: no points to recompute (the map has no boundary points).")
-    dt, x0, new_outcome, new_ttc, _ = _recompute(result, every, dt_factor, plant_python)
+    dt, x0, new_outcome, new_ttc, new_target, moved = _recompute(result, every, dt_factor, plant_python)
+    target_flat = np.asarray(result.target_index).reshape(-1)
+    # a flip: another outcome, another capturing target, or (with attractors) another attractor
+    flip = (new_outcome != outcome_flat[every]) | (new_target != target_flat[every]) | moved
     where = {int(i): k for k, i in enumerate(every)}
     groups = {}
     for name, idx in chosen.items():
         k = np.array([where[int(i)] for i in idx], dtype=np.int64)
-        flips = int((new_outcome[k] != outcome_flat[idx]).sum()) if idx.size else 0
+        flips = int(flip[k].sum()) if idx.size else 0
         f = wilson(flips, idx.size) if idx.size else None
         groups[name] = {"n": int(idx.size), "flips": flips, "share": None if f is None else f.fraction,
                         "low": None if f is None else f.low, "high": None if f is None else f.high,
                         "method": "wilson"}
-    flipped = np.flatnonzero(new_outcome != outcome_flat[every])
+    flipped = np.flatnonzero(flip)
     # the worst: a changed outcome with the largest change of time to capture first
     change = np.abs(np.nan_to_num(new_ttc[flipped], nan=np.inf) - np.nan_to_num(ttc_flat[every][flipped], nan=0.0))
     order = flipped[np.argsort(-change, kind="stable")][:WORST_SHOWN]
