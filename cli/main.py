@@ -14,6 +14,7 @@ from hybridstab import __version__  # noqa: E402
 from .batch import batch_command  # noqa: E402
 from .catalog import examples_command, plants_command  # noqa: E402
 from .check import check_command  # noqa: E402
+from .continue_ import continue_command  # noqa: E402
 from .common import echo_json_error, show_library_warnings_on_one_line  # noqa: E402
 from .design import bound_command, design_command  # noqa: E402
 from .reproduce import reproduce_command  # noqa: E402
@@ -71,6 +72,7 @@ cli.add_command(trajectory_command)
 cli.add_command(phase_command)
 cli.add_command(batch_command)
 cli.add_command(sweep_command)
+cli.add_command(continue_command)
 cli.add_command(check_command)
 cli.add_command(reproduce_command)
 cli.add_command(plants_command)
