@@ -289,3 +289,11 @@ def test_a_config_without_attractors_exits_2(tmp_path):
                                    str(tmp_path / "out")])
     assert res.exit_code == 2 and "classify.attractors" in res.output
     assert not (tmp_path / "out").exists()
+
+
+def test_with_json_bad_input_is_one_json_error_object(tmp_path, bistable_config):
+    res = CliRunner().invoke(cli, ["continue", str(bistable_config), "--vary", "plant.params.c=1:2", "--out",
+                                   str(tmp_path / "out"), "--json"])
+    assert res.exit_code == 2
+    error = json.loads(res.stdout)["error"]
+    assert error["type"] == "config" and error["exit_code"] == 2 and "KEY=a:b:n" in error["message"]

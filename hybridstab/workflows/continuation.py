@@ -60,7 +60,7 @@ __all__ = ["DEFAULT_MAX_DISTANCE", "MAX_VALUES", "ContinuationPlan", "Continuati
 MAX_VALUES = 1000
 #: the largest matching distance (in tolerance units, :func:`attractor_distance`) of one attractor
 #: continued from one value to the next
-DEFAULT_MAX_DISTANCE = 50.0
+DEFAULT_MAX_DISTANCE = 100.0
 #: the category of the escaped and diverged points
 DIVERGENCE = "divergence"
 
@@ -280,7 +280,7 @@ def prepare_continuation(config: str | Path, vary: str, overrides: Sequence[str]
     plan = ContinuationPlan(str(config), key, values, tuple(loaded))
     if not any(isinstance(x, LoadedConfig) for x in loaded):
         raise ConfigError(f"--vary {excerpt(vary)}: the config loads at none of the {len(values)} values; at "
-                          f"{key}={values[0]!r}: {loaded[0]}")
+                          f"{key}={float(values[0])!r}: {loaded[0]}")
     if plan.first.experiment.classify.attractors is None:
         raise ConfigError(f"{config}: key classify.attractors: continue follows the attractors a survey finds; "
                           "expected classify.attractors in the config (e.g. classify: {attractors: auto}, or "
