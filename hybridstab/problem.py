@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import ConfigError, Experiment, target_table
+from .config.checks import TargetError, evaluated_number, plant_parameters
 from .kernel import engine
 from .attractors.group import Tolerances
 from .plants import Plant
@@ -104,15 +105,11 @@ def section_step(exp: Experiment) -> tuple[float, float]:
     c = exp.classify
     if c.period is None:
         return math.nan, exp.integrator.dt
-    from .plants.equations.expressions import ExpressionError, evaluate, parse_expression
-
-    plant = exp.plant_model
-    params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
     try:
-        period = float(evaluate(parse_expression(c.period, list(params)), params))
-    except ExpressionError as exc:
-        raise ConfigError(exc.describe("", "classify.period").lstrip(": ")) from None
-    if not (math.isfinite(period) and period > 0):
+        period = evaluated_number(c.period, plant_parameters(exp), "classify.period")
+    except TargetError as exc:
+        raise ConfigError(exc.text) from None
+    if not period > 0:
         raise ConfigError(f"key classify.period: expected a positive finite period, got {period!r}.")
     if period < exp.integrator.dt:
         raise ConfigError(f"key classify.period: the period {period:g} is shorter than the step "
@@ -155,25 +152,17 @@ def observation_of(exp: Experiment, dt: float) -> Observation | None:
 def template_states(exp: Experiment) -> tuple[tuple[str, ...], np.ndarray]:
     """The names and initial states (k, n) of ``classify.templates`` (ConfigError naming the key
     of a value that does not evaluate to a finite number, or of a template of the wrong length)."""
-    from .plants.equations.expressions import ExpressionError, evaluate, parse_expression
-
     plant = exp.plant_model
-    params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
+    params = plant_parameters(exp)
     rows = []
     for name, values in exp.classify.templates.items():
         if len(values) != plant.n_states:
             raise ConfigError(f"key classify.templates.{name}: expected {plant.n_states} values (one per state "
                               f"{', '.join(plant.state_names)}), got {len(values)}.")
-        row = []
-        for j, v in enumerate(values):
-            key = f"classify.templates.{name}.{j}"
-            try:
-                row.append(float(evaluate(parse_expression(v, list(params)), params)))
-            except ExpressionError as exc:
-                raise ConfigError(exc.describe("", key).lstrip(": ")) from None
-            if not math.isfinite(row[-1]):
-                raise ConfigError(f"key {key}: expected a finite value, got {row[-1]}.")
-        rows.append(row)
+        try:
+            rows.append([evaluated_number(v, params, f"classify.templates.{name}.{j}") for j, v in enumerate(values)])
+        except TargetError as exc:
+            raise ConfigError(exc.text) from None
     return tuple(exp.classify.templates), np.array(rows, dtype=np.float64).reshape(len(rows), plant.n_states)
 
 

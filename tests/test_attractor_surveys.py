@@ -187,6 +187,10 @@ def test_a_forced_oscillator_has_one_periodic_attractor_on_its_section():
     ({"attractors": {"transient": 100.0}}, "classify.attractors.transient"),
     ({"attractors": {"tolerance": -1.0}}, "classify.attractors.tolerance"),
     ({"attractors": {"find": "all"}}, "classify.attractors.find"),
+    ({"templates": {"a": [1.0, 0.0]}}, "classify"),                                   # without attractors
+    ({"attractors": "auto", "templates": {"fp1": [1.0, 0.0]}}, "classify.templates"),  # an automatic name
+    ({"attractors": "auto", "templates": {"a": [1.0]}}, "classify.templates.a"),       # one value short
+    ({"attractors": "auto", "period": "2*pi/nope"}, "classify.period"),                # an unknown name
 ])
 def test_bad_attractor_settings_exit_2_naming_the_key(tmp_path, classify, key):
     tree = rings(n=3)
@@ -223,19 +227,6 @@ def test_templates_name_the_attractors_they_reach_and_change_no_label():
     assert sum(a.count for a in named.attractors) == named.outcome.size
 
 
-@pytest.mark.parametrize("classify, key", [
-    ({"templates": {"a": [1.0, 0.0]}}, "classify"),                                   # without attractors
-    ({"attractors": "auto", "templates": {"fp1": [1.0, 0.0]}}, "classify.templates"),  # an automatic name
-    ({"attractors": "auto", "templates": {"a": [1.0]}}, "classify.templates.a"),       # one value short
-])
-def test_bad_templates_exit_2_naming_the_key(tmp_path, classify, key):
-    tree = rings(n=3)
-    tree["classify"] = {"escape_radius": 50.0, **classify}
-    cfg = tmp_path / "bad.json"
-    cfg.write_text(json.dumps(tree))
-    res = CliRunner().invoke(cli, ["run", str(cfg), "--out", str(tmp_path), "--no-plot"])
-    assert res.exit_code == 2, res.output
-    assert key in res.stderr and "Traceback" not in res.output
 
 
 def test_verify_counts_a_point_that_reaches_another_attractor_as_a_flip(rings_result):

@@ -249,9 +249,28 @@ class TargetTable:
         return np.ascontiguousarray(self.radii2[1:], dtype=np.float64)
 
 
+def plant_parameters(exp: Experiment) -> dict[str, float]:
+    """The plant's parameters of ``exp`` by name, as numbers."""
+    plant = exp.plant_model
+    return dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
+
+
+def evaluated_number(value, params: Mapping[str, float], key: str) -> float:
+    """``value`` (a number or an expression of the parameters ``params``) as a finite float;
+    TargetError naming ``key`` when it does not evaluate to one."""
+    from ..plants.equations.expressions import ExpressionError, evaluate, parse_expression
+
+    try:
+        number = float(evaluate(parse_expression(value, list(params)), params))
+    except ExpressionError as exc:
+        raise TargetError(key, exc.describe("", key).lstrip(": ")) from None
+    if not math.isfinite(number):
+        raise TargetError(key, f"key {key}: expected a finite value, got {number}.")
+    return number
+
+
 def target_table(exp: Experiment) -> TargetTable:
     """Evaluate the targets of ``exp`` (TargetError naming the key when one fails)."""
-    from ..plants.equations.expressions import ExpressionError, evaluate, parse_expression
     from ..plants.equations.plant import PlantSpecError
 
     plant = exp.plant_model
@@ -262,19 +281,10 @@ def target_table(exp: Experiment) -> TargetTable:
         raise TargetError(f"plant.{exc.key}", exc.describe("", "plant").lstrip(": ")) from None
     if not np.all(np.isfinite(main)):
         raise TargetError(key, f"key {key}: the target must be finite, got {main.tolist()}.")
-    params = dict(zip(plant.param_names, map(float, plant.param_array(exp.plant.params))))
+    params = plant_parameters(exp)
     names, rows, radii2 = ["target"], [main], [exp.classify.capture_radius2]
     for name, (key_of_state, values) in exp.classify.target_states().items():
-        row = []
-        for j, v in enumerate(values):
-            k = f"{key_of_state}.{j}"
-            try:
-                row.append(float(evaluate(parse_expression(v, list(params)), params)))
-            except ExpressionError as exc:
-                raise TargetError(k, exc.describe("", k).lstrip(": ")) from None
-            if not math.isfinite(row[-1]):
-                raise TargetError(k, f"key {k}: expected a finite value, got {row[-1]}.")
-        row = np.array(row)
+        row = np.array([evaluated_number(v, params, f"{key_of_state}.{j}") for j, v in enumerate(values)])
         r2 = exp.classify.target_radius2(name)
         if np.array_equal(row, main) and names[0] == "target":
             if r2 != radii2[0]:

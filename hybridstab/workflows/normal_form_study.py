@@ -2,13 +2,8 @@
 Fig. 1-like portrait (records and closed forms in :mod:`hybridstab.design.phase_portrait`, drawn by
 :mod:`hybridstab.plots.phase`).
 
-System (eq. (1)) ``x_i' = lambda_i (x_i - c_mode)`` on the plant ``normal_form`` (state (x1, x2),
-target the origin), one barrier pair on ``h = normal . x = k (x2 - x1)`` with levels ``+-l`` and
-controls ``-+c``: in the plane the barriers are the lines L+ : x2 - x1 = +e and L- : x2 - x1 = -e
-(e = |l / k|). The patch entered at L+ holds -c (its equilibrium (-c, -c)), the one entered at L-
-holds +c (equilibrium (c, c)); this is the convention of :mod:`hybridstab.design.barrier_cycle`
-(modes "high" and "low"), which works in units e = 1, lambda2 = 1: lengths here are e times
-its lengths, times are its times divided by lambda2, ``b = c/e`` and ``lam = lambda1/lambda2``.
+The system, its barriers L+ / L- and the units are those of :mod:`hybridstab.design.phase_portrait`
+(eq. (1) on the plant ``normal_form``, one barrier pair at ``x2 - x1 = +-e``, controls ``-+c``).
 
 What is computed (:func:`phase_portrait_data`):
 
