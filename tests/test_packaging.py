@@ -85,14 +85,15 @@ def test_examples_lists_and_copies_the_shipped_configs(tmp_path):
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     listed = sorted(e["config"] for e in doc["examples"])
-    shipped = sorted(f"{d}/{p.name}" for d in ("paper", "examples") for p in (REPO / "configs" / d).glob("*.yaml"))
+    shipped = sorted(f"{d}/{p.name}" for d in ("paper", "examples", "examples/attractors")
+                     for p in (REPO / "configs" / d).glob("*.yaml"))
     assert listed == shipped
     kinds = {e["config"]: e["kind"] for e in doc["examples"]}
     assert kinds["examples/double_pendulum_hybrid_4d_sample.yaml"] == "sample"
     assert kinds["paper/double_pendulum_hybrid.yaml"] == "grid"
     # the wheel ships the same tree (package data of hybridstab_configs)
     globs = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
-    assert globs == {"hybridstab_configs": ["*/*.yaml"]}
+    assert globs == {"hybridstab_configs": ["*/*.yaml", "*/*/*.yaml"]}
     copy = CliRunner().invoke(cli, ["examples", "--copy", str(tmp_path / "cfg")])
     assert copy.exit_code == 0, copy.output
     for src in (REPO / "configs").rglob("*.yaml"):

@@ -45,8 +45,9 @@ def plant_catalog(folder: str | Path | None = None) -> list[dict]:
     return entries
 
 
-#: the shipped experiments ``hybridstab examples`` lists: the paper's, then the other examples
-EXAMPLE_FOLDERS = ("paper", "examples")
+#: the shipped experiments ``hybridstab examples`` lists: the paper's, the other examples, then the
+#: published attractor cases (configs/examples/attractors, docs/attractors-cases.md)
+EXAMPLE_FOLDERS = ("paper", "examples", "examples/attractors")
 
 
 def configs_folder() -> Path:
