@@ -323,3 +323,24 @@ def test_a_cycle_whose_period_divides_the_probe_interval_is_not_a_fixed_point():
                                   HOPF_STARTS[:2])
     assert (orb.kind == PERIODIC).all(), orb.kind
     np.testing.assert_allclose(orb.period, 1.0, rtol=1e-5)
+
+
+@pytest.mark.parametrize("rho, theta", [(0.9, math.pi / 2), (0.95, 2 * math.pi / 3), (0.5, 0.3)])
+def test_a_slow_spiral_into_a_section_point_is_a_period_1_orbit(rho, theta):
+    """Section points x_k = 1e-2 rho^k (cos k theta, sin k theta) spiral into the origin; with a
+    rotation near 2 pi / p they come back within the tolerance p sections later before the last
+    one does, but the p points of such a 'period-p orbit' are not apart: the first period found
+    is 1."""
+    from hybridstab.kernel import observe_record
+
+    o = observe_record(_spec(section_steps=1, max_period=8, tolerance=1e-4, repeats=3))
+    ring = np.empty((8, 2))
+    matches = np.zeros(9, dtype=np.int64)
+    mask = np.zeros(2, dtype=np.uint8)
+    found = []
+    for k in range(400):
+        x = 1e-2 * rho ** k * np.array([math.cos(k * theta), math.sin(k * theta)])
+        p = engine.section_matches(x, ring, k, matches, mask, o)
+        if p:
+            found.append(p)
+    assert found and found[0] == 1, found[:5]

@@ -30,8 +30,9 @@ pass, so 10^6 summaries group in seconds, however many share a cell.
 **Attractors.** A component is an :class:`Attractor`: the elementwise median of its members'
 canonical points (angle coordinates: the median of the angles measured from their circular
 mean), the median spread and period, the members' boxes joined, the member count. Canonical
-order: by kind (fixed points, periodic orbits, sets), then lexicographically by the point
-rounded to ``match_tolerance``, then the period, then the point itself; names ``fp1, fp2, ...,
+order: by kind (fixed points, periodic orbits, sets), then lexicographically by the point, the
+lower and upper corners of the box and the spread, each rounded to ``match_tolerance``, then the
+period, then the point itself; names ``fp1, fp2, ...,
 po1, ..., set1, ...`` in that order. A named target within ``match_tolerance`` of a fixed point
 names it (targets in their order, the controller's first, each the nearest fixed point still
 unnamed); points captured by target k get the label of its attractor, made as a fixed point at
@@ -294,12 +295,18 @@ def _concat(tables: list[dict], n_states: int) -> dict[str, np.ndarray]:
 
 
 def _canonical_order(table: dict, tolerance: float) -> np.ndarray:
-    """The permutation that sorts attractors by kind, rounded point, period, point."""
+    """The permutation that sorts attractors by kind, then by their point, box corners and spread
+    rounded to ``tolerance``, then period, then point: attractors that a symmetry maps onto each
+    other can share a rounded point (the three cycles of the Thomas system all have a mean near the
+    origin), and their boxes then tell them apart, not the last digits of their means."""
     point = table["point"]
-    rounded = np.round(point / tolerance)
-    period = np.nan_to_num(table["period"], nan=0.0)
     columns = range(point.shape[1] - 1, -1, -1)
-    return np.lexsort([*(point[:, j] for j in columns), period, *(rounded[:, j] for j in columns), table["code"]])
+    rounded = [np.round(np.nan_to_num(table[key], nan=0.0) / tolerance) for key in ("spread", "upper", "lower", "point")]
+    period = np.nan_to_num(table["period"], nan=0.0)
+    keys = [*(point[:, j] for j in columns), period]
+    for values in rounded:
+        keys += [values[:, j] for j in columns]
+    return np.lexsort([*keys, table["code"]])
 
 
 def _state_distance(points: np.ndarray, state: np.ndarray, angle_mask) -> np.ndarray:

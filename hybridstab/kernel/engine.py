@@ -1062,8 +1062,11 @@ ObserveSpec = namedtuple("ObserveSpec", [name for name, _ in OBSERVE_FIELDS])
 OBSERVE_TYPE = types.NamedTuple([kind for _, kind in OBSERVE_FIELDS], ObserveSpec)
 
 ORBIT_NONE, ORBIT_FIXED_POINT, ORBIT_PERIODIC, ORBIT_SET = -1, 0, 1, 2
-#: a return to the reference point counts only after the trajectory went this many tolerances away
-RETURN_DEPARTURE = 10.0
+#: a return to the reference point counts only after the trajectory went this many tolerances away,
+#: and the points of a periodic orbit of the section must lie this far apart: closed motion smaller
+#: than that is not resolved at the tolerance (an oscillation decaying by a few percent per period
+#: returns within the tolerance several times once its amplitude is a few tolerances)
+RETURN_DEPARTURE = 30.0
 #: return intervals agree when they spread by at most this fraction of their mean (or 2 dt)
 PERIOD_RELATIVE_AGREEMENT = 1e-3
 
@@ -1148,18 +1151,30 @@ def section_matches(x, ring, n_sections, matches, angle_mask, o):
     """The section point x against the ``n_sections`` earlier ones (the last ring.shape[0] of them
     in ``ring``, point k in row k mod max_period): matches[p] counts the consecutive section points
     within ``o.tolerance`` of the one p sections earlier (reset to 0 by a miss). Pushes x into the
-    ring; returns the smallest period p with matches[p] >= o.repeats (0 when there is none)."""
+    ring; returns the smallest period p with matches[p] >= o.repeats whose other points are
+    distinct: x is farther than RETURN_DEPARTURE tolerances from each of the points 1 .. p - 1
+    sections earlier (0 when there is none). Without that, a slow spiral into a period-1 point of
+    rotation angle about 2 pi / p matches p sections back before it matches the last one."""
     size = ring.shape[0]
-    for p in range(1, min(size, n_sections) + 1):
+    known = min(size, n_sections)
+    for p in range(1, known + 1):
         if max_distance(x, ring[(n_sections - p) % size], angle_mask) < o.tolerance:
             matches[p] += 1
         else:
             matches[p] = 0
-    ring[n_sections % size, :] = x
-    for p in range(1, size + 1):
+    found = 0
+    for p in range(1, known + 1):
         if matches[p] >= o.repeats:
-            return p
-    return 0
+            distinct = True
+            for q in range(1, p):
+                if max_distance(x, ring[(n_sections - q) % size], angle_mask) <= RETURN_DEPARTURE * o.tolerance:
+                    distinct = False
+                    break
+            if distinct:
+                found = p
+                break
+    ring[n_sections % size, :] = x
+    return found
 
 
 @njit(cache=True, error_model="numpy")
