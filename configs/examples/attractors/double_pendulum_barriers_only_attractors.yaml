@@ -19,4 +19,6 @@ sample:
 classify:
   capture_radius2: 1.0e-8
   escape_radius: 10.0
-  attractors: {find: auto}        # every default; a mapping so that --set can reach its keys
+  # the tolerance of configs/paper/double_pendulum_barriers_only.yaml (see there): the hybrid cycle
+  # repeats only up to the automaton's switching delay, about 1e-3 in the state
+  attractors: {tolerance: 0.003}
