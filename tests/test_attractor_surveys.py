@@ -257,3 +257,10 @@ def test_verify_counts_a_point_that_reaches_another_attractor_as_a_flip(rings_re
     flat = [int(np.ravel_multi_index(i, rings_result.attractor_labels.shape)) for i in moved]
     assert report.groups["boundary"]["flips"] == len(moved)
     assert {w["index"] for w in report.worst} == set(flat)
+
+
+def test_set_reaches_the_keys_of_attractors_auto():
+    tree = rings(n=3)
+    tree["classify"] = {"escape_radius": 50.0, "attractors": "auto"}
+    exp = loaded(tree, ["classify.attractors.early_stop=false", "classify.attractors.tolerance=0.001"]).experiment
+    assert exp.classify.attractors.early_stop is False and exp.classify.attractors.tolerance == 0.001

@@ -186,8 +186,14 @@ def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     return tuple(key.strip().split(".")), value
 
 
+#: keys whose value may be a word standing for a mapping: ``--set`` into a key below one spells
+#: the word out first (``attractors: auto`` then ``--set classify.attractors.early_stop=false``)
+SHORTHANDS = {("classify", "attractors"): {"auto": {"find": "auto"}}}
+
+
 def apply_overrides(tree: dict, overrides: Sequence[str], sources: _Sources | None = None) -> dict:
-    """A copy of ``tree`` with each ``KEY=VALUE`` applied by dotted path (dicts made as needed)."""
+    """A copy of ``tree`` with each ``KEY=VALUE`` applied by dotted path (dicts made as needed,
+    a :data:`SHORTHANDS` word spelt out)."""
     tree = copy.deepcopy(tree)
     for text in overrides:
         path, value = parse_override(text)
@@ -198,6 +204,9 @@ def apply_overrides(tree: dict, overrides: Sequence[str], sources: _Sources | No
             if nxt is None:
                 created = created or path[: i + 1]
                 nxt = node[key] = {}
+            words = SHORTHANDS.get(tuple(path[: i + 1]), {})
+            if isinstance(nxt, str) and nxt in words:
+                nxt = node[key] = copy.deepcopy(words[nxt])
             if not isinstance(nxt, dict):
                 raise ConfigError(f"--set {excerpt(text)}: key {_dotted(path[: i + 1])} holds "
                                   f"{type(nxt).__name__}, not a mapping, so it has no key {excerpt(path[i + 1], 40)}.")
