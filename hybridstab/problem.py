@@ -166,6 +166,19 @@ def template_states(exp: Experiment) -> tuple[tuple[str, ...], np.ndarray]:
     return tuple(exp.classify.templates), np.array(rows, dtype=np.float64).reshape(len(rows), plant.n_states)
 
 
+def main_capture_radius2(exp: Experiment) -> float:
+    """The capture radius squared of the controller's target: ``classify.capture_radius2``, but 0
+    (nothing is captured by it) when attractors are looked for without a controller on a forced
+    (time-dependent) plant: there the target is no equilibrium, a trajectory would be captured
+    in passing, and its attractor is found on the stroboscopic section. Named
+    ``classify.targets`` still capture."""
+    c = exp.classify
+    open_loop = exp.controller.linear is None and exp.controller.barriers is None
+    if c.attractors is not None and open_loop and not exp.plant_model.autonomous:
+        return 0.0
+    return c.capture_radius2
+
+
 def _f(values) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.float64)
 
@@ -280,7 +293,7 @@ def build_problem(exp: Experiment) -> Problem:
         exit_r2=float(exit_r2),
         dt=dt,
         n_steps=exp.integrator.n_steps if dt == exp.integrator.dt else int(math.ceil(exp.integrator.t_max / dt - 1e-9)),
-        capture_r2=exp.classify.capture_radius2,
+        capture_r2=main_capture_radius2(exp),
         escape_r2=exp.classify.escape_radius * exp.classify.escape_radius,  # inf, not OverflowError
         lower=lower,
         upper=upper,

@@ -169,7 +169,8 @@ def test_a_forced_oscillator_has_one_periodic_attractor_on_its_section():
                                          "equations": {"x": "v", "v": "-c*v - x + A*cos(w*t)"},
                                          "equilibrium": [0, 0]},
             "integrator": {"dt": 0.02, "t_max": 80.0},
-            "grid": {"axes": {"x": {"min": -2.0, "max": 2.0, "n": 4}, "v": {"min": -2.0, "max": 2.0, "n": 4}}},
+            # the grid holds the origin, the plant's "equilibrium": on a forced plant it captures nothing
+            "grid": {"axes": {"x": {"min": -2.0, "max": 2.0, "n": 5}, "v": {"min": -2.0, "max": 2.0, "n": 5}}},
             "classify": {"capture_radius2": 1e-12, "attractors": {"tolerance": 1e-6}, "period": "2*pi/w"}}
     r = run_survey(loaded(tree), threads=2)
     assert [(a.name, a.kind) for a in r.attractors] == [("po1", "periodic orbit")]
