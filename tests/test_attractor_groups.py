@@ -212,3 +212,21 @@ def test_sampled_fractions_have_intervals_around_the_counted_fraction(method):
         assert f.fraction == pytest.approx(counts[name] / 512)
         assert f.low <= f.fraction <= f.high
         assert f.method == ("wilson" if method == "uniform" or counts[name] == 0 else "student_t")
+
+
+def test_a_cycle_measured_at_multiples_of_its_period_is_one_attractor_of_the_fundamental_period():
+    """Without a section, a trajectory whose return missed the tolerance once measures 2P or 3P
+    on the same orbit: one attractor, period P; a cycle elsewhere stays apart."""
+    s, which = two_fixed_points_and_a_cycle(300, seed=4)
+    cycle = np.flatnonzero(which == 2)
+    s.period[cycle[::3]] *= 2.0
+    s.period[cycle[1::7]] *= 3.0
+    attractors, labels = find_attractors(s, *bounded(300), (), np.zeros((0, 2)), NO_ANGLES, TOL)
+    assert [a.kind for a in attractors] == ["fixed point", "fixed point", "periodic orbit"]
+    np.testing.assert_allclose(attractors[2].period, 2 * math.pi, rtol=1e-3)
+    np.testing.assert_array_equal(labels, np.array([1, 0, 2])[which])
+    moved = summaries([1], [[3.0, 0.5]], period=[4 * math.pi], spread=np.array([[0.3, 0.3]]),
+                      lower=np.array([[2.5, 0.0]]), upper=np.array([[3.5, 1.0]]))
+    both = OrbitSummary(*(np.concatenate([a, b]) for a, b in zip(s.arrays(), moved.arrays())))
+    attractors, _ = find_attractors(both, *bounded(301), (), np.zeros((0, 2)), NO_ANGLES, TOL)
+    assert [a.kind for a in attractors].count("periodic orbit") == 2

@@ -9,11 +9,13 @@ whatever the thread count, tile size, sample order or subset of points computed.
 stage before into the connected components of a "within tolerance" graph on one feature:
 
 * fixed points: the points, within ``match_tolerance``;
-* periodic orbits: the periods, within a relative ``period_tolerance`` (|log P - log P'| within
-  log(1 + period_tolerance)); then, with a stroboscopic section, the canonical section points
-  within ``match_tolerance``; without one, the means, the spreads, the lower and the upper corners
-  of the boxes, each within ``match_tolerance * (1 + S)``, S the median size (longest box side)
-  of the group's orbits;
+* periodic orbits with a stroboscopic section: the periods, within a relative
+  ``period_tolerance`` (|log P - log P'| within log(1 + period_tolerance)), then the canonical
+  section points within ``match_tolerance``; without a section, the means, the spreads, the
+  lower and the upper corners of the boxes, each within ``match_tolerance * (1 + S)``, S the
+  median size (longest box side) of the group's orbits, and not the periods: a trajectory whose
+  return to its reference point missed the tolerance once measures a whole multiple of the
+  period of the same orbit (the attractor's period is then the fundamental one);
 * sets: the spreads, within a relative ``set_tolerance`` (of spread + match_tolerance, so that a
   coordinate without spread compares too); then the means, coordinate j within
   ``set_tolerance * s_j``, s_j the group's median spread (+ match_tolerance).
@@ -197,11 +199,15 @@ def _fixed_point_groups(s: OrbitSummary, idx, angle_mask, tol: Tolerances, secti
 
 
 def _periodic_groups(s: OrbitSummary, idx, angle_mask, tol: Tolerances, section: bool) -> np.ndarray:
-    log_period = (np.log(s.period[idx]) / math.log1p(tol.period_tolerance))[:, None]
-    groups = _components(log_period, np.zeros(1), _single_group(idx))
     m = tol.match_tolerance
     if section:
+        log_period = (np.log(s.period[idx]) / math.log1p(tol.period_tolerance))[:, None]
+        groups = _components(log_period, np.zeros(1), _single_group(idx))
         return _components(s.point[idx] / m, _angle_circle(angle_mask, m), groups)
+    # without a section the period does not split: a trajectory whose return to its reference
+    # point missed the tolerance once measures a multiple of the period, on the same orbit
+    # (_fundamental_periods); the orbit's mean, spread and box do
+    groups = _single_group(idx)
     size = np.max(s.upper[idx] - s.lower[idx], axis=1)
 
     def scale(members):
@@ -249,9 +255,26 @@ def _circular_centers(angles: np.ndarray, groups: np.ndarray, n_groups: int) -> 
                      for col in angles.T], axis=1) if angles.shape[1] else np.zeros((n_groups, 0))
 
 
-def _group_table(s: OrbitSummary, idx, groups, angle_mask, code: int) -> dict[str, np.ndarray]:
+def _fundamental_periods(periods: np.ndarray, groups: np.ndarray, n_groups: int, tolerance: float) -> np.ndarray:
+    """The period of each group of one orbit's measured periods, some of them whole multiples of
+    it: each period divided by its whole ratio k = round(P / P_min) to the group's smallest, then
+    the median of those; when they do not agree within ``tolerance`` (the relative period
+    tolerance: the periods are not multiples of one), the median of the periods themselves."""
+    out = np.empty(n_groups)
+    for g in range(n_groups):
+        p = periods[groups == g]
+        k = np.maximum(np.round(p / p.min()), 1.0)
+        base = p / k
+        whole = np.all(np.abs(base / np.median(base) - 1.0) <= tolerance)
+        out[g] = float(np.median(base)) if whole else float(np.median(p))
+    return out
+
+
+def _group_table(s: OrbitSummary, idx, groups, angle_mask, code: int, *, section: bool = False,
+                 tolerance: float = 0.0) -> dict[str, np.ndarray]:
     """Kind, period, point, box, spread and count of every group of the points ``idx``
-    (module docstring: medians, angles measured from their circular mean, boxes joined)."""
+    (module docstring: medians, angles measured from their circular mean, boxes joined; without a
+    section, a periodic orbit's period is :func:`_fundamental_periods`'s)."""
     n_groups = int(groups.max()) + 1
     count = np.bincount(groups, minlength=n_groups)
     center = np.zeros((n_groups, angle_mask.size))
@@ -274,8 +297,12 @@ def _group_table(s: OrbitSummary, idx, groups, angle_mask, code: int) -> dict[st
     point, lower, upper = point - shift, lower - shift, upper - shift
     circle = (upper - lower >= _TWO_PI) & angle_mask
     lower[circle], upper[circle] = -math.pi, math.pi
-    period = _median_by_group(s.period[idx][:, None], groups, count)[:, 0] if code == OrbitKind.PERIODIC \
-        else np.full(n_groups, np.nan)
+    if code != OrbitKind.PERIODIC:
+        period = np.full(n_groups, np.nan)
+    elif section:
+        period = _median_by_group(s.period[idx][:, None], groups, count)[:, 0]
+    else:
+        period = _fundamental_periods(s.period[idx], groups, n_groups, tolerance)
     return {"code": np.full(n_groups, code, dtype=np.int64), "period": period, "point": point, "lower": lower,
             "upper": upper, "spread": _median_by_group(s.spread[idx], groups, count), "count": count}
 
@@ -401,7 +428,8 @@ def find_attractors(summary: OrbitSummary, outcome, target_index, target_names, 
         if idx.size:
             groups = grouper(summary, idx, angle_mask, tolerances, section)
             group_of[idx] = sum(t["code"].size for t in tables) + groups
-            tables.append(_group_table(summary, idx, groups, angle_mask, int(code)))
+            tables.append(_group_table(summary, idx, groups, angle_mask, int(code), section=section,
+                                       tolerance=tolerances.period_tolerance))
     table = _concat(tables, angle_mask.size)
     tol = tolerances.match_tolerance
     first = _canonical_order(table, tol)         # targets claim fixed points in canonical order
