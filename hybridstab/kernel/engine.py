@@ -1062,11 +1062,11 @@ ObserveSpec = namedtuple("ObserveSpec", [name for name, _ in OBSERVE_FIELDS])
 OBSERVE_TYPE = types.NamedTuple([kind for _, kind in OBSERVE_FIELDS], ObserveSpec)
 
 ORBIT_NONE, ORBIT_FIXED_POINT, ORBIT_PERIODIC, ORBIT_SET = -1, 0, 1, 2
-#: a return to the reference point counts only after the trajectory went this many tolerances away,
-#: and the points of a periodic orbit of the section must lie this far apart: closed motion smaller
-#: than that is not resolved at the tolerance (an oscillation decaying by a few percent per period
-#: returns within the tolerance several times once its amplitude is a few tolerances)
-RETURN_DEPARTURE = 30.0
+#: a return to the reference point counts only after the trajectory went this many tolerances away
+RETURN_DEPARTURE = 10.0
+#: the points of a periodic orbit of the section must lie this many tolerances apart: a slow spiral
+#: into a period-1 point comes back within the tolerance p sections later, with its p points close
+SECTION_POINTS_APART = 30.0
 #: return intervals agree when they spread by at most this fraction of their mean (or 2 dt)
 PERIOD_RELATIVE_AGREEMENT = 1e-3
 
@@ -1152,7 +1152,7 @@ def section_matches(x, ring, n_sections, matches, angle_mask, o):
     in ``ring``, point k in row k mod max_period): matches[p] counts the consecutive section points
     within ``o.tolerance`` of the one p sections earlier (reset to 0 by a miss). Pushes x into the
     ring; returns the smallest period p with matches[p] >= o.repeats whose other points are
-    distinct: x is farther than RETURN_DEPARTURE tolerances from each of the points 1 .. p - 1
+    distinct: x is farther than SECTION_POINTS_APART tolerances from each of the points 1 .. p - 1
     sections earlier (0 when there is none). Without that, a slow spiral into a period-1 point of
     rotation angle about 2 pi / p matches p sections back before it matches the last one."""
     size = ring.shape[0]
@@ -1167,7 +1167,7 @@ def section_matches(x, ring, n_sections, matches, angle_mask, o):
         if matches[p] >= o.repeats:
             distinct = True
             for q in range(1, p):
-                if max_distance(x, ring[(n_sections - q) % size], angle_mask) <= RETURN_DEPARTURE * o.tolerance:
+                if max_distance(x, ring[(n_sections - q) % size], angle_mask) <= SECTION_POINTS_APART * o.tolerance:
                     distinct = False
                     break
             if distinct:
