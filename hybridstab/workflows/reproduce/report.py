@@ -530,9 +530,15 @@ def sec_c8(c: dict, ln: Links) -> list[str]:
                        + f", reached by {a['count']} of {s['n_points']} points" for a in found)
     attractors = (f"- **Attractors** (the survey's `classify.attractors`, found with no point given): "
                   f"{len(found)} found" + (f": {listed}" if found else "") + ".")
-    if len(found) == 1 and found[0]["period"] and late["period"]:
-        attractors += (f" Its period is {found[0]['period'] / late['period']:.5f} times the trajectory's late period "
-                       "of h below.")
+    cycles = [a for a in found if a["kind"] == "periodic orbit"]
+    if len(cycles) == 1 and late["period"]:
+        cycle = cycles[0]
+        attractors += (f" The periodic orbit's period is {cycle['period'] / late['period']:.5f} times the trajectory's "
+                       "late period of h below.")
+        for other in (a for a in found if a["kind"] == "set"):
+            gap = max(abs(math.remainder(u - v, 2 * math.pi)) for u, v in zip(other["point"], cycle["point"]))
+            attractors += (f" {other['name']}'s mean lies {gap:.2g} (max-norm, angles on the circle) from the orbit's "
+                           "mean: trajectories on which no period was established by the horizon.")
     modes = ", ".join(late["late_mode_labels"])
     if inner and late["only_inner_pair"]:
         over = max(late["h_max"] - inner[1], inner[0] - late["h_min"])
