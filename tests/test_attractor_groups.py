@@ -230,3 +230,24 @@ def test_a_cycle_measured_at_multiples_of_its_period_is_one_attractor_of_the_fun
     both = OrbitSummary(*(np.concatenate([a, b]) for a, b in zip(s.arrays(), moved.arrays())))
     attractors, _ = find_attractors(both, *bounded(301), (), np.zeros((0, 2)), NO_ANGLES, TOL)
     assert [a.kind for a in attractors].count("periodic orbit") == 2
+
+
+def test_attractors_that_share_a_mean_are_named_by_their_boxes_whatever_the_noise():
+    """Three cycles that a cyclic permutation of the coordinates maps onto each other (as the
+    Thomas system's): their means all lie within noise of the origin, so the rounded means tie and
+    the boxes must decide the names, the same for every noise draw."""
+    boxes = [((-1.0, -0.5, -0.2), (0.2, 0.5, 1.0)), ((-0.2, -1.0, -0.5), (1.0, 0.2, 0.5)),
+             ((-0.5, -0.2, -1.0), (0.5, 1.0, 0.2))]
+    names_by_box = []
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        which = np.repeat([0, 1, 2], 40)
+        point = rng.uniform(-1e-5, 1e-5, (120, 3))
+        lower = np.array([boxes[k][0] for k in which]) + rng.uniform(-1e-5, 1e-5, (120, 3))
+        upper = np.array([boxes[k][1] for k in which]) + rng.uniform(-1e-5, 1e-5, (120, 3))
+        s = OrbitSummary(kind=np.ones(120, dtype=np.int8), period=np.full(120, 37.2), point=point,
+                         spread=np.full((120, 3), 0.4), lower=lower, upper=upper)
+        attractors, labels = find_attractors(s, *bounded(120), (), np.zeros((0, 3)), np.zeros(3, dtype=bool), TOL)
+        assert len(attractors) == 3
+        names_by_box.append([attractors[labels[40 * k]].name for k in range(3)])
+    assert all(names == names_by_box[0] for names in names_by_box), names_by_box
