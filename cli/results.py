@@ -144,7 +144,8 @@ def _plot_sweep(file: Path, out, fmt, what, force, as_json) -> None:
 @user_errors
 def export_command(file, csv_path, parquet_path, force, as_json):
     """Write the point table of a stored result FILE.h5: one row per point with its initial state,
-    outcome, time to capture, final state, final mode, switches, steps and capturing target."""
+    outcome, time to capture, final state, final mode, switches, steps and capturing target (and,
+    with attractors, the attractor and the orbit's period)."""
     from hybridstab.config import ConfigError
     from hybridstab.io.atomic import atomic_path, refuse_existing
     from hybridstab.io.frames import to_dataframe

@@ -265,3 +265,20 @@ def test_set_reaches_the_keys_of_attractors_auto():
     tree["classify"] = {"escape_radius": 50.0, "attractors": "auto"}
     exp = loaded(tree, ["classify.attractors.early_stop=false", "classify.attractors.tolerance=0.001"]).experiment
     assert exp.classify.attractors.early_stop is False and exp.classify.attractors.tolerance == 0.001
+
+
+def test_the_xarray_and_pandas_views_carry_the_attractors(tmp_path, rings_result):
+    pytest.importorskip("pandas")
+    pytest.importorskip("xarray")
+    from hybridstab.api import SurveyResult
+
+    result = SurveyResult.of(rings_result)
+    frame = result.to_dataframe()
+    counts = frame["attractor"].value_counts()
+    assert {name: int(counts[name]) for name in ("target", "po1")} == {a.name: a.count for a in result.attractors}
+    on_cycle = frame["attractor"] == "po1"
+    np.testing.assert_allclose(frame.loc[on_cycle, "orbit_period"], 2 * math.pi, rtol=1e-4)
+    assert frame.loc[~on_cycle, "orbit_period"].isna().all()
+    ds = result.to_xarray()
+    np.testing.assert_array_equal(ds["attractor"].values, result.attractor_labels)
+    assert ds["attractor"].attrs["flag_meanings"] == "unresolved target po1"

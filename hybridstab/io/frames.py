@@ -53,6 +53,11 @@ def to_dataset(result):
         data["computed"] = (dims, result.refine.computed.astype(np.uint8),
                             COMPUTED_ATTRS | flag_attrs((0, 1), ("inferred", "computed"), np.uint8))
     data["target"][2].update(flag_attrs(range(-1, len(result.target_names)), ["none", *result.target_names], np.int8))
+    if result.attractors is not None:
+        names = [a.name for a in result.attractors]
+        data["attractor"] = (dims, np.asarray(result.attractor_labels, dtype=np.int16),
+                             {"long_name": "attractor the trajectory reaches; -1 where unresolved"}
+                             | flag_attrs(range(-1, len(names)), ["unresolved", *names], np.int16))
     coords["target_name"] = ("target_name", list(result.target_names))
     if result.targets is not None:
         data["target_state"] = (("target_name", "state"), np.asarray(result.targets, dtype=np.float64),
@@ -76,8 +81,9 @@ def to_dataframe(result):
     (one column per state coordinate, and each line axis of a grid), ``replicate`` (quasi-random
     samples), ``outcome``, ``time_to_capture``, ``final_<state>``, ``final_mode``, ``switches``,
     ``steps`` and ``target`` (categoricals for the codes; ``target`` is missing where nothing
-    captured the point), and for a refined grid ``computed`` (False where the outcome was
-    inferred; ``final_mode`` is missing there)."""
+    captured the point), for a refined grid ``computed`` (False where the outcome was
+    inferred; ``final_mode`` is missing there), and with attractors ``attractor`` (categorical of
+    their names; missing where unresolved) and ``orbit_period`` (NaN unless a periodic orbit)."""
     pd = _require("pandas")
     n = result.points.size
     design = result.design
@@ -105,4 +111,8 @@ def to_dataframe(result):
     columns["target"] = pd.Categorical.from_codes(flat["target"].astype(np.int64), categories=list(result.target_names))
     if not result.sampled and result.refine is not None:
         columns["computed"] = result.refine.computed.reshape(n)
+    if result.attractors is not None:
+        labels = np.asarray(result.attractor_labels).reshape(n).astype(np.int64)
+        columns["attractor"] = pd.Categorical.from_codes(labels, categories=[a.name for a in result.attractors])
+        columns["orbit_period"] = np.asarray(result.points.orbits.period).reshape(n)
     return pd.DataFrame(columns)
