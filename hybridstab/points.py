@@ -107,11 +107,19 @@ class PointResults:
         return PointResults(**{f.name: flat_array(a, f.per_state) for f, a in self.items()}, orbits=orbits)
 
     def then(self, other: "PointResults") -> "PointResults":
-        """These points (flat) followed by ``other``'s, orbit summaries included when both have them."""
-        out = PointResults.empty(self.size + other.size, self.final_state.shape[-1],
-                                 orbits=self.orbits is not None and other.orbits is not None)
-        out.fill(slice(0, self.size), self)
-        out.fill(slice(self.size, None), other)
+        """These points (flat) followed by ``other``'s (:meth:`joined`)."""
+        return PointResults.joined([self, other])
+
+    @staticmethod
+    def joined(parts: "list[PointResults]") -> "PointResults":
+        """The points of ``parts`` (flat, at least one), one after another, in one copy; orbit
+        summaries included when every part has them."""
+        out = PointResults.empty(sum(p.size for p in parts), parts[0].final_state.shape[-1],
+                                 orbits=all(p.orbits is not None for p in parts))
+        start = 0
+        for part in parts:
+            out.fill(slice(start, start + part.size), part)
+            start += part.size
         return out
 
     def resized(self, n_points: int) -> "PointResults":

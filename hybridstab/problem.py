@@ -118,9 +118,10 @@ def section_step(exp: Experiment) -> tuple[float, float]:
     return period, period / m
 
 
-def observation_of(exp: Experiment, dt: float) -> Observation | None:
-    """The observation settings of ``classify.attractors`` at step ``dt`` (None without it):
-    the transient and the longest period default to a quarter of t_max."""
+def observation_of(exp: Experiment, period: float, dt: float) -> Observation | None:
+    """The observation settings of ``classify.attractors`` at step ``dt`` with the section's
+    ``period`` (NaN without one; both from :func:`section_step`), None without attractors: the
+    transient and the longest period default to a quarter of t_max."""
     a = exp.classify.attractors
     if a is None:
         return None
@@ -128,7 +129,6 @@ def observation_of(exp: Experiment, dt: float) -> Observation | None:
         raise ConfigError("key classify.attractors: a refined grid (grid.refine) infers the points it does not "
                           "compute from their neighbours' outcomes, not from their attractors; expected a full grid "
                           "or a sample with classify.attractors (drop grid.refine).")
-    period, _ = section_step(exp)
     section = not math.isnan(period)
     t_max = exp.integrator.t_max
     transient = t_max / 4 if a.transient is None else a.transient
@@ -275,7 +275,7 @@ def build_problem(exp: Experiment) -> Problem:
         sigma[plant.state_names.index(name)] = value
     hold = exp.classify.hold_time
     targets = target_table(exp)
-    _, dt = section_step(exp)
+    period, dt = section_step(exp)
     return Problem(
         plant=plant,
         params=plant.param_array(exp.plant.params),
@@ -304,5 +304,5 @@ def build_problem(exp: Experiment) -> Problem:
         targets=targets.extra,
         target_r2=targets.extra_radii2,
         target_names=targets.names,
-        observation=observation_of(exp, dt),
+        observation=observation_of(exp, period, dt),
     )

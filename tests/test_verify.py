@@ -94,3 +94,23 @@ def test_run_verify_checks_right_after_the_run(tmp_path):
     assert json.loads(ok.stdout)["verify"]["passed"] and read_verification(tmp_path / "damped_pendulum_basins.h5")
     bad = CliRunner().invoke(cli, [*args, "--force", "--set", "integrator.dt=1.5"])
     assert bad.exit_code == 1 and not json.loads(bad.stdout)["verify"]["passed"]
+
+
+def test_recomputing_a_noisy_map_at_its_own_step_gives_its_points_back(tmp_path):
+    """With noise each point keeps its own random stream (chosen by its index), so the points
+    recomputed one by one at the stored dt are the stored trajectories: the same outcome, time to
+    capture and target, bitwise."""
+    from hybridstab.api import open_result
+    from hybridstab.workflows.verify import _recompute
+
+    tree = yaml.safe_load((EXAMPLES / "unit_disk_sample.yaml").read_text())
+    tree.update(name="noisy_disk", noise={"sigma": 0.05, "seed": 7})
+    tree["sample"]["n"] = 64
+    _run(tmp_path, write_yaml(tmp_path / "n.yaml", tree))
+    result = open_result(tmp_path / "noisy_disk.h5")
+    indices = np.array([3, 10, 11, 40, 63])
+    _, _, outcome, ttc, target, moved = _recompute(result, indices, 1.0)
+    np.testing.assert_array_equal(outcome, result.outcome[indices])
+    np.testing.assert_array_equal(ttc, result.time_to_capture[indices])
+    np.testing.assert_array_equal(target, result.target_index[indices])
+    assert not moved.any()

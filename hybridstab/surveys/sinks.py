@@ -72,10 +72,10 @@ class MemorySink:
         return time.perf_counter() - self.started
 
     def close(self) -> None:
-        pass
+        """Nothing to release: the points are arrays of this process."""
 
     def finish(self, result: SurveyResult) -> None:
-        pass
+        """Nothing to write: the result is returned to the caller."""
 
 
 class PartialFileSink:

@@ -39,6 +39,7 @@ from ..io.lock import run_lock
 from ..io.verification import write_verification
 from ..kernel import run_batch
 from ..outcomes import OUTCOME_NAMES
+from ..points import PointResults
 from ..problem import build_problem
 from ..result import SurveyResult
 from ..sampling import wilson
@@ -120,9 +121,7 @@ def _recompute(result: SurveyResult, indices: np.ndarray, dt_factor: float,
     problem = build_problem(exp)
     x0 = result.design.points(0, result.points.size)[indices]
     if exp.noise.active:               # each point keeps its own noise stream (chosen by its index)
-        r = run_batch(problem, x0[:0])
-        for k, i in enumerate(indices):
-            r = r.then(run_batch(problem, x0[k:k + 1], first_index=int(i)))
+        r = PointResults.joined([run_batch(problem, x0[k:k + 1], first_index=int(i)) for k, i in enumerate(indices)])
     else:
         r = run_batch(problem, x0)
     return dt, x0, r.outcome, r.time_to_capture, r.target, attractor_changes(result, problem, indices, r)
