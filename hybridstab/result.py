@@ -4,6 +4,7 @@ record: the Python API's conveniences, ``save``, ``plot``, ``to_xarray``, ``to_d
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -181,7 +182,7 @@ class SurveyResult:
         fractions = self.attractor_fractions
         out = []
         for a in self.attractors or ():
-            out.append({"name": a.name, "kind": a.kind, "period": _number(a.period), "point": _numbers(a.point),
+            out.append({"name": a.name, "kind": a.kind, "period": json_number(a.period), "point": _numbers(a.point),
                         "lower": _numbers(a.lower), "upper": _numbers(a.upper), "spread": _numbers(a.spread),
                         "count": a.count, "fraction": fractions[a.name].as_dict()})
         if self.attractors is not None:
@@ -293,10 +294,10 @@ class SurveyResult:
         return html_table("SurveyResult", rows)
 
 
-def _number(x: float) -> float | None:
-    """``x`` for JSON: None where it is NaN."""
-    return None if x is None or (isinstance(x, float) and x != x) else float(x)
+def json_number(x: float | None) -> float | None:
+    """``x`` for JSON: None where it is None, NaN or infinite (JSON has no such numbers)."""
+    return None if x is None or not math.isfinite(x) else float(x)
 
 
 def _numbers(xs) -> list:
-    return [_number(float(x)) for x in xs]
+    return [json_number(float(x)) for x in xs]

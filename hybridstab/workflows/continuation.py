@@ -49,6 +49,7 @@ from ..attractors.group import wrap_angles
 from ..config import ConfigError, LoadedConfig, excerpt, load_experiment
 from ..errors import UserError
 from ..io.atomic import atomic_write_text, refuse_existing
+from ..result import json_number
 from ..sampling import Fraction, fraction_of
 from .sweep import key_units
 
@@ -220,7 +221,7 @@ class ContinuationResult:
         return head | {
             "n_points": s.n_points, "wall_seconds": s.wall_seconds,
             "fractions": {c: s.fraction(c).as_dict() for c in self.categories},
-            "attractors": {n: {"kind": a.kind, "period": _number(a.period), "point": [_number(x) for x in a.point],
+            "attractors": {n: {"kind": a.kind, "period": json_number(a.period), "point": [json_number(x) for x in a.point],
                                "fraction": a.fraction.as_dict(), "survey_name": a.survey_name,
                                "distance": a.distance}
                            for n, a in s.attractors.items()}}
@@ -387,10 +388,6 @@ def _absent_fraction(result) -> Fraction:
     design, n = result.design, result.outcome.size
     replicate = design.replicate(0, n) if design.replicated else None
     return fraction_of(np.zeros(n, dtype=bool), replicate, design.replicates, result.sample_run.confidence)
-
-
-def _number(x: float) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
 
 
 # ---------------------------------------------------------------------------------------------
