@@ -68,11 +68,16 @@ class SurveyResult(_result.SurveyResult):
         return fig
 
     def save(self, path, *, force: bool = False):
-        """Write the result file (netCDF-4 layout, atomically); refuses to overwrite unless ``force``."""
+        """Write the result file (netCDF-4 layout, atomically); refuses to overwrite unless ``force``.
+        Holds the file's run lock while it writes, so a live run's output is never replaced
+        (:class:`~hybridstab.errors.RunLockedError` instead, the files untouched)."""
+        from .io.lock import run_lock
         from .io.results import write_result
 
-        return write_result(path_argument(path, "SurveyResult.save", "a result file"), self,
-                            force=flag_argument(force, "SurveyResult.save: force"))
+        path = path_argument(path, "SurveyResult.save", "a result file")
+        force = flag_argument(force, "SurveyResult.save: force")
+        with run_lock(path):
+            return write_result(path, self, force=force)
 
 
 def load_config(source: ConfigLike, *, set: Mapping[str, Any] | Sequence[str] | None = None,

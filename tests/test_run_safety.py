@@ -364,3 +364,35 @@ def test_an_output_name_that_is_a_directory_is_refused_before_any_work(tmp_path,
     assert res.exit_code == 2, res.output
     assert f"tiny.{which} is a directory" in res.stderr and "Traceback" not in res.output
     assert [p.name for p in out.iterdir()] == [f"tiny.{which}"]              # nothing computed, nothing written
+
+
+def test_saving_a_result_never_replaces_a_live_runs_output(tmp_path, tiny_pendulum_config):
+    import hybridstab as hs
+    from hybridstab.errors import RunLockedError
+
+    result = hs.survey(tiny_pendulum_config)
+    out = tmp_path / "o" / "tiny.h5"
+    result.save(out)
+    before = out.read_bytes()
+    with run_lock(out):                                  # a live run of that output
+        with pytest.raises(RunLockedError, match="another live hybridstab run"):
+            result.save(out, force=True)
+        assert out.read_bytes() == before
+    assert not lock_path(out).exists()
+    result.save(out, force=True)                         # with no live run, --force replaces it
+    assert hs.open_result(out).counts == result.counts
+
+
+def test_a_sweep_never_replaces_a_live_runs_output(tmp_path, tiny_pendulum_config):
+    from hybridstab.errors import RunLockedError
+    from hybridstab.workflows.sweep import run_sweep
+
+    live = tmp_path / "tiny_sweep" / "000.h5"
+    live.parent.mkdir()
+    live.write_bytes(b"a live run's file")
+    with run_lock(live):
+        with pytest.raises(RunLockedError):
+            run_sweep(tiny_pendulum_config, ["integrator.t_max=4,5"], save_dir=tmp_path)
+        assert live.read_bytes() == b"a live run's file"
+    sweep = run_sweep(tiny_pendulum_config, ["integrator.t_max=4,5"], save_dir=tmp_path)
+    assert [Path(row.output).name for row in sweep.rows] == ["000.h5", "001.h5"]

@@ -228,6 +228,7 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
     returned for these arguments (it is called otherwise).
     """
     import threading
+    from ..io.lock import run_lock
     from ..io.results import write_result
     from ..initial_conditions import initial_conditions
     from ..surveys import run_survey
@@ -252,8 +253,9 @@ def run_sweep(config: str | Path, vary: Sequence[str], *, resolution: int | None
         result = run_survey(loaded, threads=threads, progress=progress, backend=backend, should_stop=stop.is_set)
         output = None
         if save_dir is not None:
-            output = str(write_result(Path(save_dir) / f"{name}_sweep" / f"{index:03d}.h5", result, force=True,
-                                      extra_summary={"sweep_values": combination}))
+            path = Path(save_dir) / f"{name}_sweep" / f"{index:03d}.h5"
+            with run_lock(path):                  # never replaces a live run's output
+                output = str(write_result(path, result, force=True, extra_summary={"sweep_values": combination}))
         captured = result.fractions["captured"].as_dict() if result.sampled else None
         by_target, by_attractor = summary_fractions(result.summary())
         return SweepRow(index=index, values=combination, name=result.name, n_points=int(result.outcome.size),
