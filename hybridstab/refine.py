@@ -48,7 +48,7 @@ from typing import Callable
 import numpy as np
 
 from .outcomes import OUTCOME_NAMES
-from .points import PointBlocks, PointResults, StoredPoints
+from .points import PointResults, StoredPoints
 
 #: the value of each per-point field at an inferred point (``outcome`` and ``target`` come from
 #: the cell's corners): no trajectory was integrated there
@@ -126,6 +126,12 @@ def from_corners(v: np.ndarray) -> np.ndarray:
     return v[index]
 
 
+def index_dtype(n_points: int) -> type:
+    """The integer type of flat indices into a grid of ``n_points`` points: int32 below 2^31
+    points (half the memory of int64), else int64."""
+    return np.int32 if n_points < 2 ** 31 else np.int64
+
+
 def lattice_indices(shape: tuple[int, ...], stride: int, mask: np.ndarray) -> np.ndarray:
     """Flat (C order) indices on the grid of ``shape`` of the points of the lattice of ``stride``
     marked in ``mask`` (a bool array over that lattice), in increasing order."""
@@ -135,9 +141,9 @@ def lattice_indices(shape: tuple[int, ...], stride: int, mask: np.ndarray) -> np
 
 @dataclass(frozen=True)
 class Refined:
-    """The outcome of the recursion: ``computed`` (grid-shaped bool) and ``source`` (grid-shaped
-    int64: the flat index of the computed point whose values each point carries, its own at a
-    computed point)."""
+    """The outcome of the recursion: ``computed`` (grid-shaped bool) and ``source`` (grid-shaped,
+    of :func:`index_dtype`: the flat index of the computed point whose values each point carries,
+    its own at a computed point)."""
 
     computed: np.ndarray
     source: np.ndarray
@@ -171,11 +177,12 @@ def refine(shape: tuple[int, ...], levels: int, compute: Callable[[int, np.ndarr
         stride = 2 ** (levels - k)
         if k == 0:
             need = np.ones(coarse_shape(shape, levels), dtype=bool)
-            source = np.zeros(need.shape, dtype=np.int64)
+            source = np.zeros(need.shape, dtype=index_dtype(int(np.prod(shape, dtype=np.int64))))
         else:
             need = needed_points(v)
             source = from_corners(source)
-        new = need & ~computed[_sub(stride, ndim)]
+        new = need
+        new[computed[_sub(stride, ndim)]] = False          # in place: no second lattice-sized mask
         indices = lattice_indices(shape, stride, new)
         if not compute(k, indices):
             return None
@@ -214,13 +221,15 @@ class InferredPoints(StoredPoints):
     """The per-point fields of ``points`` (flat over the grid, values at the computed points, read
     on demand) with every inferred point filled as :func:`fill_inferred` fills them, block by
     block as they are read: outcome and target (kept in memory, one byte a point each) its
-    source's, the other fields from :data:`INFERRED`; the orbit summaries as they are."""
+    source's, the other fields from :data:`INFERRED`; the orbit summaries as they are. The stored
+    outcome and target are read once each, through :meth:`StoredPoints.read` (so ``points`` does
+    not keep a second copy of them)."""
 
-    def __init__(self, points: PointBlocks, refined: Refined, n_states: int, has_orbits: bool):
+    def __init__(self, points: StoredPoints, refined: Refined, n_states: int, has_orbits: bool):
         super().__init__((points.size,), n_states, has_orbits)
         self.points, self.computed = points, refined.computed.reshape(-1)
         for name in self.KEPT:
-            self._kept[name] = refined.spread(points.block(name, 0, points.size)).reshape(-1)
+            self._kept[name] = refined.spread(points.read(name, 0, points.size)).reshape(-1)
 
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
         values = np.array(self.points.block(name, start, stop))

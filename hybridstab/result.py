@@ -195,14 +195,17 @@ class SurveyResult:
 
     @property
     def counts(self) -> dict[str, int]:
-        c = np.bincount(self.outcome.ravel(), minlength=len(OUTCOME_NAMES))
+        """Points per outcome name, counted block by block (:func:`block_counts`)."""
+        c = block_counts(self.points.blocks("outcome"), len(OUTCOME_NAMES))
         return {name: int(c[i]) for i, name in enumerate(OUTCOME_NAMES)}
 
     @property
     def captured_by_target(self) -> dict[str, int]:
-        """Captured points per target name (they add up to ``counts['captured']``)."""
-        captured = self.points.target[self.outcome == 0].astype(np.int64)
-        c = np.bincount(captured, minlength=len(self.target_names))
+        """Captured points per target name (they add up to ``counts['captured']``), counted block
+        by block."""
+        captured = (target[outcome == 0] for outcome, target in zip(self.points.blocks("outcome"),
+                                                                     self.points.blocks("target")))
+        c = block_counts(captured, len(self.target_names))
         return {name: int(c[i]) for i, name in enumerate(self.target_names)}
 
     @property
@@ -294,6 +297,19 @@ class SurveyResult:
                              percent(sum(counts[TARGETS_LISTED:]), self.outcome.size)))
         rows.append(("config_sha256", self.config_sha256[:16]))
         return html_table("SurveyResult", rows)
+
+
+def block_counts(blocks, n_codes: int) -> np.ndarray:
+    """How many of the values of ``blocks`` (arrays of codes 0 .. ``n_codes`` - 1) hold each code
+    (int64, ``n_codes`` long at least): ``np.bincount`` of each block, added up, so no widened
+    copy of more than one block is made."""
+    total = np.zeros(n_codes, dtype=np.int64)
+    for block in blocks:
+        c = np.bincount(np.asarray(block).reshape(-1), minlength=n_codes)
+        if c.size > total.size:
+            total = np.concatenate([total, np.zeros(c.size - total.size, dtype=np.int64)])
+        total[:c.size] += c
+    return total
 
 
 def json_number(x: float | None) -> float | None:

@@ -192,6 +192,7 @@ class SurveyDriver:
                               wall_seconds=sink.wall_seconds(), threads=self.threads,
                               sample_run=sample_run_info(self.loaded, rounds, met) if exp.sampled else None,
                               refined=refined)
+            refined = None             # its grid-sized source index is not needed to write the file
             clock = time.perf_counter()
             result = sink.finish(result)
             self.timings["write"] = self.timings.get("write", 0.0) + time.perf_counter() - clock

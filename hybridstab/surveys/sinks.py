@@ -172,15 +172,14 @@ class PartialFileSink:
         """The stored points ``:size``, read on demand from the open partial file (a refined grid's
         inferred points filled as they are read: :class:`~hybridstab.refine.InferredPoints`);
         PartialResultError when a computed one has no outcome (which cannot happen with every point
-        flagged done)."""
+        flagged done; every outcome of a refined grid's is a computed point's)."""
         points = self.pf.points(size)
-        outcome = points.block("outcome", 0, size)
-        if (outcome[slice(None) if refined is None else refined.computed.reshape(-1)] < 0).any():
+        if refined is not None:
+            points = InferredPoints(points, refined, points.n_states, points.has_orbits)
+        if size and points.block("outcome", 0, size).min() < 0:
             raise PartialResultError(f"{self.partial}: points flagged done without an outcome; pass --force "
                                      "to start over.")
-        if refined is None:
-            return points
-        return InferredPoints(points, refined, points.n_states, points.has_orbits)
+        return points
 
     def wall_seconds(self) -> float:
         return self.pf.compute_seconds
