@@ -73,6 +73,29 @@ class PointBlocks(ABC):
         """The field ``name`` of every point, flat, block by block (:func:`block_spans`)."""
         return (self.block(name, start, stop) for start, stop in block_spans(self.size, block))
 
+    def peek(self, name: str, start: int, stop: int) -> np.ndarray:
+        """The field ``name`` of the flat points ``start:stop``, as :meth:`block` gives it, without
+        keeping anything read for later."""
+        return self.block(name, start, stop)
+
+    def selected(self, name: str, shape: tuple[int, ...], selection) -> np.ndarray:
+        """The field ``name`` (one value a point) at the points ``np.ix_(*selection)`` of the grid
+        of ``shape`` (``selection``: increasing indices along each axis), shaped by the selection.
+        The points are read in slabs of whole rows along the first axis (about
+        :data:`BLOCK_POINTS` points, at least one row, each; :meth:`peek`), and a slab holding
+        none of the selected rows is not read."""
+        rows, rest = np.asarray(selection[0], dtype=np.int64), tuple(selection[1:])
+        row_points = int(np.prod(shape[1:], dtype=np.int64))
+        slab = max(1, BLOCK_POINTS // max(1, row_points))
+        parts = []
+        for r0 in range(0, shape[0], slab):
+            r1 = min(shape[0], r0 + slab)
+            mine = rows[(rows >= r0) & (rows < r1)]
+            if mine.size:
+                values = self.peek(name, r0 * row_points, r1 * row_points).reshape((r1 - r0,) + tuple(shape[1:]))
+                parts.append(values[np.ix_(mine - r0, *rest)])
+        return np.concatenate(parts)
+
 
 @dataclass
 class PointResults(PointBlocks):
@@ -212,6 +235,11 @@ class StoredPoints(PointBlocks):
 
     def orbit_block(self, key: str, start: int, stop: int) -> np.ndarray:
         return self.read_orbit(key, start, stop)
+
+    def peek(self, name: str, start: int, stop: int) -> np.ndarray:
+        if name in self._kept:
+            return self._kept[name][start:stop]
+        return self.read(name, start, stop)
 
     def _whole(self, name: str) -> np.ndarray:
         """The flat field ``name`` of every point (kept when it is one of :data:`KEPT`)."""

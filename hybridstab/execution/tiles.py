@@ -45,8 +45,9 @@ def tile_spans(n_points: int, tile_size: int, todo: np.ndarray | None = None) ->
     if todo is None:
         runs = [(0, n_points)] if n_points else []
     else:
-        todo = np.asarray(todo, dtype=bool)
-        edges = np.flatnonzero(np.diff(np.concatenate(([0], todo.view(np.int8), [0]))))
+        padded = np.zeros(np.size(todo) + 2, dtype=bool)     # one byte a point: no widened copy
+        padded[1:-1] = todo
+        edges = np.flatnonzero(padded[1:] != padded[:-1])
         runs = list(zip(edges[0::2].tolist(), edges[1::2].tolist()))
     return [(s, min(stop, s + tile_size)) for start, stop in runs for s in range(start, stop, tile_size)]
 

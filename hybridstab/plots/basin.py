@@ -19,6 +19,7 @@ fourth). Legend counts are always over the *whole* grid, not only the slices sho
 from __future__ import annotations
 
 import pathlib
+from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -29,6 +30,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from ..outcomes import OUTCOME_NAMES
+from ..points import BLOCK_POINTS
+from ..result import block_counts
 from .output import save_png
 from .attractor_marks import AttractorMark, attractor_legend, attractor_marks, draw_attractors
 from .style import (BASIN_OF, CAPTURED_BY, OUTCOME_COLORS, TARGET_COLORS, attractor_categories, in_plane,
@@ -77,16 +80,56 @@ def cell_edges(values) -> np.ndarray:
     return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
 
 
+def display_picks(n: int) -> np.ndarray:
+    """The indices of the grid points drawn along an axis of ``n`` points: all of them, or
+    :data:`DISPLAY_CELLS` evenly spread ones (the nearest to evenly spaced positions), the first
+    and the last included."""
+    if n <= DISPLAY_CELLS:
+        return np.arange(n)
+    return np.unique(np.round(np.linspace(0, n - 1, DISPLAY_CELLS)).astype(np.int64))
+
+
 def display_axis(values) -> tuple[np.ndarray, np.ndarray]:
-    """(picks, edges): the indices of the grid points drawn along an axis of ``values`` (all of
-    them, or :data:`DISPLAY_CELLS` evenly spread ones, the first and the last included) and the
-    edges of their cells (midpoints between the picks; the ends those of :func:`cell_edges`)."""
+    """(picks, edges): the indices of the grid points drawn along an axis of ``values``
+    (:func:`display_picks`) and the edges of their cells (midpoints between the picks; the ends
+    those of :func:`cell_edges`)."""
     v = np.asarray(values, dtype=np.float64).ravel()
     edges = cell_edges(v)
-    if v.size <= DISPLAY_CELLS:
-        return np.arange(v.size), edges
-    picks = np.unique(np.round(np.linspace(0, v.size - 1, DISPLAY_CELLS)).astype(np.int64))
+    picks = display_picks(v.size)
+    if picks.size == v.size:
+        return picks, edges
     return picks, np.concatenate([[edges[0]], 0.5 * (v[picks[:-1]] + v[picks[1:]]), [edges[-1]]])
+
+
+def display_selection(shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """Per axis of a grid of ``shape``, the indices of the points its basin map draws: along the
+    first two axes (a strip's one) :func:`display_picks`, along a third the slices' indices, along
+    a fourth its middle. Every drawn cell shows the value of one grid point, so a grid finer than
+    the display is drawn at every k-th point without reading the others."""
+    selection = [display_picks(n) for n in shape[:2]]
+    if len(shape) > 2:
+        selection.append(np.array(_slice_indices(shape[2]), dtype=np.int64))
+    if len(shape) > 3:
+        selection.append(np.array([shape[3] // 2], dtype=np.int64))
+    return tuple(selection)
+
+
+@dataclass(frozen=True)
+class ShownGrid:
+    """What a basin map draws of a grid of ``shape``: the category ``codes`` at the points of
+    :func:`display_selection` (shaped by it), each code's ``counts`` over the whole grid (for the
+    legend), and of a refined grid ``computed`` at the same points and the whole grid's
+    ``inferred`` count (None without refinement)."""
+
+    codes: np.ndarray
+    shape: tuple[int, ...]
+    counts: np.ndarray
+    computed: np.ndarray | None = None
+    inferred: int | None = None
+
+    @property
+    def n_points(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
 
 
 def _colors_for(names: Sequence[str]) -> list[str]:
@@ -212,16 +255,16 @@ def _veil_inferred(ax, xe, ye, computed2d) -> None:
                   shading="flat", rasterized=True, gid=INFERRED_GID)
 
 
-def _map_panel(ax, data2d, xname, yname, xv, yv, cmap, norm, units, marks, sliced, fixed, computed2d=None) -> set:
-    """One 2-D map: ``data2d[i, j]`` at (x = xv[i], y = yv[j]); the inferred cells (``computed2d``
-    False) veiled, the targets of ``marks`` (:func:`target_marks`) marked. Returns the legend
-    keys of the target markers drawn; a grid finer than :data:`DISPLAY_CELLS` is drawn at the
-    points of :func:`display_axis`."""
-    (ix, xe), (iy, ye) = display_axis(xv), display_axis(yv)
-    shown = np.ix_(ix, iy)
-    ax.pcolormesh(xe, ye, np.asarray(data2d)[shown].T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
+def _map_panel(ax, shown2d, xname, yname, xv, yv, cmap, norm, units, marks, sliced, fixed, computed2d=None) -> set:
+    """One 2-D map of the grid with axis values ``xv``, ``yv``: ``shown2d`` holds the values at the
+    points of :func:`display_axis` along each axis (all of them, on a grid no finer than
+    :data:`DISPLAY_CELLS`), ``shown2d[i, j]`` drawn in the cell of the i-th x pick and the j-th y
+    pick; the inferred cells (``computed2d`` False, at the same points) veiled, the targets of
+    ``marks`` (:func:`target_marks`) marked. Returns the legend keys of the target markers drawn."""
+    (_, xe), (_, ye) = display_axis(xv), display_axis(yv)
+    ax.pcolormesh(xe, ye, np.asarray(shown2d).T, cmap=cmap, norm=norm, shading="flat", rasterized=True)
     if computed2d is not None:
-        _veil_inferred(ax, xe, ye, np.asarray(computed2d)[shown])
+        _veil_inferred(ax, xe, ye, computed2d)
     ax.set_xlim(xe[0], xe[-1])
     ax.set_ylim(ye[0], ye[-1])
     ax.set_xlabel(quantity_label(xname, _unit(xname, units)))
@@ -231,14 +274,13 @@ def _map_panel(ax, data2d, xname, yname, xv, yv, cmap, norm, units, marks, slice
     return _draw_targets(ax, marks, (xname, yname), (xe, ye), sliced, fixed)
 
 
-def _legend_handles(arr, outcome_names, colors, drawn, computed=None):
-    """The legend: each outcome with its count, the inferred points (``computed`` False) of a
-    refined grid, then each target marker drawn (``drawn``: keys of :func:`_draw_target`)."""
-    counts = np.bincount(arr.ravel(), minlength=len(outcome_names))
+def _legend_handles(counts, outcome_names, colors, drawn, inferred: int | None = None):
+    """The legend: each outcome with its count (``counts``, by code), the ``inferred`` points of a
+    refined grid (None: not refined), then each target marker drawn (``drawn``: keys of
+    :func:`_draw_target`)."""
     handles = [Patch(facecolor=c, edgecolor="0.3", linewidth=0.5, label=f"{n} ({int(k)})")
                for n, c, k in zip(outcome_names, colors, counts)]
-    if computed is not None:
-        inferred = int(np.size(computed) - np.count_nonzero(computed))
+    if inferred is not None:
         veiled_grey = 1.0 - INFERRED_VEIL_ALPHA * (1.0 - 0.55)          # a mid grey (0.55) under the veil
         handles.append(Patch(facecolor=str(veiled_grey), edgecolor="0.3", linewidth=0.5,
                              label=f"inferred, drawn lighter ({inferred})"))
@@ -248,14 +290,14 @@ def _legend_handles(arr, outcome_names, colors, drawn, computed=None):
     return handles
 
 
-def _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn, computed=None,
+def _single_panel_titles(fig, ax, sub, main, counts, outcome_names, colors, drawn, inferred=None,
                          shown_attractors=frozenset()) -> Figure:
     """Subtitle, title and legend of a one-panel (1-D strip or 2-D map) figure (the attractors'
     entries last: ``shown_attractors``, keys of :func:`~hybridstab.plots.attractor_marks.draw_attractors`)."""
     if sub:
         ax.set_title(sub, fontsize="small")
     fig.suptitle(main, fontsize="medium")
-    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn, computed) + attractor_legend(shown_attractors),
+    fig.legend(handles=_legend_handles(counts, outcome_names, colors, drawn, inferred) + attractor_legend(shown_attractors),
                loc="outside right center", fontsize="small", frameon=False)
     return fig
 
@@ -306,11 +348,37 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
         entry per kind drawn.
     """
     arr, names, values = _validate(outcome, axes, outcome_names)
-    marks = target_marks(target, targets)
+    inferred = None
     if computed is not None:
         computed = np.asarray(computed, dtype=bool)
         if computed.shape != arr.shape:
             raise ValueError(f"computed has shape {computed.shape}, the outcome {arr.shape}")
+        inferred = int(computed.size - np.count_nonzero(computed))
+    selection = np.ix_(*display_selection(arr.shape))
+    counts = block_counts((arr.reshape(-1)[i:i + BLOCK_POINTS] for i in range(0, arr.size, BLOCK_POINTS)),
+                          len(outcome_names))
+    shown = ShownGrid(arr[selection], arr.shape, counts, None if computed is None else computed[selection], inferred)
+    return shown_basin_figure(shown, dict(zip(names, values)), outcome_names=outcome_names, units=units,
+                              target=target, title=title, captured_fraction=captured_fraction, fixed=fixed,
+                              targets=targets, attractors=attractors)
+
+
+def shown_basin_figure(shown: ShownGrid, axes: Mapping[str, Sequence[float]], *,
+                       outcome_names: Sequence[str] = OUTCOME_NAMES,
+                       units: Mapping[str, str] | None = None,
+                       target: Mapping[str, float] | None = None,
+                       title: str | None = None,
+                       captured_fraction: float | None = None,
+                       fixed: Mapping[str, float] | None = None,
+                       targets: Mapping[str, Mapping[str, float]] | None = None,
+                       attractors: Sequence[AttractorMark] = ()) -> Figure:
+    """:func:`basin_figure` drawn from what it shows of the grid (:class:`ShownGrid`: the codes at
+    the points of :func:`display_selection`, the whole grid's counts), so that a result too large
+    to hold whole is drawn from the points shown alone; the other arguments as there."""
+    names = list(axes)
+    values = [np.asarray(axes[name], dtype=np.float64).ravel() for name in names]
+    arr, computed, counts = shown.codes, shown.computed, shown.counts
+    marks = target_marks(target, targets)
     outcome_names = tuple(outcome_names)
     colors = _colors_for(outcome_names)
     k = len(outcome_names)
@@ -319,66 +387,70 @@ def basin_figure(outcome, axes: Mapping[str, Sequence[float]], *,
 
     main = title or "basin of attraction"
     if captured_fraction is not None:
-        main += f" — captured {_percent(captured_fraction)} of {arr.size} points"
+        main += f" — captured {_percent(captured_fraction)} of {shown.n_points} points"
     sub = ", ".join(_value_text(n, v, units) for n, v in (fixed or {}).items())
     sub = f"fixed: {sub}" if sub else ""
 
     fig = Figure(layout="constrained", dpi=_DPI)
     FigureCanvasAgg(fig)
     drawn: set = set()
-    shown: set = set()
+    shown_attractors: set = set()
 
     if arr.ndim == 1:
         fig.set_size_inches(8.0, 2.6)
         ax = fig.add_subplot()
-        picks, xe = display_axis(values[0])
-        ax.pcolormesh(xe, [0.0, 1.0], arr[None, picks], cmap=cmap, norm=norm, shading="flat",
+        _, xe = display_axis(values[0])
+        ax.pcolormesh(xe, [0.0, 1.0], arr[None, :], cmap=cmap, norm=norm, shading="flat",
                       rasterized=True)
         if computed is not None:
-            _veil_inferred(ax, xe, [0.0, 1.0], computed[picks, None])
+            _veil_inferred(ax, xe, [0.0, 1.0], computed[:, None])
         ax.set_xlim(xe[0], xe[-1])
         ax.set_ylim(0.0, 1.0)
         ax.set_yticks([])
         ax.set_xlabel(quantity_label(names[0], _unit(names[0], units)))
         drawn |= _draw_targets(ax, marks, (names[0],), (xe,), {}, fixed, y_strip=0.5)
-        shown |= draw_attractors(ax, attractors, (names[0],), (xe,), {}, fixed, y_strip=0.5)
-        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn, computed, shown)
+        shown_attractors |= draw_attractors(ax, attractors, (names[0],), (xe,), {}, fixed, y_strip=0.5)
+        return _single_panel_titles(fig, ax, sub, main, counts, outcome_names, colors, drawn, shown.inferred,
+                                    shown_attractors)
 
     if arr.ndim == 2:
         fig.set_size_inches(6.6, 5.2)
         ax = fig.add_subplot()
         drawn |= _map_panel(ax, arr, names[0], names[1], values[0], values[1],
                             cmap, norm, units, marks, {}, fixed, computed)
-        shown |= draw_attractors(ax, attractors, names[:2], (cell_edges(values[0]), cell_edges(values[1])), {}, fixed)
-        return _single_panel_titles(fig, ax, sub, main, arr, outcome_names, colors, drawn, computed, shown)
+        shown_attractors |= draw_attractors(ax, attractors, names[:2], (cell_edges(values[0]), cell_edges(values[1])),
+                                            {}, fixed)
+        return _single_panel_titles(fig, ax, sub, main, counts, outcome_names, colors, drawn, shown.inferred,
+                                    shown_attractors)
 
     # 3-D / 4-D: small multiples over the first two axes
-    idx3 = _slice_indices(arr.shape[2])
-    idx4 = arr.shape[3] // 2 if arr.ndim == 4 else None
+    idx3 = _slice_indices(shown.shape[2])
+    idx4 = shown.shape[3] // 2 if arr.ndim == 4 else None
     n = len(idx3)
     nrows, ncols = (2, 2) if n == 4 else (1, n)
     fig.set_size_inches(3.4 * ncols + 2.0, 3.3 * nrows + 0.9)
     panels = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False).ravel()
     e3 = cell_edges(values[2])
     e4 = cell_edges(values[3]) if idx4 is not None else None
-    for ax, i3 in zip(panels, idx3):
+    for k3, (ax, i3) in enumerate(zip(panels, idx3)):
         sliced = {names[2]: (e3[i3], e3[i3 + 1])}
         label = _value_text(names[2], values[2][i3], units, np.ptp(e3))
-        where = (slice(None), slice(None), i3) + (() if idx4 is None else (idx4,))
+        where = (slice(None), slice(None), k3) + (() if idx4 is None else (0,))
         if idx4 is not None:
             sliced[names[3]] = (e4[idx4], e4[idx4 + 1])
             label += ", " + _value_text(names[3], values[3][idx4], units, np.ptp(e4))
         drawn |= _map_panel(ax, arr[where], names[0], names[1], values[0], values[1], cmap, norm, units, marks,
                             sliced, fixed, None if computed is None else computed[where])
-        shown |= draw_attractors(ax, attractors, names[:2], (cell_edges(values[0]), cell_edges(values[1])), sliced,
-                                 fixed)
+        shown_attractors |= draw_attractors(ax, attractors, names[:2], (cell_edges(values[0]), cell_edges(values[1])),
+                                            sliced, fixed)
         ax.set_title(label, fontsize="small")
         ax.label_outer()
     slice_note = f"slices over {names[2]}" + (f" at the middle {names[3]}" if idx4 is not None else "")
     counts_note = "legend counts over the whole grid"
     second = "; ".join(s for s in (sub, slice_note, counts_note) if s)
     fig.suptitle(f"{main}\n{second}", fontsize="medium")
-    fig.legend(handles=_legend_handles(arr, outcome_names, colors, drawn, computed) + attractor_legend(shown),
+    fig.legend(handles=_legend_handles(counts, outcome_names, colors, drawn, shown.inferred)
+               + attractor_legend(shown_attractors),
                loc="outside right center", fontsize="small", frameon=False)
     return fig
 
@@ -415,22 +487,48 @@ def result_figure(result) -> Figure:
     for name, j, u in zip(grid.names, grid.axis_index, grid.directions):
         if j < 0:        # a line axis: say along which direction, from the fixed state
             title += f"\n{name} along (" + ", ".join(f"{w:+.3g} {n}" for n, w in zip(names, u) if w) + ")"
-    codes, outcome_names = result.outcome, OUTCOME_NAMES
-    captured = result.captured_fraction
+    shown, outcome_names = shown_grid(result)
+    captured = None if result.attractors is not None else result.captured_fraction
     drawn_attractors = []
     if result.attractors is not None:
-        codes, outcome_names = attractor_categories(result.attractor_labels, result.attractors)
-        captured = None
         basin_colors = dict(zip((a.name for a in result.attractors), _colors_for(outcome_names)[1:]))
         drawn_attractors = attractor_marks(result.attractors, basin_colors, lambda s: target_coordinates(result, s),
                                            skip=result.target_names, boxes=all(j >= 0 for j in grid.axis_index))
-    elif len(result.target_names) > 1:
-        codes, outcome_names = outcomes_by_target(result.outcome, result.target_index, result.target_names)
-    return basin_figure(codes, dict(zip(grid.names, grid.values)), outcome_names=outcome_names,
-                        units=dict(zip(grid.names, grid.units)), target=target_coordinates(result, result.target),
-                        targets=result_targets(result), title=title, captured_fraction=captured,
-                        fixed=fixed, computed=None if result.refine is None else result.refine.computed,
-                        attractors=drawn_attractors)
+    return shown_basin_figure(shown, dict(zip(grid.names, grid.values)), outcome_names=outcome_names,
+                              units=dict(zip(grid.names, grid.units)), target=target_coordinates(result, result.target),
+                              targets=result_targets(result), title=title, captured_fraction=captured,
+                              fixed=fixed, attractors=drawn_attractors)
+
+
+def shown_grid(result, by_attractor: bool = True) -> tuple[ShownGrid, tuple[str, ...]]:
+    """(what the basin map of a grid result draws, the names of its codes): each point's
+    outcome; with several targets, captured split by the capturing target
+    (:func:`~hybridstab.plots.style.outcomes_by_target`); with attractors (and ``by_attractor``),
+    each point's attractor category (:func:`~hybridstab.plots.style.attractor_categories`). Only the points of
+    :func:`display_selection` are read from the result's per-point fields
+    (:meth:`~hybridstab.points.PointBlocks.selected`); the counts come from the whole grid, block
+    by block."""
+    shape = tuple(result.grid.shape)
+    picks = display_selection(shape)
+    at = np.ix_(*picks)
+    computed = inferred = None
+    if result.refine is not None:
+        computed = np.asarray(result.refine.computed, dtype=bool)[at]
+        inferred = result.refine.computed.size - result.refine.computed_points
+    if by_attractor and result.attractors is not None:
+        labels = np.asarray(result.attractor_labels)
+        codes, names = attractor_categories(labels[at], result.attractors)
+        flat = labels.reshape(-1)
+        counts = block_counts((flat[i:i + BLOCK_POINTS].astype(np.int64) + 1 for i in range(0, flat.size, BLOCK_POINTS)),
+                              len(names))
+        return ShownGrid(codes, shape, counts, computed, inferred), names
+    outcome = result.points.selected("outcome", shape, picks)
+    counts = np.array(list(result.counts.values()), dtype=np.int64)
+    if len(result.target_names) == 1:
+        return ShownGrid(outcome, shape, counts, computed, inferred), OUTCOME_NAMES
+    codes, names = outcomes_by_target(outcome, result.points.selected("target", shape, picks), result.target_names)
+    counts = np.concatenate([list(result.captured_by_target.values()), counts[1:]]).astype(np.int64)
+    return ShownGrid(codes, shape, counts, computed, inferred), names
 
 
 def target_coordinates(result, state) -> dict[str, float]:

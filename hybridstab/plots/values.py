@@ -7,6 +7,10 @@ sampled coordinates, coloured by the value. Points without a value (time to capt
 never captured, or captured at t = 0 where the log scale has no colour; any value of a point a
 refined grid inferred) are drawn in light grey, and the title counts each kind of grey point
 among the points shown (:func:`grey_counts`).
+
+A grid's map is drawn at the points of :func:`~hybridstab.plots.basin.display_picks` along its
+first two axes (every cell the value of one grid point), read alone from the result's file; the
+colour scale and the grey counts come from every point, read block by block.
 """
 
 from __future__ import annotations
@@ -17,8 +21,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 
-from .basin import display_axis
-from .style import outcomes_by_target, quantity_label
+from ..points import block_spans
+from .basin import display_axis, display_picks, shown_grid
+from .style import quantity_label
 
 #: what a value map can show: (per-point field, colour-bar label, log scale)
 QUANTITIES = {
@@ -28,65 +33,116 @@ QUANTITIES = {
 _MISSING = "0.85"
 
 
-def _norm(values: np.ndarray, log: bool):
-    finite = values[np.isfinite(values)]
-    if log:
-        finite = finite[finite > 0]
-    if finite.size == 0:
+def _norm(blocks, log: bool):
+    """The colour scale of the values of ``blocks`` (arrays, NaN where a point has no value): from
+    their least to their greatest finite value (positive ones on a log scale)."""
+    lo, hi = np.inf, -np.inf
+    for values in blocks:
+        finite = values[np.isfinite(values)]
+        if log:
+            finite = finite[finite > 0]
+        if finite.size:
+            lo, hi = min(lo, float(finite.min())), max(hi, float(finite.max()))
+    if lo > hi:
         return Normalize(0.0, 1.0)
-    lo, hi = float(finite.min()), float(finite.max())
     if hi <= lo:
         hi = lo * 1.01 + 1e-12
     return LogNorm(lo, hi) if log else Normalize(lo, hi)
 
 
-def _values(result, what: str) -> tuple[np.ndarray, str, bool]:
-    """(values, label, log) of ``what``: on a log scale, values <= 0 count as missing (NaN)."""
+def _quantity(what: str, config_yaml: str) -> tuple[str, str, bool]:
+    """(per-point field, label, log) of ``what``."""
     if what not in QUANTITIES:
         raise ValueError(f"expected one of {', '.join(QUANTITIES)}, got {what!r}")
     field, label, log = QUANTITIES[what]
     if what == "time":
         from ..result import time_unit
 
-        label = quantity_label(label, time_unit(result.config_yaml))
-    values = np.asarray(getattr(result.points, field), dtype=np.float64)
-    if getattr(result, "refine", None) is not None:       # an inferred point has no value
-        values = np.where(result.refine.computed, values, np.nan)
-    return (np.where(values > 0, values, np.nan) if log else values), label, log
+        label = quantity_label(label, time_unit(config_yaml))
+    return field, label, log
 
 
-def grey_counts(result, log: bool, where=...) -> list[tuple[str, int]]:
-    """What the grey points among the points ``where`` (an index into the per-point arrays; all
-    by default) are, each kind with its count (kinds without points left out): on the log scale
-    of the time to capture the points ``not captured`` and those ``captured at t = 0`` (starting
-    on a target, a time the log scale cannot show); of a refined grid the points ``inferred``."""
+def _with_missing(values, computed, log: bool) -> np.ndarray:
+    """``values`` as float64, NaN where a point has no value: inferred (``computed`` False; None:
+    every point computed) or, on a log scale, <= 0."""
+    values = np.asarray(values, dtype=np.float64)
+    if computed is not None:
+        values = np.where(computed, values, np.nan)
+    return np.where(values > 0, values, np.nan) if log else values
+
+
+def _computed(result) -> np.ndarray | None:
+    """A refined grid's computed mask (None: every point computed)."""
     refine = getattr(result, "refine", None)
-    computed = np.ones(np.shape(result.outcome), dtype=bool) if refine is None else np.asarray(refine.computed)
-    computed = computed[where]
-    kinds = []
-    if log:
-        outcome = np.asarray(result.outcome)[where]
-        time = np.asarray(result.points.time_to_capture)[where]
-        kinds += [("not captured", computed & (outcome != 0)),
-                  ("captured at t = 0 (on a target)", computed & (outcome == 0) & ~(time > 0))]
-    kinds.append(("inferred", ~computed))
-    return [(what, int(np.count_nonzero(mask))) for what, mask in kinds if mask.any()]
+    return None if refine is None else np.asarray(refine.computed, dtype=bool)
 
 
-def grey_note(result, log: bool, where=...) -> str:
+def _values(result, what: str) -> tuple[np.ndarray, str, bool]:
+    """(values of every point, label, log) of ``what`` (:func:`_with_missing`)."""
+    field, label, log = _quantity(what, result.config_yaml)
+    return _with_missing(getattr(result.points, field), _computed(result), log), label, log
+
+
+def _value_blocks(result, field: str, log: bool):
+    """The values of ``field`` of every point (:func:`_with_missing`), flat, block by block."""
+    computed = _computed(result)
+    flat = None if computed is None else computed.reshape(-1)
+    for start, stop in block_spans(result.points.size):
+        yield _with_missing(result.points.peek(field, start, stop), None if flat is None else flat[start:stop], log)
+
+
+def _shown_plane(result, field: str, log: bool, plane_at: tuple[int, ...]) -> np.ndarray:
+    """The values of ``field`` (:func:`_with_missing`) that a grid's map draws: at the points of
+    :func:`~hybridstab.plots.basin.display_picks` along the first two axes, in the plane of the
+    indices ``plane_at`` along the others; only those points are read."""
+    shape = tuple(result.grid.shape)
+    picks = (display_picks(shape[0]), display_picks(shape[1])) + tuple(np.array([i]) for i in plane_at)
+    plane = (picks[0].size, picks[1].size)
+    computed = _computed(result)
+    return _with_missing(result.points.selected(field, shape, picks).reshape(plane), None if computed is None
+                         else computed[np.ix_(*picks)].reshape(plane), log)
+
+
+def grey_counts(result, log: bool, plane_at: tuple[int, ...] = ()) -> list[tuple[str, int]]:
+    """What the grey points among the points of a map are, each kind with its count (kinds
+    without points left out): every point, or of a grid the plane of the indices ``plane_at``
+    along its axes after the first two; on the log scale of the time to capture the points ``not
+    captured`` and those ``captured at t = 0`` (starting on a target, a time the log scale cannot
+    show); of a refined grid the points ``inferred``. Counted block by block."""
+    computed_all = _computed(result)
+    shape = (result.points.size,) if result.sampled else tuple(result.grid.shape)
+    names = (("not captured", "captured at t = 0 (on a target)") if log else ()) + ("inferred",)
+    totals = dict.fromkeys(names, 0)
+    for start, stop in block_spans(result.points.size):
+        counted = np.ones(stop - start, dtype=bool)
+        if plane_at:
+            index = np.unravel_index(np.arange(start, stop), shape)
+            for k, i in enumerate(plane_at):
+                counted &= index[2 + k] == i
+        computed = counted if computed_all is None else counted & computed_all.reshape(-1)[start:stop]
+        if log:
+            outcome = result.points.peek("outcome", start, stop)
+            time = result.points.peek("time_to_capture", start, stop)
+            totals["not captured"] += int(np.count_nonzero(computed & (outcome != 0)))
+            totals["captured at t = 0 (on a target)"] += int(np.count_nonzero(computed & (outcome == 0) & ~(time > 0)))
+        totals["inferred"] += int(np.count_nonzero(counted & ~computed))
+    return [(what, n) for what, n in totals.items() if n]
+
+
+def grey_note(result, log: bool, plane_at: tuple[int, ...] = ()) -> str:
     """``"grey: 12 not captured, 2 captured at t = 0 (on a target)"`` (:func:`grey_counts`), or ""."""
-    counts = grey_counts(result, log, where)
+    counts = grey_counts(result, log, plane_at)
     return ("grey: " + ", ".join(f"{n} {what}" for what, n in counts)) if counts else ""
 
 
-def _plane_map(fig, ax, grid, plane: np.ndarray, label: str, log: bool, scale: np.ndarray | None = None) -> None:
-    """``plane[i, j]`` over the first two grid axes, missing values grey, with its colour bar; the
-    colour scale spans ``scale`` (default the plane; the whole grid when the plane is a slice)."""
+def _plane_map(fig, ax, grid, shown: np.ndarray, label: str, log: bool, norm) -> None:
+    """A map over the first two grid axes of the values ``shown`` at the points of
+    :func:`~hybridstab.plots.basin.display_axis` along each, missing values grey, with its colour
+    bar on the scale ``norm``."""
     units = dict(zip(grid.names, grid.units))
     cmap = colormaps["viridis"].with_extremes(bad=_MISSING)
-    (ix, xe), (iy, ye) = display_axis(grid.values[0]), display_axis(grid.values[1])
-    mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(plane[np.ix_(ix, iy)]).T,
-                         cmap=cmap, norm=_norm(plane if scale is None else scale, log), shading="flat",
+    (_, xe), (_, ye) = display_axis(grid.values[0]), display_axis(grid.values[1])
+    mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(shown).T, cmap=cmap, norm=norm, shading="flat",
                          rasterized=True)
     fig.colorbar(mesh, ax=ax, label=label + (" (log scale)" if log else ""))
     ax.set_xlabel(quantity_label(grid.names[0], units[grid.names[0]]))
@@ -95,14 +151,16 @@ def _plane_map(fig, ax, grid, plane: np.ndarray, label: str, log: bool, scale: n
 
 def value_figure(result, what: str = "time") -> Figure:
     """The map of ``what`` (a key of :data:`QUANTITIES`) for a SurveyResult."""
-    values, label, log = _values(result, what)
-    norm = _norm(values, log)
+    field, label, log = _quantity(what, result.config_yaml)
     cmap = colormaps["viridis"].with_extremes(bad=_MISSING)
     fig = Figure(figsize=(7.2, 5.6), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     design = result.design
-    note, shown = "", ...
+    note, plane_at = "", ()
+    if result.sampled or len(design.names) == 1:
+        values = _values(result, what)[0]
+        norm = _norm([values], log)
     if result.sampled:
         n = values.size
         x0 = design.points(0, n)
@@ -129,16 +187,16 @@ def value_figure(result, what: str = "time") -> Figure:
                 ax.set_yscale("log")
             mappable = None
         else:
-            index = tuple(slice(None) if k < 2 else len(v) // 2 for k, v in enumerate(grid.values))
-            plane, shown = values[index], index
+            plane_at = tuple(len(v) // 2 for v in grid.values[2:])
             if len(grid.names) > 2:
                 note = "at " + ", ".join(f"{name} = {grid.values[k][len(grid.values[k]) // 2]:.4g}"
                                          for k, name in enumerate(grid.names) if k >= 2)
-            _plane_map(fig, ax, grid, plane, label, log, scale=values)
+            _plane_map(fig, ax, grid, _shown_plane(result, field, log, plane_at), label, log,
+                       _norm(_value_blocks(result, field, log), log))
             mappable = None
     if mappable is not None:
         fig.colorbar(mappable, ax=ax, label=label + (" (log scale)" if log else ""))
-    grey = grey_note(result, log, shown)
+    grey = grey_note(result, log, plane_at)
     note += ("; " if note and grey else "") + grey
     ax.set_title(note, fontsize="small")
     fig.suptitle(f"{result.name}: {label}", fontsize="medium")
@@ -150,16 +208,13 @@ def outcome_and_time_figure(result) -> Figure:
     ``hybridstab plot`` for a 2-D survey in which anything was captured."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
-    from ..outcomes import OUTCOME_NAMES
     from .basin import (_colors_for, _legend_handles, _map_panel, _percent, result_targets,
                         target_coordinates, target_marks)
 
     grid = result.grid
     if len(grid.names) != 2:
         raise ValueError("the side-by-side figure is drawn for 2-D grids")
-    codes, names = np.asarray(result.outcome), OUTCOME_NAMES
-    if len(result.target_names) > 1:
-        codes, names = outcomes_by_target(result.outcome, result.target_index, result.target_names)
+    shown, names = shown_grid(result, by_attractor=False)
     colors = _colors_for(names)
     norm_o = BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names))
     units = dict(zip(grid.names, grid.units))
@@ -168,15 +223,16 @@ def outcome_and_time_figure(result) -> Figure:
     ax_o, ax_t = fig.subplots(1, 2)
     swept = {result.state_names[j] for j in grid.axis_index if j >= 0}
     fixed = {n: float(v) for n, v in zip(result.state_names, grid.base_state) if n not in swept}
-    computed = None if result.refine is None else result.refine.computed
     marks = target_marks(target_coordinates(result, result.target), result_targets(result))
-    drawn = _map_panel(ax_o, codes, grid.names[0], grid.names[1], grid.values[0], grid.values[1],
-                       ListedColormap(colors), norm_o, units, marks, {}, fixed, computed)
-    ax_o.legend(handles=_legend_handles(codes, names, colors, drawn, computed), fontsize="small", loc="upper left",
-                bbox_to_anchor=(1.01, 1.0), frameon=False)
-    ax_o.set_title(f"outcome: captured {_percent(result.captured_fraction)} of {codes.size} points", fontsize="medium")
-    values, label, log = _values(result, "time")
-    _plane_map(fig, ax_t, grid, values, label, log)
+    drawn = _map_panel(ax_o, shown.codes, grid.names[0], grid.names[1], grid.values[0], grid.values[1],
+                       ListedColormap(colors), norm_o, units, marks, {}, fixed, shown.computed)
+    ax_o.legend(handles=_legend_handles(shown.counts, names, colors, drawn, shown.inferred), fontsize="small",
+                loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax_o.set_title(f"outcome: captured {_percent(result.captured_fraction)} of {shown.n_points} points",
+                   fontsize="medium")
+    field, label, log = _quantity("time", result.config_yaml)
+    _plane_map(fig, ax_t, grid, _shown_plane(result, field, log, ()), label, log,
+               _norm(_value_blocks(result, field, log), log))
     grey = grey_note(result, log)
     ax_t.set_title("time to capture" + (f" ({grey})" if grey else ""), fontsize="medium")
     fig.suptitle(result.name, fontsize="large")
