@@ -149,11 +149,11 @@ def export_command(file, csv_path, parquet_path, attractors_path, force, as_json
     """Write the point table of a stored result FILE.h5: one row per point with its initial state,
     outcome, time to capture, final state, final mode, switches, steps and capturing target (and,
     with attractors, the attractor and the orbit's period); and, with --attractors, the table of
-    its attractors. The CSV is written block by block (a huge grid's table is never whole in
-    memory); Parquet is built whole."""
+    its attractors. The CSV and the Parquet file are written block by block (a huge grid's table
+    is never whole in memory; Parquet in row groups of 2^18 rows)."""
     from hybridstab.config import ConfigError
     from hybridstab.io.atomic import atomic_path, refuse_existing
-    from hybridstab.io.frames import attractors_dataframe, points_frame, to_dataframe, write_points_csv
+    from hybridstab.io.frames import attractors_dataframe, points_frame, write_points_csv, write_points_parquet
     from hybridstab.io.results import open_survey
 
     if csv_path is None and parquet_path is None and attractors_path is None:
@@ -177,8 +177,7 @@ def export_command(file, csv_path, parquet_path, attractors_path, force, as_json
             raise ConfigError("--parquet needs pyarrow (pip install pyarrow); --csv needs nothing more.")
     rows = result.points.size
     writers = (("csv", csv_path, lambda tmp: write_points_csv(result, tmp), (rows, len(columns))),
-               ("parquet", parquet_path, lambda tmp: to_dataframe(result).to_parquet(tmp, index=False),
-                (rows, len(columns))),
+               ("parquet", parquet_path, lambda tmp: write_points_parquet(result, tmp), (rows, len(columns))),
                ("attractors", attractors_path, lambda tmp: attractors.to_csv(tmp, index=False),
                 None if attractors is None else attractors.shape))
     written = {}

@@ -70,8 +70,9 @@ class PointBlocks(ABC):
         """The orbit summaries' field ``key`` of the flat points ``start:stop``."""
 
     def blocks(self, name: str, block: int = BLOCK_POINTS):
-        """The field ``name`` of every point, flat, block by block (:func:`block_spans`)."""
-        return (self.block(name, start, stop) for start, stop in block_spans(self.size, block))
+        """The field ``name`` of every point, flat, block by block (:func:`block_spans`), nothing
+        read kept for later (:meth:`peek`)."""
+        return (self.peek(name, start, stop) for start, stop in block_spans(self.size, block))
 
     def peek(self, name: str, start: int, stop: int) -> np.ndarray:
         """The field ``name`` of the flat points ``start:stop``, as :meth:`block` gives it, without

@@ -158,7 +158,7 @@ class SurveyResult:
     def _fractions(self) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
         if self.sampled:
             return category_fractions(self.points, self.target_names, self.design, self.sample_run.confidence)
-        n = self.outcome.size
+        n = self.points.size
 
         def exact(count):
             return Fraction(count / n, count / n, count / n, "grid")
@@ -210,7 +210,7 @@ class SurveyResult:
 
     @property
     def captured_fraction(self) -> float:
-        return self.counts["captured"] / self.outcome.size
+        return self.counts["captured"] / self.points.size
 
     def summary(self) -> dict:
         """The JSON summary (``run --json`` prints it with ``output`` added).
@@ -221,7 +221,7 @@ class SurveyResult:
         """
         # inferred points of a refined grid hold -1; read block by block (the points may be in a file)
         steps = sum(int(block[block > 0].sum()) for block in self.points.blocks("steps"))
-        head = {"name": self.name, "n_points": int(self.outcome.size)}
+        head = {"name": self.name, "n_points": int(self.points.size)}
         if self.sampled:
             run = self.sample_run
             by_outcome, by_target = self._fractions()
@@ -264,7 +264,7 @@ class SurveyResult:
             where = grid_text(self.grid.names, self.grid.shape)
             if self.refine is not None:
                 where += f", refined: {self.refine.computed_points} computed"
-        return f"{self.outcome.size} ({where})"
+        return f"{self.points.size} ({where})"
 
     def _outcome_texts(self) -> dict[str, str]:
         """Each outcome's share: the count and percentage of a grid, the fraction and its
@@ -273,7 +273,7 @@ class SurveyResult:
 
         if self.sampled:
             return {k: interval(f) for k, f in self.fractions.items()}
-        return {k: percent(v, self.outcome.size) for k, v in self.counts.items()}
+        return {k: percent(v, self.points.size) for k, v in self.counts.items()}
 
     def __repr__(self) -> str:
         """One short line: name, plant, points and each outcome's share (not the config)."""
@@ -290,11 +290,11 @@ class SurveyResult:
                 *self._outcome_texts().items()]
         if len(self.target_names) > 1:
             counts = list(self.captured_by_target.values())
-            rows += [(f"captured by {clip(t, 24)}", percent(c, self.outcome.size))
+            rows += [(f"captured by {clip(t, 24)}", percent(c, self.points.size))
                      for t, c in zip(self.target_names[:TARGETS_LISTED], counts)]
             if len(counts) > TARGETS_LISTED:
                 rows.append((f"captured by the {len(counts) - TARGETS_LISTED} other targets",
-                             percent(sum(counts[TARGETS_LISTED:]), self.outcome.size)))
+                             percent(sum(counts[TARGETS_LISTED:]), self.points.size)))
         rows.append(("config_sha256", self.config_sha256[:16]))
         return html_table("SurveyResult", rows)
 

@@ -2,8 +2,10 @@
 the result file's group, and a pandas DataFrame with one row per point.
 
 Both are built from the :class:`~hybridstab.result.SurveyResult` in memory (no file needed);
-xarray and pandas are imported only here (``pip install 'hybridstab[xarray]'``). With attractors,
-:func:`attractors_dataframe` is their summary table, one row per attractor.
+the point table is also written block by block, as CSV or Parquet (:func:`write_points_csv`,
+:func:`write_points_parquet`). xarray and pandas are imported only here (``pip install
+'hybridstab[xarray]'``; Parquet needs pyarrow). With attractors, :func:`attractors_dataframe` is
+their summary table, one row per attractor.
 """
 
 from __future__ import annotations
@@ -133,6 +135,30 @@ def write_points_csv(result, path, block: int = BLOCK_POINTS) -> tuple[int, int]
             frame = points_frame(result, start, stop)
             frame.to_csv(out, index=False, header=start == 0)
             columns = len(frame.columns)
+    return n, columns
+
+
+def write_points_parquet(result, path, block: int = BLOCK_POINTS) -> tuple[int, int]:
+    """:func:`to_dataframe` of ``result`` written to ``path`` as Parquet (pyarrow), one row group
+    of ``block`` rows at a time (the table is never whole in memory); read back
+    (``pyarrow.parquet.read_table``) it is the table ``to_dataframe(result).to_parquet(path,
+    index=False)`` writes. Returns (rows, columns)."""
+    import pyarrow
+    import pyarrow.parquet
+
+    n, columns = result.points.size, 0
+    writer = None
+    try:
+        for start, stop in block_spans(n, block) if n else [(0, 0)]:
+            frame = points_frame(result, start, stop)
+            table = pyarrow.Table.from_pandas(frame, preserve_index=False)
+            if writer is None:
+                writer = pyarrow.parquet.ParquetWriter(path, table.schema)
+            writer.write_table(table)
+            columns = len(frame.columns)
+    finally:
+        if writer is not None:
+            writer.close()
     return n, columns
 
 
