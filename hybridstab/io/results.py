@@ -226,16 +226,33 @@ class ResultPoints(StoredPoints):
     def __init__(self, path, group: str, shape: tuple[int, ...], n_states: int, has_orbits: bool, present):
         super().__init__(shape, n_states, has_orbits)
         self.path, self.group, self.file_shape, self.present = Path(path), group, tuple(shape), frozenset(present)
+        #: per variable, the last rows read beyond those asked for: (first row, rows)
+        self._chunk_rows: dict[str, tuple[int, np.ndarray]] = {}
 
     def _flat(self, name: str, start: int, stop: int) -> np.ndarray:
         """Flat points ``start:stop`` of the variable ``name``: the rows (along the first
-        dimension) that hold them, read, then cut."""
+        dimension) that hold them (:meth:`_rows`), cut."""
         row_points = int(np.prod(self.file_shape[1:], dtype=np.int64))
         r0, r1 = start // row_points, -(-stop // row_points)
-        with h5py.File(self.path, "r") as f:
-            rows = f[self.group][name][r0:r1]
+        rows = self._rows(name, r0, r1)
         flat = rows.reshape((-1,) + rows.shape[len(self.file_shape):])
         return flat[start - r0 * row_points:stop - r0 * row_points]
+
+    def _rows(self, name: str, r0: int, r1: int) -> np.ndarray:
+        """Rows ``r0:r1`` of the variable ``name``, read in whole rows of its chunks (along the
+        first dimension): rows read beyond those asked for are kept, one run of chunk rows per
+        variable, so that reading a variable block by block decompresses each chunk once."""
+        first, kept = self._chunk_rows.get(name, (0, None))
+        if kept is not None and first <= r0 and r1 <= first + kept.shape[0]:
+            return kept[r0 - first:r1 - first]
+        with h5py.File(self.path, "r") as f:
+            ds = f[self.group][name]
+            step = ds.chunks[0] if ds.chunks else 1
+            a0, a1 = r0 // step * step, min(ds.shape[0], -(-r1 // step) * step)
+            rows = ds[a0:a1]
+        if (a0, a1) != (r0, r1):
+            self._chunk_rows[name] = (a0, rows)
+        return rows[r0 - a0:r1 - a0]
 
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
         fld = FIELDS_BY_NAME[name]
