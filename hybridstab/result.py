@@ -158,7 +158,7 @@ class SurveyResult:
     def _fractions(self) -> tuple[dict[str, Fraction], dict[str, Fraction]]:
         if self.sampled:
             return category_fractions(self.points, self.target_names, self.design, self.sample_run.confidence)
-        n = self.outcome.size
+        n = self.points.size
 
         def exact(count):
             return Fraction(count / n, count / n, count / n, "grid")
@@ -195,19 +195,22 @@ class SurveyResult:
 
     @property
     def counts(self) -> dict[str, int]:
-        c = np.bincount(self.outcome.ravel(), minlength=len(OUTCOME_NAMES))
+        """Points per outcome name, counted block by block (:func:`block_counts`)."""
+        c = block_counts(self.points.blocks("outcome"), len(OUTCOME_NAMES))
         return {name: int(c[i]) for i, name in enumerate(OUTCOME_NAMES)}
 
     @property
     def captured_by_target(self) -> dict[str, int]:
-        """Captured points per target name (they add up to ``counts['captured']``)."""
-        captured = self.points.target[self.outcome == 0].astype(np.int64)
-        c = np.bincount(captured, minlength=len(self.target_names))
+        """Captured points per target name (they add up to ``counts['captured']``), counted block
+        by block."""
+        captured = (target[outcome == 0] for outcome, target in zip(self.points.blocks("outcome"),
+                                                                     self.points.blocks("target")))
+        c = block_counts(captured, len(self.target_names))
         return {name: int(c[i]) for i, name in enumerate(self.target_names)}
 
     @property
     def captured_fraction(self) -> float:
-        return self.counts["captured"] / self.outcome.size
+        return self.counts["captured"] / self.points.size
 
     def summary(self) -> dict:
         """The JSON summary (``run --json`` prints it with ``output`` added).
@@ -218,7 +221,7 @@ class SurveyResult:
         """
         # inferred points of a refined grid hold -1; read block by block (the points may be in a file)
         steps = sum(int(block[block > 0].sum()) for block in self.points.blocks("steps"))
-        head = {"name": self.name, "n_points": int(self.outcome.size)}
+        head = {"name": self.name, "n_points": int(self.points.size)}
         if self.sampled:
             run = self.sample_run
             by_outcome, by_target = self._fractions()
@@ -261,7 +264,7 @@ class SurveyResult:
             where = grid_text(self.grid.names, self.grid.shape)
             if self.refine is not None:
                 where += f", refined: {self.refine.computed_points} computed"
-        return f"{self.outcome.size} ({where})"
+        return f"{self.points.size} ({where})"
 
     def _outcome_texts(self) -> dict[str, str]:
         """Each outcome's share: the count and percentage of a grid, the fraction and its
@@ -270,7 +273,7 @@ class SurveyResult:
 
         if self.sampled:
             return {k: interval(f) for k, f in self.fractions.items()}
-        return {k: percent(v, self.outcome.size) for k, v in self.counts.items()}
+        return {k: percent(v, self.points.size) for k, v in self.counts.items()}
 
     def __repr__(self) -> str:
         """One short line: name, plant, points and each outcome's share (not the config)."""
@@ -287,13 +290,26 @@ class SurveyResult:
                 *self._outcome_texts().items()]
         if len(self.target_names) > 1:
             counts = list(self.captured_by_target.values())
-            rows += [(f"captured by {clip(t, 24)}", percent(c, self.outcome.size))
+            rows += [(f"captured by {clip(t, 24)}", percent(c, self.points.size))
                      for t, c in zip(self.target_names[:TARGETS_LISTED], counts)]
             if len(counts) > TARGETS_LISTED:
                 rows.append((f"captured by the {len(counts) - TARGETS_LISTED} other targets",
-                             percent(sum(counts[TARGETS_LISTED:]), self.outcome.size)))
+                             percent(sum(counts[TARGETS_LISTED:]), self.points.size)))
         rows.append(("config_sha256", self.config_sha256[:16]))
         return html_table("SurveyResult", rows)
+
+
+def block_counts(blocks, n_codes: int) -> np.ndarray:
+    """How many of the values of ``blocks`` (arrays of codes 0 .. ``n_codes`` - 1) hold each code
+    (int64, ``n_codes`` long at least): ``np.bincount`` of each block, added up, so no widened
+    copy of more than one block is made."""
+    total = np.zeros(n_codes, dtype=np.int64)
+    for block in blocks:
+        c = np.bincount(np.asarray(block).reshape(-1), minlength=n_codes)
+        if c.size > total.size:
+            total = np.concatenate([total, np.zeros(c.size - total.size, dtype=np.int64)])
+        total[:c.size] += c
+    return total
 
 
 def json_number(x: float | None) -> float | None:
