@@ -5,6 +5,7 @@ final name; the file gets the permissions ``open()`` would give (0o666 less the 
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
 import tempfile
@@ -84,26 +85,119 @@ def atomic_path(path: str | Path, *, force: bool = True, suffix: str = ".tmp") -
 
 @contextmanager
 def atomic_hdf5(path: str | Path, *, force: bool = True, edit: bool = False) -> Iterator["h5py.File"]:
-    """Yield a new HDF5 file to fill (with ``edit``, a copy of the file ``path`` to change), built
-    in memory; when the block ends it is closed and its bytes are written to ``path`` through
-    :func:`atomic_path` (one ordinary write, then the rename); on any exception nothing is
-    written. :func:`refuse_existing` runs first.
+    """Yield a new HDF5 file to fill (with ``edit``, a copy of the file ``path`` to change), written
+    to the temporary file of :func:`atomic_path` through a :class:`_DiskImage`; when the block
+    ends it is closed and renamed to ``path``; on any exception the temporary is removed and
+    nothing is written under ``path``. :func:`refuse_existing` runs first.
 
-    HDF5 never writes to the disk itself: it cannot fail half-way through a file (HDF5 2.0 crashes
-    the interpreter when it cannot flush a dataset it is closing, e.g. on a full disk). A failed
-    write of the bytes raises an ``OSError`` naming ``path``, the file already closed. The whole
-    file is held in memory while it is written.
+    HDF5 never writes to the disk itself and never sees a write fail: it writes through the image,
+    which keeps in memory whatever the disk refuses (HDF5 2.0 crashes the interpreter when it
+    cannot flush a dataset it is closing, e.g. on a full disk). Once HDF5 has closed the file, a
+    refused write raises an ``OSError`` naming ``path``. So the file takes the memory of HDF5's
+    chunk cache while it is written, whatever its size, unless the disk fills.
     """
-    import io
+    import shutil
 
     import h5py
 
     refuse_existing(path, force=force)
-    with io.BytesIO(Path(path).read_bytes() if edit else b"") as buffer:
-        with h5py.File(buffer, "r+" if edit else "w") as f:
-            yield f
-        with atomic_path(path, force=force) as tmp, buffer.getbuffer() as data:
-            _write_bytes(tmp, data, shown=path)
+    with atomic_path(path, force=force) as tmp:
+        try:
+            if edit:
+                shutil.copyfile(path, tmp)
+            fh = open(tmp, "r+b" if edit else "w+b", buffering=0)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        with fh:
+            image = _DiskImage(fh)
+            with h5py.File(image, "r+" if edit else "w") as f:
+                yield f
+            image.raise_refused(shown=path)
+
+
+class _DiskImage:
+    """A file object for HDF5 over the unbuffered file ``fh``: reads and writes go to the disk
+    until the disk refuses a write (a full disk); from then on every write is kept in memory
+    instead (a :class:`_MetadataImage` laid over the disk's bytes), so HDF5 never sees an error
+    and reads back what it wrote. :meth:`raise_refused` raises the first refusal, after HDF5 has
+    closed the file."""
+
+    def __init__(self, fh):
+        self.fh = fh
+        self.position = 0
+        self.size = os.fstat(fh.fileno()).st_size
+        self.refused: OSError | None = None
+        self.kept = _MetadataImage()
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        self.position = offset + (self.position if whence == os.SEEK_CUR else self.size if whence == os.SEEK_END else 0)
+        return self.position
+
+    def tell(self) -> int:
+        return self.position
+
+    def write(self, data) -> int:
+        view = memoryview(data).cast("B")
+        if self.refused is None:
+            try:
+                self.fh.seek(self.position)
+                done = 0
+                while done < len(view):
+                    written = self.fh.write(view[done:])
+                    if not written:
+                        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+                    done += written
+            except OSError as exc:
+                self.refused = exc
+        if self.refused is not None:
+            self.kept.seek(self.position)
+            self.kept.write(view)
+        self.position += len(view)
+        self.size = max(self.size, self.position)
+        return len(view)
+
+    def readinto(self, buffer) -> int:
+        view = memoryview(buffer).cast("B")
+        start, end = self.position, min(self.position + len(view), self.size)
+        if end <= start:
+            return 0
+        self.fh.seek(start)
+        got = 0
+        while got < end - start:
+            n = self.fh.readinto(view[got:end - start])
+            if not n:
+                break
+            got += n
+        view[got:end - start] = bytes(end - start - got)      # beyond what the disk holds: zeros
+        for offset, data in self.kept.runs:
+            lo, hi = max(start, offset), min(end, offset + len(data))
+            if lo < hi:
+                view[lo - start:hi - start] = data[lo - offset:hi - offset]
+        self.position = end
+        return end - start
+
+    def read(self, size: int = -1) -> bytes:
+        out = bytearray(max(0, (self.size - self.position) if size < 0 else size))
+        return bytes(out[:self.readinto(out)])
+
+    def truncate(self, size: int | None = None) -> int:
+        self.size = self.position if size is None else size
+        self.kept.truncate(self.size)
+        if self.refused is None:
+            try:
+                self.fh.truncate(self.size)
+            except OSError as exc:
+                self.refused = exc
+        return self.size
+
+    def flush(self) -> None:
+        """Nothing to flush: ``fh`` is unbuffered."""
+
+    def raise_refused(self, *, shown: str | Path) -> None:
+        """The disk's first refusal as an ``OSError`` naming ``shown``, the file it stands for."""
+        if self.refused is not None:
+            exc = self.refused
+            raise OSError(exc.errno, exc.strerror or str(exc), str(shown)) from exc
 
 
 class _MetadataImage:
@@ -196,16 +290,6 @@ def allocated_dataset(group: "h5py.Group", name: str, shape: tuple[int, ...], dt
     dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
     dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
     return group.create_dataset(name, shape=shape, dtype=dtype, dcpl=dcpl, fill_time="never")
-
-
-def _write_bytes(tmp: Path, data, *, shown: str | Path) -> None:
-    """Write ``data`` to the temporary ``tmp``; a failure (a full disk) is an ``OSError`` naming
-    ``shown``, the file it stands for."""
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-    except OSError as exc:
-        raise OSError(exc.errno, exc.strerror or str(exc), str(shown)) from exc
 
 
 def atomic_write_text(path: str | Path, text: str, *, fsync: bool = False) -> Path:

@@ -335,19 +335,28 @@ import builtins, errno, sys
 import hybridstab.io.atomic as atomic
 
 class FullDisk:
-    def __init__(self, path):
-        self.file = builtins.open(path, "wb")
+    # a file on a disk with 64 KiB free: writes beyond that fail with ENOSPC
+    free = 65536
+
+    def __init__(self, path, mode, *args, **kwargs):
+        self.file = builtins.open(path, mode, *args, **kwargs)
     def __enter__(self):
         return self
     def __exit__(self, *exc):
         self.file.close()
+    def __getattr__(self, name):
+        return getattr(self.file, name)
     def write(self, data):
-        self.file.write(bytes(data)[:4096])
-        raise OSError(errno.ENOSPC, "No space left on device")
+        data = bytes(data)
+        if len(data) > FullDisk.free:
+            FullDisk.free = 0
+            raise OSError(errno.ENOSPC, "No space left on device")
+        FullDisk.free -= len(data)
+        return self.file.write(data)
 
 def full_open(path, mode="r", *args, **kwargs):
     if "partial" not in str(path) and "w" in mode:
-        return FullDisk(path)
+        return FullDisk(path, mode, *args, **kwargs)
     return builtins.open(path, mode, *args, **kwargs)
 
 atomic.open = full_open
