@@ -15,7 +15,7 @@ from hybridstab.initial_conditions import make_design
 from hybridstab.problem import build_problem
 from hybridstab.surveys import run_survey
 from hybridstab.synthesis import Design, Evaluator, synthesize
-from hybridstab.synthesis.search import choose_step_robust, ranked_distinct
+from hybridstab.synthesis.search import Space, choose_step_robust, farthest_r2, ranked_distinct
 from hybridstab_cli.main import cli
 
 from .conftest import linear_tree, write_yaml
@@ -324,3 +324,33 @@ def test_a_rejected_best_leaves_the_next_robust_candidate_as_the_written_design(
     assert second["rank"] == 1 and second["verdict"] == "kept" and s["best"]["step_rank"] == 1
     assert s["best"]["levels"] == second["levels"] != first["levels"]
     assert run_survey(load_experiment(report.files["config"])).fractions["captured"].fraction == second["fraction"]
+
+
+def test_the_enter_radius_may_reach_the_farthest_search_point_where_the_linear_law_acts_alone(synthesized):
+    """The search's enter radius range reaches the farthest point's |x - target|^2 (here beyond
+    the config's radius x 10), and a design at the top of that range hands every nearer point to
+    the saturated linear law from the start: its outcomes are the linear law's alone."""
+    report, _, _ = synthesized
+    s = report.summary
+    ev = _evaluator(_saddle_tree())
+    farthest = float(np.max(np.sum(ev.points ** 2, axis=1)))
+    low, high = s["enter_radius2_range"]
+    assert low == pytest.approx(0.002 / 10) and high == pytest.approx(farthest) and farthest > 0.002 * 10
+    space = Space(pairs=2, u_max=U, ratio_low=1.25, ratio_high=30.0, enter_r2=0.002,
+                  region_r2=farthest_r2(ev.problem, ev.points))
+    widest = space.design(np.array([hi for _, hi in space.bounds()]))
+    assert widest.enter_r2 == pytest.approx(farthest)
+    top = Design(controls=(0.3, U), ratios=(2.0, 2.0), enter_r2=widest.enter_r2, exit_r2=widest.exit_r2)
+    inside = np.sum(ev.points ** 2, axis=1) < top.enter_r2
+    assert inside.sum() == ev.points.shape[0] - 1
+    np.testing.assert_array_equal(ev.outcomes(top)[inside], ev.outcomes(None)[inside])
+    assert not np.array_equal(ev.outcomes(top), ev.outcomes(_design(0.6)))
+
+
+def test_the_farthest_point_is_measured_with_angles_wrapped_as_the_kernel_does():
+    from types import SimpleNamespace
+
+    problem = SimpleNamespace(target=np.array([0.0, 1.0]), angle_mask=np.array([1, 0], dtype=np.uint8), wrap=True)
+    points = np.array([[1.5 * np.pi, 1.0], [0.5, 2.0]])          # 3 pi / 2 is -pi / 2 from 0 on the circle
+    assert farthest_r2(problem, points) == pytest.approx((np.pi / 2) ** 2)
+    assert farthest_r2(SimpleNamespace(**{**vars(problem), "wrap": False}), points) == pytest.approx((1.5 * np.pi) ** 2)

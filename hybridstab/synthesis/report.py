@@ -34,7 +34,8 @@ from ..io.atomic import atomic_write_text, refuse_existing
 from ..kernel import CAPTURED
 from ..problem import build_problem, linearization
 from .construction import Design, first_design, theory_bound
-from .search import RATIO_SPAN, Evaluator, Space, choose_step_robust, ranked_distinct, search_designs
+from .search import (RATIO_SPAN, Evaluator, Space, choose_step_robust, farthest_r2, ranked_distinct,
+                     search_designs)
 
 #: c/e of the constructed pairs over the theory's bound, and the least c/e the search may use
 MARGIN = 1.25
@@ -95,7 +96,8 @@ def synthesize(loaded: LoadedConfig, out_dir: str | Path, *, u_max: float | None
 
     design_points = make_design(search_loaded.experiment)
     evaluate = Evaluator(build_problem(search_loaded.experiment), design_points.points())
-    space = Space(pairs=pairs, u_max=u, ratio_low=MARGIN * bound, ratio_high=RATIO_SPAN * bound, enter_r2=enter)
+    space = Space(pairs=pairs, u_max=u, ratio_low=MARGIN * bound, ratio_high=RATIO_SPAN * bound, enter_r2=enter,
+                  region_r2=farthest_r2(evaluate.problem, evaluate.points))
     started = time.perf_counter()
     first_fraction = evaluate(first)
     search_designs(evaluate, space, first, budget - 1, seed, progress)
@@ -114,6 +116,7 @@ def synthesize(loaded: LoadedConfig, out_dir: str | Path, *, u_max: float | None
         "robust": robust, "uncertain": tree.get("uncertain"),
         "points": int(evaluate.points.shape[0]), "region": tree["sample"]["region"],
         "normal_form": {"dim": nf.dim, "lambda": nf.ratio, "bound": bound, "margin": MARGIN},
+        "enter_radius2_range": [math.exp(x) for x in space.bounds()[2 * pairs]],
         "evaluations": len(evaluate.history), "search_seconds": seconds,
         "evaluations_per_second": len(evaluate.history) / seconds if seconds > 0 else None,
         "first": _entry(first, first_fraction, bound, u),

@@ -5,8 +5,10 @@ candidates differ only by their design, and one candidate's fraction is always t
 
 The parametrization holds the constraints by construction: each control magnitude lies in
 [U / CONTROL_SPAN, U] (|control| <= U), each ratio c/e in [margin x bound, RATIO_SPAN x bound]
-(the theory's condition on every pair), the enter radius within a factor RADIUS_SPAN of the
-config's and the exit radius a factor [EXIT_LOW, EXIT_HIGH] above it (hysteresis). A vector whose
+(the theory's condition on every pair), the enter radius from the config's / RADIUS_SPAN up to the
+larger of the config's x RADIUS_SPAN and the farthest search point's squared distance from the
+target (so the saturated linear law may take over anywhere in the region, barriers acting only
+beyond), and the exit radius a factor [EXIT_LOW, EXIT_HIGH] above it (hysteresis). A vector whose
 pairs share a level has no barrier chain and scores -1 (never the best).
 
 The search is deterministic for a seed: differential evolution with ``seed``, ``workers=1`` (the
@@ -29,6 +31,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..attractors.group import wrap_angles
 from ..kernel import CAPTURED, run_batch
 from .construction import Design
 
@@ -71,20 +74,32 @@ class Evaluator:
         return fraction
 
 
+def farthest_r2(problem, points: np.ndarray) -> float:
+    """The largest |x - target|^2 over ``points`` (shape (N, n)) as the kernel measures it for
+    ``problem`` (angle coordinates wrapped into [-pi, pi) when ``problem.wrap``): an enter radius
+    beyond it puts every point in the linear patch from the start."""
+    d = np.asarray(points, dtype=np.float64) - np.asarray(problem.target, dtype=np.float64)
+    if problem.wrap:
+        d = wrap_angles(d, np.asarray(problem.angle_mask, dtype=bool))
+    return float(np.max(np.sum(d * d, axis=1)))
+
+
 @dataclass(frozen=True)
 class Space:
-    """The box the search moves in (module docstring), for K pairs."""
+    """The box the search moves in (module docstring), for K pairs; ``region_r2`` is the
+    search points' :func:`farthest_r2`."""
 
     pairs: int
     u_max: float
     ratio_low: float
     ratio_high: float
     enter_r2: float
+    region_r2: float
 
     def bounds(self) -> list[tuple[float, float]]:
         k = self.pairs
         logc = (math.log(self.u_max / CONTROL_SPAN), math.log(self.u_max))
-        loge = (math.log(self.enter_r2 / RADIUS_SPAN), math.log(self.enter_r2 * RADIUS_SPAN))
+        loge = (math.log(self.enter_r2 / RADIUS_SPAN), math.log(max(self.enter_r2 * RADIUS_SPAN, self.region_r2)))
         return [logc] * k + [(self.ratio_low, self.ratio_high)] * k + [loge, (EXIT_LOW, EXIT_HIGH)]
 
     def design(self, v: np.ndarray) -> Design:
