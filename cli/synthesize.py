@@ -24,11 +24,15 @@ from .common import echo_json, json_option, set_option, user_errors
               show_default=True)
 @click.option("--robust", is_flag=True,
               help="judge designs over the plants of the config's uncertain: block (default: the nominal plant)")
+@click.option("--search-linear", "search_linear", is_flag=True,
+              help="search the linear law too: LQR with Q = diag(q), each q in [0.01, 10000], R = 1, on the config's "
+                   "features (default: keep the config's linear law)")
 @click.option("--force", is_flag=True, help="replace existing output files")
 @set_option
 @json_option
 @user_errors
-def synthesize_command(config, u_max, pairs, budget, seed, points, out_dir, robust, force, overrides, as_json):
+def synthesize_command(config, u_max, pairs, budget, seed, points, out_dir, robust, search_linear, force, overrides,
+                       as_json):
     """Barrier levels, controls and hand-over radii maximizing CONFIG's captured fraction with |control| <= U.
 
     The paper's construction gives the first design (every pair's c/e 1.25 x the Table I bound);
@@ -38,7 +42,8 @@ def synthesize_command(config, u_max, pairs, budget, seed, points, out_dir, robu
     (--u-max 2,3,5) each limit's files carry _u<U> in their names, and DIR/<name>_limit_curve.json
     and .png hold the best verified fraction against U. With --robust every candidate is judged over
     the plants the config's uncertain: block draws (each point its own plant, the same for every
-    candidate), with the gains and normal designed for the nominal plant.
+    candidate), with the gains and normal designed for the nominal plant. With --search-linear the
+    search also chooses the linear law's LQR weights.
     """
     from hybridstab.config import load_experiment
     from hybridstab.synthesis import limit_curve, parse_limits, synthesize
@@ -52,12 +57,13 @@ def synthesize_command(config, u_max, pairs, budget, seed, points, out_dir, robu
     out_dir.mkdir(parents=True, exist_ok=True)
     if limits is not None and len(limits) > 1:
         curve = limit_curve(loaded, out_dir, limits, pairs=pairs, budget=budget, seed=seed, points=points,
-                            force=force, robust=robust,
+                            force=force, robust=robust, search_linear=search_linear,
                             progress=lambda u, k, best: progress(k, best, f"synthesize U={u:g}"))
         _echo_curve(curve, as_json)
         return
     report = synthesize(loaded, out_dir, u_max=None if limits is None else limits[0], pairs=pairs, budget=budget,
-                        seed=seed, points=points, force=force, progress=progress, robust=robust)
+                        seed=seed, points=points, force=force, progress=progress, robust=robust,
+                        search_linear=search_linear)
     s = report.summary
     if as_json:
         echo_json({k: v for k, v in s.items() if k != "candidates"} | {"files": {k: str(p) for k, p in
@@ -79,6 +85,8 @@ def synthesize_command(config, u_max, pairs, budget, seed, points, out_dir, robu
     click.echo(f"  levels {best['levels']}")
     click.echo(f"  controls {best['barrier_controls']}")
     click.echo(f"  radii {best['enter_radius2']:.4g} / {best['exit_radius2']:.4g}")
+    if best["lqr_q"] is not None:
+        click.echo(f"  linear law: LQR with Q = diag({', '.join(f'{q:.4g}' for q in best['lqr_q'])}), R = 1")
     for path in report.files.values():
         click.echo(f"  wrote {path}")
 

@@ -354,3 +354,49 @@ def test_the_farthest_point_is_measured_with_angles_wrapped_as_the_kernel_does()
     points = np.array([[1.5 * np.pi, 1.0], [0.5, 2.0]])          # 3 pi / 2 is -pi / 2 from 0 on the circle
     assert farthest_r2(problem, points) == pytest.approx((np.pi / 2) ** 2)
     assert farthest_r2(SimpleNamespace(**{**vars(problem), "wrap": False}), points) == pytest.approx((1.5 * np.pi) ** 2)
+
+
+def _lqr_saddle_tree(q: tuple[float, float] | None = None, t_max: float = 8.0) -> dict:
+    """The saddle with a short horizon and the linear patch covering the whole region: x1 reaches
+    the capture radius within t_max only when the saturated law's gain is strong, so the law's
+    LQR weights decide outcomes. With ``q``, its linear law is LQR with Q = diag(q), R = 1."""
+    tree = _saddle_tree(integrator={"dt": 0.01, "t_max": t_max})
+    lin = {"gains": [-3.0, 0.0]} if q is None else {"lqr": {"Q": list(q), "R": 1.0}}
+    tree["controller"] = {"linear": {**lin, "enter_radius2": 100.0, "exit_radius2": 400.0}, "u_max": U,
+                          "barriers": {"normal": "auto", "levels": [-0.1, 0.1], "controls": [0.2, -0.2]}}
+    return tree
+
+
+def test_a_design_with_lqr_weights_runs_the_gains_the_config_resolves_for_them():
+    """A candidate that chooses its linear law (Q = diag(q), R = 1) is judged with the gains a
+    config with controller.linear.lqr of those weights resolves to: outcomes equal to that
+    config's survey, weak and strong weights differing (so the gains do decide), and the gain on
+    x1 the scalar Riccati solution -(1 + sqrt(1 + q1)), none on the uncontrolled x2."""
+    from hybridstab.synthesis.report import _lqr_law
+
+    exp = experiment_from_mapping(_lqr_saddle_tree()).experiment
+    ev = Evaluator(build_problem(exp), make_design(exp).points(), lqr_gains=_lqr_law(exp))
+    seen = {}
+    for q in ((0.01, 1.0), (1e4, 1.0)):
+        np.testing.assert_allclose(_lqr_law(exp)(q), [-(1 + np.sqrt(1 + q[0])), 0.0], rtol=1e-9, atol=1e-12)
+        design = Design(controls=(0.3, U), ratios=(2.0, 2.0), enter_r2=100.0, exit_r2=400.0, lqr_q=q)
+        seen[q] = ev.outcomes(design)
+        reference = run_survey(experiment_from_mapping(_lqr_saddle_tree(q))).points.outcome
+        np.testing.assert_array_equal(seen[q], reference)
+    assert np.sum(seen[(1e4, 1.0)] == 0) > np.sum(seen[(0.01, 1.0)] == 0)
+
+
+def test_a_search_of_the_linear_law_writes_the_lqr_weights_it_found(tmp_path):
+    config = write_yaml(tmp_path / "saddle.yaml", _lqr_saddle_tree())
+    report = synthesize(load_experiment(config), tmp_path / "out", u_max=U, pairs=2, budget=12, seed=1,
+                        search_linear=True)
+    s = report.summary
+    assert s["search_linear"] and s["first"]["lqr_q"] == [1.0, 1.0]
+    assert all(1e-2 <= q <= 1e4 for c in s["candidates"] for q in c["lqr_q"])
+    written = load_experiment(report.files["config"]).experiment.controller.linear
+    assert written.gains is None and written.poles is None
+    assert np.diag(written.lqr.Q).tolist() == s["best"]["lqr_q"] and written.lqr.R == 1.0
+    assert run_survey(load_experiment(report.files["config"])).fractions["captured"].fraction == s["best"]["fraction"]
+    kept = synthesize(load_experiment(config), tmp_path / "kept", u_max=U, pairs=2, budget=12, seed=1)
+    assert not kept.summary["search_linear"] and kept.summary["best"]["lqr_q"] is None
+    assert load_experiment(kept.files["config"]).experiment.controller.linear.gains == [-3.0, 0.0]

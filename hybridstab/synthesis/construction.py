@@ -21,12 +21,14 @@ from ..config import ConfigError
 class Design:
     """One candidate: pair i has control magnitude ``controls[i]`` and ratio ``ratios[i]`` = c/e
     (so its level is controls[i] / ratios[i]); the linear patch is entered below ``enter_r2`` and
-    left above ``exit_r2``."""
+    left above ``exit_r2``; its law is the LQR law with Q = diag(``lqr_q``) and R = 1, or the
+    config's law when ``lqr_q`` is None."""
 
     controls: tuple[float, ...]
     ratios: tuple[float, ...]
     enter_r2: float
     exit_r2: float
+    lqr_q: tuple[float, ...] | None = None
 
     @property
     def half_levels(self) -> np.ndarray:
@@ -53,12 +55,15 @@ def theory_bound(normal_form) -> float:
     return 1.0 if normal_form.dim == 1 else float(table1_bound(normal_form.ratio))
 
 
-def first_design(bound: float, u_max: float, pairs: int, margin: float, enter_r2: float, exit_r2: float) -> Design:
+def first_design(bound: float, u_max: float, pairs: int, margin: float, enter_r2: float, exit_r2: float,
+                 lqr_q: tuple[float, ...] | None = None) -> Design:
     """The construction: pair i (1..K) with control c_i = U i / K and c_i / e_i = margin x bound,
-    so the outermost pair uses the whole actuator range and every pair clears the bound."""
+    so the outermost pair uses the whole actuator range and every pair clears the bound; the
+    linear law is the config's, or LQR with Q = diag(``lqr_q``), R = 1."""
     if pairs < 1:
         raise ConfigError(f"--pairs: expected at least one barrier pair, got {pairs}.")
     if not margin > 1:
         raise ConfigError(f"margin: expected a factor > 1 over the bound, got {margin!r}.")
     controls = tuple(u_max * i / pairs for i in range(1, pairs + 1))
-    return Design(controls=controls, ratios=(margin * bound,) * pairs, enter_r2=enter_r2, exit_r2=exit_r2)
+    return Design(controls=controls, ratios=(margin * bound,) * pairs, enter_r2=enter_r2, exit_r2=exit_r2,
+                  lqr_q=lqr_q)

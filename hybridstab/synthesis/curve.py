@@ -59,11 +59,12 @@ def curve_files(exp, out_dir: str | Path) -> dict[str, Path]:
 
 def limit_curve(loaded: LoadedConfig, out_dir: str | Path, limits: Sequence[float], *, pairs: int = 3,
                 budget: int = 200, seed: int = 0, points: int | None = None, force: bool = False,
-                progress: Callable[[float, int, float], None] | None = None, robust: bool = False) -> LimitCurve:
+                progress: Callable[[float, int, float], None] | None = None, robust: bool = False,
+                search_linear: bool = False) -> LimitCurve:
     """One :func:`~hybridstab.synthesis.synthesize` per limit in ``limits`` (increasing order,
     the same points, budget and seed for each), every output name refused up front when it
     exists (without ``force``), then the curve's json and figure. ``progress(u, evaluations,
-    best)`` reports each search; ``robust`` as for ``synthesize``."""
+    best)`` reports each search; ``robust`` and ``search_linear`` as for ``synthesize``."""
     exp = loaded.experiment
     limits = sorted(actuator_limit(exp, u) for u in limits)
     if not limits:
@@ -76,11 +77,12 @@ def limit_curve(loaded: LoadedConfig, out_dir: str | Path, limits: Sequence[floa
     rows = []
     for u in limits:
         report = synthesize(loaded, out_dir, u_max=u, pairs=pairs, budget=budget, seed=seed, points=points,
-                            force=force, tag=limit_tag(u), robust=robust,
+                            force=force, tag=limit_tag(u), robust=robust, search_linear=search_linear,
                             progress=None if progress is None else (lambda k, best, u=u: progress(u, k, best)))
         rows.append(_row(u, report))
     s = report.summary
     summary = {"config": str(loaded.path), "pairs": pairs, "budget": budget, "seed": seed, "robust": robust,
+               "search_linear": search_linear,
                "points": s["points"],
                "region": s["region"], "normal_form": s["normal_form"],
                "step_check": {k: s["step_check"][k] for k in ("rule", "dt_factor", "max_share", "top")}, "curve": rows}
@@ -102,5 +104,5 @@ def _row(u: float, report) -> dict:
             "evaluations": s["evaluations"],
             "search_seconds": s["search_seconds"], "first_fraction": s["first"]["fraction"],
             "levels": best["levels"], "barrier_controls": best["barrier_controls"],
-            "enter_radius2": best["enter_radius2"], "exit_radius2": best["exit_radius2"],
+            "enter_radius2": best["enter_radius2"], "exit_radius2": best["exit_radius2"], "lqr_q": best["lqr_q"],
             "files": {k: p.name for k, p in report.files.items()}}

@@ -68,11 +68,12 @@ def synthesis_files(exp, out_dir: str | Path, tag: str = "") -> dict[str, Path]:
 def synthesize(loaded: LoadedConfig, out_dir: str | Path, *, u_max: float | None = None, pairs: int = 3,
                budget: int = 200, seed: int = 0, points: int | None = None, force: bool = False,
                progress: Callable[[int, float], None] | None = None, tag: str = "",
-               robust: bool = False) -> SynthesisReport:
+               robust: bool = False, search_linear: bool = False) -> SynthesisReport:
     """Construct, search and check a safety net for ``loaded`` (module docstring); ``points``
     initial conditions judge each candidate (default: the config's sample.n, else 1024); the
     files are :func:`synthesis_files` with ``tag``; ``robust`` judges the robust fraction (over
-    the plants of the config's ``uncertain:``)."""
+    the plants of the config's ``uncertain:``); ``search_linear`` searches the linear law too (LQR
+    with Q = diag(q), R = 1, the first design's Q = I) instead of keeping the config's."""
     exp = loaded.experiment
     u = actuator_limit(exp, u_max)
     check_budget(budget)
@@ -89,15 +90,17 @@ def synthesize(loaded: LoadedConfig, out_dir: str | Path, *, u_max: float | None
                           "synthesize needs one control and one or two real unstable eigenvalues.") from None
     bound = theory_bound(nf)
     enter, exit_ = _radii(exp)
-    first = first_design(bound, u, pairs, MARGIN, enter, exit_)
+    n_states = exp.plant_model.n_states
+    first = first_design(bound, u, pairs, MARGIN, enter, exit_, lqr_q=(1.0,) * n_states if search_linear else None)
     tree = _search_tree(exp, u, first, points, seed_shift=0, robust=robust)
     search_loaded = experiment_from_mapping(tree, origin=f"synthesis of {loaded.path}")
     from ..initial_conditions import make_design
 
     design_points = make_design(search_loaded.experiment)
-    evaluate = Evaluator(build_problem(search_loaded.experiment), design_points.points())
+    evaluate = Evaluator(build_problem(search_loaded.experiment), design_points.points(),
+                         lqr_gains=_lqr_law(search_loaded.experiment) if search_linear else None)
     space = Space(pairs=pairs, u_max=u, ratio_low=MARGIN * bound, ratio_high=RATIO_SPAN * bound, enter_r2=enter,
-                  region_r2=farthest_r2(evaluate.problem, evaluate.points))
+                  region_r2=farthest_r2(evaluate.problem, evaluate.points), lqr_states=n_states if search_linear else 0)
     started = time.perf_counter()
     first_fraction = evaluate(first)
     search_designs(evaluate, space, first, budget - 1, seed, progress)
@@ -105,7 +108,7 @@ def synthesize(loaded: LoadedConfig, out_dir: str | Path, *, u_max: float | None
     dt = float(search_loaded.experiment.integrator.dt)
     half = Evaluator(build_problem(experiment_from_mapping(tree, overrides=[f"integrator.dt={dt / 2!r}"],
                                                            origin=f"synthesis of {loaded.path}").experiment),
-                     evaluate.points)
+                     evaluate.points, lqr_gains=evaluate.lqr_gains)
     chosen, checks = choose_step_robust(ranked_distinct(evaluate.history, STEP_CHECKED),
                                         lambda d: _changed_at_half_step(evaluate, half, d), MAX_STEP_CHANGE)
     best, best_fraction = chosen.design, chosen.fraction
@@ -113,7 +116,7 @@ def synthesize(loaded: LoadedConfig, out_dir: str | Path, *, u_max: float | None
     fresh, verification = _check(best_tree, loaded)
     summary = {
         "config": str(loaded.path), "u_max": u, "pairs": pairs, "budget": budget, "seed": seed,
-        "robust": robust, "uncertain": tree.get("uncertain"),
+        "robust": robust, "uncertain": tree.get("uncertain"), "search_linear": search_linear,
         "points": int(evaluate.points.shape[0]), "region": tree["sample"]["region"],
         "normal_form": {"dim": nf.dim, "lambda": nf.ratio, "bound": bound, "margin": MARGIN},
         "enter_radius2_range": [math.exp(x) for x in space.bounds()[2 * pairs]],
@@ -133,6 +136,15 @@ def synthesize(loaded: LoadedConfig, out_dir: str | Path, *, u_max: float | None
     }
     _write(files, best, best_tree, summary, evaluate, first, design_points.names, tag)
     return SynthesisReport(files=files, summary=summary)
+
+
+def _lqr_law(exp) -> Callable[[tuple[float, ...]], np.ndarray]:
+    """q -> the gains of the LQR law of ``exp``'s linearization with Q = diag(q), R = 1 (the gains
+    ``controller.linear: {lqr: {Q: q, R: 1}}`` resolves to)."""
+    from ..design.gains import lqr_gains
+
+    A, v = linearization(exp)
+    return lambda q: lqr_gains(A, v, np.diag(np.asarray(q, dtype=float)), np.array([[1.0]]))
 
 
 def _changed_at_half_step(evaluate: Evaluator, half: Evaluator, design: Design) -> tuple[int, int]:
@@ -211,6 +223,8 @@ def _search_tree(exp, u: float, design: Design, points: int | None, seed_shift: 
         lin = {"lqr": {"Q": [1.0] * n, "R": DEFAULT_LQR_R},
                "features": "sine" if any(exp.plant_model.angle_mask()) else "identity"}
     lin = {k: v for k, v in lin.items() if v is not None}
+    if design.lqr_q is not None:
+        lin = {"lqr": {"Q": [float(q) for q in design.lqr_q], "R": 1.0}, "features": lin["features"]}
     lin.update(enter_radius2=float(design.enter_r2), exit_radius2=float(design.exit_r2))
     tree["controller"] = {"linear": lin, "barriers": {"normal": "auto", "levels": levels, "controls": controls,
                                                       "initial_patch": "nearest"},
@@ -242,7 +256,7 @@ def _entry(design: Design, fraction: float, bound: float, u: float) -> dict:
     chain = design.chain()
     return {"fraction": fraction, "controls": list(design.controls), "c_over_e": list(design.ratios),
             "half_levels": [float(x) for x in design.half_levels], "enter_radius2": design.enter_r2,
-            "exit_radius2": design.exit_r2,
+            "exit_radius2": design.exit_r2, "lqr_q": None if design.lqr_q is None else list(design.lqr_q),
             "levels": None if chain is None else chain[0], "barrier_controls": None if chain is None else chain[1],
             "constraints": {"max_abs_control_over_u_max": max(design.controls) / u,
                             "least_c_over_e_over_bound": min(design.ratios) / bound,

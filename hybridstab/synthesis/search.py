@@ -8,8 +8,10 @@ The parametrization holds the constraints by construction: each control magnitud
 (the theory's condition on every pair), the enter radius from the config's / RADIUS_SPAN up to the
 larger of the config's x RADIUS_SPAN and the farthest search point's squared distance from the
 target (so the saturated linear law may take over anywhere in the region, barriers acting only
-beyond), and the exit radius a factor [EXIT_LOW, EXIT_HIGH] above it (hysteresis). A vector whose
-pairs share a level has no barrier chain and scores -1 (never the best).
+beyond), and the exit radius a factor [EXIT_LOW, EXIT_HIGH] above it (hysteresis). When the search
+also chooses the linear law, each diagonal weight of its LQR Q (R = 1) lies in [LQR_Q_LOW,
+LQR_Q_HIGH] (log scale). A vector whose pairs share a level has no barrier chain and scores -1
+(never the best).
 
 The search is deterministic for a seed: differential evolution with ``seed``, ``workers=1`` (the
 kernel already runs each candidate's points on every thread; worker processes would compete
@@ -39,16 +41,19 @@ CONTROL_SPAN = 50.0
 RATIO_SPAN = 30.0
 RADIUS_SPAN = 10.0
 EXIT_LOW, EXIT_HIGH = 1.5, 4.0
+LQR_Q_LOW, LQR_Q_HIGH = 1e-2, 1e4
 
 
 @dataclass
 class Evaluator:
     """The captured fraction of a design on ``points`` (shape (N, n)) under ``problem`` (a
     :class:`hybridstab.problem.Problem` carrying the linear law, the normal and the actuator
-    range); ``history`` keeps every evaluation as (design, fraction)."""
+    range); ``lqr_gains(q)`` gives the gains of the LQR law with Q = diag(q), R = 1, for designs
+    that choose their linear law; ``history`` keeps every evaluation as (design, fraction)."""
 
     problem: object
     points: np.ndarray
+    lqr_gains: Callable[[tuple[float, ...]], np.ndarray] | None = None
     history: list[tuple[Design, float]] = field(default_factory=list)
 
     def outcomes(self, design: Design | None) -> np.ndarray | None:
@@ -65,6 +70,8 @@ class Evaluator:
             levels, controls = chain
             pb = dataclasses.replace(pb, levels=np.asarray(levels), controls=np.asarray(controls),
                                      enter_r2=float(design.enter_r2), exit_r2=float(design.exit_r2))
+            if design.lqr_q is not None:
+                pb = dataclasses.replace(pb, gains=np.ascontiguousarray(self.lqr_gains(design.lqr_q), dtype=np.float64))
         return np.asarray(run_batch(pb, self.points).outcome)
 
     def __call__(self, design: Design) -> float:
@@ -87,7 +94,8 @@ def farthest_r2(problem, points: np.ndarray) -> float:
 @dataclass(frozen=True)
 class Space:
     """The box the search moves in (module docstring), for K pairs; ``region_r2`` is the
-    search points' :func:`farthest_r2`."""
+    search points' :func:`farthest_r2`; ``lqr_states`` is the number of LQR weights searched
+    (the plant's states), 0 to keep the config's linear law."""
 
     pairs: int
     u_max: float
@@ -95,23 +103,29 @@ class Space:
     ratio_high: float
     enter_r2: float
     region_r2: float
+    lqr_states: int = 0
 
     def bounds(self) -> list[tuple[float, float]]:
         k = self.pairs
         logc = (math.log(self.u_max / CONTROL_SPAN), math.log(self.u_max))
         loge = (math.log(self.enter_r2 / RADIUS_SPAN), math.log(max(self.enter_r2 * RADIUS_SPAN, self.region_r2)))
-        return [logc] * k + [(self.ratio_low, self.ratio_high)] * k + [loge, (EXIT_LOW, EXIT_HIGH)]
+        logq = (math.log(LQR_Q_LOW), math.log(LQR_Q_HIGH))
+        return ([logc] * k + [(self.ratio_low, self.ratio_high)] * k + [loge, (EXIT_LOW, EXIT_HIGH)]
+                + [logq] * self.lqr_states)
 
     def design(self, v: np.ndarray) -> Design:
         k = self.pairs
         enter = math.exp(v[2 * k])
         controls = tuple(min(self.u_max, math.exp(x)) for x in v[:k])
+        lqr_q = tuple(math.exp(x) for x in v[2 * k + 2:]) if self.lqr_states else None
         return Design(controls=controls, ratios=tuple(float(r) for r in v[k:2 * k]), enter_r2=enter,
-                      exit_r2=enter * float(v[2 * k + 1]))
+                      exit_r2=enter * float(v[2 * k + 1]), lqr_q=lqr_q)
 
     def vector(self, d: Design) -> np.ndarray:
         lo, hi = np.array(self.bounds()).T
-        v = np.array([*(math.log(c) for c in d.controls), *d.ratios, math.log(d.enter_r2), d.exit_r2 / d.enter_r2])
+        logq = [math.log(q) for q in d.lqr_q] if self.lqr_states else []
+        v = np.array([*(math.log(c) for c in d.controls), *d.ratios, math.log(d.enter_r2), d.exit_r2 / d.enter_r2,
+                      *logq])
         return np.clip(v, lo, hi)
 
 
