@@ -8,6 +8,11 @@ description: >
   (k = 1). Here e = 0.05 and c = 40 N (c/e = 800): every state with |X| < 40 is driven into the
   strip, where the force chatters between +-40 N and the state slides to the target, and the
   linear law takes over inside |x - target|^2 < 0.01. Outside the linear patch |u| <= 40 N.
+  At that limit the linear law merely saturated at 40 N, with no barriers, already captures 99.8%
+  of the region (1024 Sobol points, seed 11, on an AMD EPYC (Zen 5); this design 84.6%), so 40 N
+  shows no need for barriers. Under |F| <= 12 N the saturated linear law alone captures 85.0%
+  ([83.2%, 86.7%]) and this design's 40 N pair does not fit; cart_pole_synthesized_f12.yaml is the
+  design `hybridstab synthesize` finds there (99.6%, [98.9%, 100%]; docs/synthesis.md).
 plant: ../plants/cart_pole_free_cart.yaml
 controller:
   linear:
