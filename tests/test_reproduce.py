@@ -14,6 +14,7 @@ import yaml
 from click.testing import CliRunner
 
 from hybridstab_cli.main import cli
+from hybridstab.config import load_experiment
 from hybridstab.workflows.reproduce import CLAIM_IDS, default_report_path
 from hybridstab.workflows.reproduce.claims import interval_around
 from hybridstab.workflows.reproduce.steps import fmt_value
@@ -638,3 +639,20 @@ def test_designs_the_tool_finds_remeasure_the_shipped_design_and_read_the_commit
                 _check(printed, 100 * value, f"limit curve at U = {r['u_max']:g}")
     section = _section_of(quick["report"].read_text(), "## Designs the tool finds")
     assert f"of 16 {found['sample']['method']} points of the square" in section
+    shipped = load_experiment(REPO / "configs/examples/double_pendulum_synthesized_u5.yaml").experiment.controller.linear
+    q = np.diag(np.asarray(shipped.lqr.Q, dtype=float))
+    for text in (quick["report"].read_text(), COMMITTED.read_text()):
+        law = f"the LQR law with Q = diag({', '.join(f'{x:.3g}' for x in q)}) and R = {shipped.lqr.R:g} saturated at 5"
+        assert law in _section_of(text, "## Designs the tool finds"), STALE.format(what="the shipped linear law")
+
+
+def test_the_designs_section_names_the_linear_law_the_config_gives():
+    from hybridstab.config.schema import LinearConfig
+    from hybridstab.workflows.reproduce.claims import linear_law
+    from hybridstab.workflows.reproduce.report import _law_text
+
+    words = lambda **lin: _law_text(linear_law(LinearConfig(**lin)))
+    assert words(poles=[-0.4, -0.5, -0.6, -0.7]) == "the paper's linear law"
+    assert words(poles=[-1.0, -2.0, -3.0, -4.0]) == "the linear law with poles -1, -2, -3, -4"
+    assert words(lqr={"Q": [1.0, 25.5, 0.5, 2.0], "R": 1.0}) == "the LQR law with Q = diag(1, 25.5, 0.5, 2) and R = 1"
+    assert words(lqr={"Q": [[1.0, 0.5], [0.5, 1.0]], "R": 1.0}) == words(gains=[1.0, 2.0]) == "its linear law"

@@ -707,8 +707,20 @@ def designs_found(ctx: Context, plan: Plan) -> dict:
             "sample": run["sample"], "u_max": exp.controller.u_max,
             "largest_control": max(abs(c) for c in exp.controller.barriers.controls),
             "working_largest_control": max(abs(c) for c in working.controller.barriers.controls),
-            "pairs": len(exp.controller.barriers.levels) // 2, "curve_file": LIMIT_CURVE, "curve": curve,
-            "command": run["command"]}
+            "pairs": len(exp.controller.barriers.levels) // 2, "linear_law": linear_law(exp.controller.linear),
+            "curve_file": LIMIT_CURVE, "curve": curve, "command": run["command"]}
+
+
+def linear_law(lin) -> dict:
+    """How a config's linear law is given: ``{"poles": [...]}``, ``{"lqr_q": diagonal, "lqr_r": R}``
+    (Q diagonal), or ``{"gains": [...]}`` (explicit gains, or an LQR Q with off-diagonal terms)."""
+    if lin.poles is not None:
+        return {"poles": [float(x) for x in lin.poles]}
+    if lin.lqr is not None:
+        q = np.asarray(lin.lqr.Q, dtype=float)
+        if np.count_nonzero(q - np.diag(np.diag(q))) == 0:
+            return {"lqr_q": np.diag(q).tolist(), "lqr_r": float(np.asarray(lin.lqr.R, dtype=float).ravel()[0])}
+    return {"gains": None if lin.gains is None else [float(x) for x in lin.gains]}
 
 
 def run_all(ctx: Context, plan: Plan) -> tuple[dict, dict]:

@@ -807,8 +807,9 @@ def sec_designs_found(c: dict, c6: dict, ln: Links) -> list[str]:
     body = [
         "## Designs the tool finds", "",
         f"The paper's square [2.5, 3.7]² at p1 = p2 = 0 under the paper's own actuator limit |α| ≤ {c['u_max']:g}: "
-        f"`{run['config']}` (the paper's linear law saturated at {c['u_max']:g}, and {c['pairs']} barrier pairs and "
-        f"hand-over radii found by `hybridstab synthesize`, docs/synthesis.md; largest |α| {c['largest_control']:.3f}) "
+        f"`{run['config']}` ({_law_text(c['linear_law'])} saturated at {c['u_max']:g}, and {c['pairs']} barrier pairs "
+        f"and hand-over radii, found by `hybridstab synthesize`, docs/synthesis.md; largest |α| "
+        f"{c['largest_control']:.3f}) "
         f"captures **{pct(f['fraction'])}** of {run['n_points']} {sample['method']} points of the square (seed "
         f"{sample['seed']}; 95% interval [{pct(f['low'])}, {pct(f['high'])}]). On the {grid} grid of C6 the paper's "
         f"printed design captures {pct(lit['captured_fraction'])} and the working design "
@@ -821,7 +822,8 @@ def sec_designs_found(c: dict, c6: dict, ln: Links) -> list[str]:
     limits = ",".join(f"{r['u_max']:g}" for r in rows)
     synth = shell(["hybridstab", "synthesize", curve["config"], "--u-max", limits, "--pairs", str(curve["pairs"]),
                    "--budget", str(curve["budget"]), "--seed", str(curve["seed"]), "--points", str(curve["points"]),
-                   *(["--robust"] if curve.get("robust") else []), "--out", str(Path(c["curve_file"]).parent)])
+                   *(["--robust"] if curve.get("robust") else []),
+                   *(["--search-linear"] if curve.get("search_linear") else []), "--out", str(Path(c["curve_file"]).parent)])
     table = ["| limit U | verified captured (fresh points, 95% interval) | on the search's points | step check (dt/2, "
              "search's points) | verify (dt/2, fresh points) | candidates |", "|---|---|---|---|---|---|"]
     for r in rows:
@@ -843,6 +845,18 @@ def sec_designs_found(c: dict, c6: dict, ln: Links) -> list[str]:
            f"{best['u_max']:g}." if best is not None else ".") + _failed_verifications(rows), "", *table, "",
         "Regenerate:", "", code_block([c["command"], synth]), ""]
     return body
+
+
+def _law_text(law: dict) -> str:
+    """The linear law of ``claims.linear_law`` in words: the paper's (its §IV poles), poles, an LQR
+    law with its diagonal Q, or gains."""
+    if "poles" in law:
+        if tuple(law["poles"]) == paper.PAPER_POLES:
+            return "the paper's linear law"
+        return "the linear law with poles " + ", ".join(f"{p:g}" for p in law["poles"])
+    if "lqr_q" in law:
+        return f"the LQR law with Q = diag({', '.join(f'{q:.3g}' for q in law['lqr_q'])}) and R = {law['lqr_r']:g}"
+    return "its linear law"
 
 
 def _failed_verifications(rows: list[dict]) -> str:
