@@ -400,3 +400,14 @@ def test_a_search_of_the_linear_law_writes_the_lqr_weights_it_found(tmp_path):
     kept = synthesize(load_experiment(config), tmp_path / "kept", u_max=U, pairs=2, budget=12, seed=1)
     assert not kept.summary["search_linear"] and kept.summary["best"]["lqr_q"] is None
     assert load_experiment(kept.files["config"]).experiment.controller.linear.gains == [-3.0, 0.0]
+
+
+def test_the_command_searches_the_linear_law_with_search_linear(tmp_path):
+    config = write_yaml(tmp_path / "saddle.yaml", _lqr_saddle_tree())
+    res = CliRunner().invoke(cli, ["synthesize", str(config), "--u-max", str(U), "--pairs", "2", "--budget", "6",
+                                   "--search-linear", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    stored = json.loads((tmp_path / "o" / "lin_synth.json").read_text())
+    assert stored["search_linear"] and len(stored["best"]["lqr_q"]) == 2
+    shown = ", ".join(f"{q:.4g}" for q in stored["best"]["lqr_q"])
+    assert f"linear law: LQR with Q = diag({shown}), R = 1" in res.output
