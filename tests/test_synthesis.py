@@ -15,7 +15,7 @@ from hybridstab.initial_conditions import make_design
 from hybridstab.problem import build_problem
 from hybridstab.surveys import run_survey
 from hybridstab.synthesis import Design, Evaluator, synthesize
-from hybridstab.synthesis.search import choose_step_robust, ranked_distinct
+from hybridstab.synthesis.search import Space, choose_step_robust, farthest_r2, ranked_distinct
 from hybridstab_cli.main import cli
 
 from .conftest import linear_tree, write_yaml
@@ -324,3 +324,90 @@ def test_a_rejected_best_leaves_the_next_robust_candidate_as_the_written_design(
     assert second["rank"] == 1 and second["verdict"] == "kept" and s["best"]["step_rank"] == 1
     assert s["best"]["levels"] == second["levels"] != first["levels"]
     assert run_survey(load_experiment(report.files["config"])).fractions["captured"].fraction == second["fraction"]
+
+
+def test_the_enter_radius_may_reach_the_farthest_search_point_where_the_linear_law_acts_alone(synthesized):
+    """The search's enter radius range reaches the farthest point's |x - target|^2 (here beyond
+    the config's radius x 10), and a design at the top of that range hands every nearer point to
+    the saturated linear law from the start: its outcomes are the linear law's alone."""
+    report, _, _ = synthesized
+    s = report.summary
+    ev = _evaluator(_saddle_tree())
+    farthest = float(np.max(np.sum(ev.points ** 2, axis=1)))
+    low, high = s["enter_radius2_range"]
+    assert low == pytest.approx(0.002 / 10) and high == pytest.approx(farthest) and farthest > 0.002 * 10
+    space = Space(pairs=2, u_max=U, ratio_low=1.25, ratio_high=30.0, enter_r2=0.002,
+                  region_r2=farthest_r2(ev.problem, ev.points))
+    widest = space.design(np.array([hi for _, hi in space.bounds()]))
+    assert widest.enter_r2 == pytest.approx(farthest)
+    top = Design(controls=(0.3, U), ratios=(2.0, 2.0), enter_r2=widest.enter_r2, exit_r2=widest.exit_r2)
+    inside = np.sum(ev.points ** 2, axis=1) < top.enter_r2
+    assert inside.sum() == ev.points.shape[0] - 1
+    np.testing.assert_array_equal(ev.outcomes(top)[inside], ev.outcomes(None)[inside])
+    assert not np.array_equal(ev.outcomes(top), ev.outcomes(_design(0.6)))
+
+
+def test_the_farthest_point_is_measured_with_angles_wrapped_as_the_kernel_does():
+    from types import SimpleNamespace
+
+    problem = SimpleNamespace(target=np.array([0.0, 1.0]), angle_mask=np.array([1, 0], dtype=np.uint8), wrap=True)
+    points = np.array([[1.5 * np.pi, 1.0], [0.5, 2.0]])          # 3 pi / 2 is -pi / 2 from 0 on the circle
+    assert farthest_r2(problem, points) == pytest.approx((np.pi / 2) ** 2)
+    assert farthest_r2(SimpleNamespace(**{**vars(problem), "wrap": False}), points) == pytest.approx((1.5 * np.pi) ** 2)
+
+
+def _lqr_saddle_tree(q: tuple[float, float] | None = None, t_max: float = 8.0) -> dict:
+    """The saddle with a short horizon and the linear patch covering the whole region: x1 reaches
+    the capture radius within t_max only when the saturated law's gain is strong, so the law's
+    LQR weights decide outcomes. With ``q``, its linear law is LQR with Q = diag(q), R = 1."""
+    tree = _saddle_tree(integrator={"dt": 0.01, "t_max": t_max})
+    lin = {"gains": [-3.0, 0.0]} if q is None else {"lqr": {"Q": list(q), "R": 1.0}}
+    tree["controller"] = {"linear": {**lin, "enter_radius2": 100.0, "exit_radius2": 400.0}, "u_max": U,
+                          "barriers": {"normal": "auto", "levels": [-0.1, 0.1], "controls": [0.2, -0.2]}}
+    return tree
+
+
+def test_a_design_with_lqr_weights_runs_the_gains_the_config_resolves_for_them():
+    """A candidate that chooses its linear law (Q = diag(q), R = 1) is judged with the gains a
+    config with controller.linear.lqr of those weights resolves to: outcomes equal to that
+    config's survey, weak and strong weights differing (so the gains do decide), and the gain on
+    x1 the scalar Riccati solution -(1 + sqrt(1 + q1)), none on the uncontrolled x2."""
+    from hybridstab.synthesis.report import _lqr_law
+
+    exp = experiment_from_mapping(_lqr_saddle_tree()).experiment
+    ev = Evaluator(build_problem(exp), make_design(exp).points(), lqr_gains=_lqr_law(exp))
+    seen = {}
+    for q in ((0.01, 1.0), (1e4, 1.0)):
+        np.testing.assert_allclose(_lqr_law(exp)(q), [-(1 + np.sqrt(1 + q[0])), 0.0], rtol=1e-9, atol=1e-12)
+        design = Design(controls=(0.3, U), ratios=(2.0, 2.0), enter_r2=100.0, exit_r2=400.0, lqr_q=q)
+        seen[q] = ev.outcomes(design)
+        reference = run_survey(experiment_from_mapping(_lqr_saddle_tree(q))).points.outcome
+        np.testing.assert_array_equal(seen[q], reference)
+    assert np.sum(seen[(1e4, 1.0)] == 0) > np.sum(seen[(0.01, 1.0)] == 0)
+
+
+def test_a_search_of_the_linear_law_writes_the_lqr_weights_it_found(tmp_path):
+    config = write_yaml(tmp_path / "saddle.yaml", _lqr_saddle_tree())
+    report = synthesize(load_experiment(config), tmp_path / "out", u_max=U, pairs=2, budget=12, seed=1,
+                        search_linear=True)
+    s = report.summary
+    assert s["search_linear"] and s["first"]["lqr_q"] == [1.0, 1.0]
+    assert all(1e-2 <= q <= 1e4 for c in s["candidates"] for q in c["lqr_q"])
+    written = load_experiment(report.files["config"]).experiment.controller.linear
+    assert written.gains is None and written.poles is None
+    assert np.diag(written.lqr.Q).tolist() == s["best"]["lqr_q"] and written.lqr.R == 1.0
+    assert run_survey(load_experiment(report.files["config"])).fractions["captured"].fraction == s["best"]["fraction"]
+    kept = synthesize(load_experiment(config), tmp_path / "kept", u_max=U, pairs=2, budget=12, seed=1)
+    assert not kept.summary["search_linear"] and kept.summary["best"]["lqr_q"] is None
+    assert load_experiment(kept.files["config"]).experiment.controller.linear.gains == [-3.0, 0.0]
+
+
+def test_the_command_searches_the_linear_law_with_search_linear(tmp_path):
+    config = write_yaml(tmp_path / "saddle.yaml", _lqr_saddle_tree())
+    res = CliRunner().invoke(cli, ["synthesize", str(config), "--u-max", str(U), "--pairs", "2", "--budget", "6",
+                                   "--search-linear", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    stored = json.loads((tmp_path / "o" / "lin_synth.json").read_text())
+    assert stored["search_linear"] and len(stored["best"]["lqr_q"]) == 2
+    shown = ", ".join(f"{q:.4g}" for q in stored["best"]["lqr_q"])
+    assert f"linear law: LQR with Q = diag({shown}), R = 1" in res.output
