@@ -934,10 +934,11 @@ def decide_lanes(H, R2, status, active, step, mode, since, sw, U, lo, hi, p, may
     control ``p.controls[new]``, bounds renewed). Every other active lane (an exit, the linear
     patch, a capture, the horizon, extra targets) is left with done[i] = 0 to the per-lane code
     (a lane staying in the linear patch is decided next, by ``decide_linear_lanes``); an idle lane
-    gets done[i] = 1."""
+    gets done[i] = 1. Returns how many lanes it left with done[i] = 0."""
     L = H.shape[0]
     k = p.levels.shape[0]
     moved = 0
+    left = 0
     for i in range(L):
         on = active[i] != 0
         st = step[i] + active[i]
@@ -951,8 +952,10 @@ def decide_lanes(H, R2, status, active, step, mode, since, sw, U, lo, hi, p, may
         since[i] = -1 if decided else since[i]
         done[i] = (1 if stays else 2) if decided else (0 if on else 1)
         moved += decided & (not stays)
+        left += on & (not decided)
     if moved > 0:
         move_lanes(H, R2, mode, sw, U, lo, hi, p, done)
+    return left
 
 
 @njit(cache=True, error_model="numpy")
@@ -1212,9 +1215,11 @@ def sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, sto
             rk4_lanes(rhs_lanes, step, X, U, p.params, p.dt, K1, K2, K3, K4, T, tt, active)
             noise_lanes(X, p.sigma, sqdt, rng, active)
             observe_lanes(X, p, H, R2, RAW, status)
-            decide_lanes(H, R2, status, active, step, mode, since, sw, U, LO, HI, p, n_extra + n_region == 0, done)
-            n_law = decide_linear_lanes(R2, status, step, mode, since, p, n_extra + n_region == 0, done)
-            for i in range(lanes):
+            left = decide_lanes(H, R2, status, active, step, mode, since, sw, U, LO, HI, p, n_extra + n_region == 0,
+                                done)
+            n_law = decide_linear_lanes(R2, status, step, mode, since, p, n_extra + n_region == 0, done) if left else 0
+            # the per-lane code, for the lanes neither pass decided (none on most steps of a fixed-step survey)
+            for i in range(lanes if left > n_law else 0):
                 if done[i] != 0:
                     continue
                 md, sn = mode[i], since[i]
