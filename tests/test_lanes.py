@@ -288,6 +288,41 @@ def _sin_of(a: float) -> float:
     return float(s[0])
 
 
+def test_decide_lanes_returns_how_many_lanes_it_left_to_the_per_lane_code():
+    """engine.decide_lanes's count is the number of lanes it left undecided (done == 0): the
+    sweep skips decide_linear_lanes and the per-lane loop when it is 0. Lanes in barrier patches
+    inside and outside their bounds, in the linear patch, escaped, at the horizon and idle."""
+    from hybridstab.kernel import engine
+
+    loaded = load_experiment(PAPER_CONFIGS / "double_pendulum_hybrid.yaml", ["grid.axes.q1.n=3", "grid.axes.q2.n=3"])
+    p = build_problem(loaded.experiment).kernel_args()
+    k = len(p.levels)
+    rng = np.random.default_rng(3)
+    L = 40
+    mode = rng.integers(0, k + 1, L)
+    H = rng.uniform(p.levels[0] - 0.2, p.levels[-1] + 0.2, L)
+    R2 = np.where(rng.random(L) < 0.2, p.enter_r2 / 2, rng.uniform(0.1, 1.0, L))
+    status = np.where(rng.random(L) < 0.1, engine.ESCAPED, -1).astype(np.int64)
+    active = (rng.random(L) < 0.8).astype(np.uint8)
+    step = np.where(rng.random(L) < 0.1, p.n_steps, rng.integers(0, p.n_steps // 2, L)).astype(np.int64)
+    bounds = [engine.patch_bounds(m, p.levels) for m in mode]
+    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
+    since, sw, U, done = np.full(L, -1), np.zeros(L, dtype=np.int64), np.zeros(L), np.empty(L, dtype=np.uint8)
+    for steady in (True, False):
+        if steady:                                 # every active lane in a barrier patch, inside its bounds
+            m, h, r2, st = np.zeros(L, dtype=np.int64), np.full(L, p.levels[0] - 1.0), np.ones(L), np.full(L, -1)
+            b = engine.patch_bounds(0, p.levels)
+            args = (h, r2, st, active, step.clip(0, p.n_steps - 2).copy(), m, since.copy(), sw.copy(), U.copy(),
+                    np.full(L, b[0]), np.full(L, b[1]))
+        else:
+            args = (H, R2, status, active, step.copy(), mode.copy(), since.copy(), sw.copy(), U.copy(), lo.copy(),
+                    hi.copy())
+        left = engine.decide_lanes(*args, p, True, done)
+        assert left == np.count_nonzero(done == 0)
+        assert (left == 0) == steady
+        assert np.all(done[active == 0] == 1)
+
+
 def test_linear_law_lanes_is_bitwise_control_value_saturated():
     """engine.linear_law_lanes writes, for the lanes marked LINEAR_LAW and only those, what the
     per-lane code writes: saturated(control_value(K, x, deviation(x)))."""
