@@ -1010,34 +1010,27 @@ def decide_linear_lanes(R2, status, step, mode, since, p, may_decide, done):
 def linear_law_lanes(X, p, law, U, done):
     """U[i] = the linear law's control of lane (column) i of X for every lane with done[i] ==
     LINEAR_LAW, bitwise ``control_value``'s in the linear patch clipped by ``saturated``: the
-    gains . features summed in the same order, sine features by ``sincos_angle``; the other lanes
-    keep U[i]. The marked lanes are listed first (their indices, branch-free), and the law is
-    evaluated on that list only (``law[t]`` for the t-th marked lane), in loops over the list that
-    vectorize with gathered loads: on a survey a minority of the lanes is in the linear patch."""
+    gains . features summed in the same order (``law`` is scratch), sine features by
+    ``sincos_angle``, branch-free so the loops over lanes vectorize; the other lanes keep U[i]."""
     n, L = X.shape
-    lane = np.empty(L, dtype=np.int64)
-    m = 0
     for i in range(L):
-        lane[m] = i
-        m += done[i] == LINEAR_LAW
-    for t in range(m):
-        law[t] = 0.0
+        law[i] = 0.0
     sine = p.feature_kind == FEATURES_SINE
     for j in range(n):
         g = p.gains[j]
         tj = p.target[j]
         xj = X[j]
         if sine and p.angle_mask[j] != 0:
-            for t in range(m):
-                law[t] += g * sincos_angle(xj[lane[t]] - tj)[0]
+            for i in range(L):
+                law[i] += g * sincos_angle(xj[i] - tj)[0]
         elif p.wrap and p.angle_mask[j] != 0:
-            for t in range(m):
-                law[t] += g * wrap_angle(xj[lane[t]] - tj)
+            for i in range(L):
+                law[i] += g * wrap_angle(xj[i] - tj)
         else:
-            for t in range(m):
-                law[t] += g * (xj[lane[t]] - tj)
-    for t in range(m):
-        U[lane[t]] = saturated(law[t], p.u_min, p.u_max)
+            for i in range(L):
+                law[i] += g * (xj[i] - tj)
+    for i in range(L):
+        U[i] = saturated(law[i], p.u_min, p.u_max) if done[i] == LINEAR_LAW else U[i]
 
 
 @njit(cache=True, error_model="numpy")
