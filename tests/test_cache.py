@@ -50,11 +50,12 @@ SCRIPT = textwrap.dedent("""
     res = run_batch(dataclasses.replace(pb, kernel="reference"), np.zeros((4, 2)))
     run_trajectory(pb, np.zeros(2), n_steps=3)
     stats = {name: (sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()))
-             for name, k in (("sweep", engine.sweep.get()), ("sweep_lanes", engine.sweep_lanes.get()),
+             for name, k in (("sweep", engine.sweep.get()), ("sweep_lanes_chunk", engine.sweep_lanes.get()),
                              ("trajectory", engine.trajectory.get()), ("rhs_lanes", pb.plant.rhs_lanes.get()))}
     print(json.dumps({"hits": stats["sweep"][0], "misses": stats["sweep"][1],
                       "stats": stats, "outcomes": res.outcome.tolist(), "lanes": lanes.outcome.tolist(),
-                      "survey_compiled": survey_compiled}))
+                      "survey_compiled": survey_compiled,
+                      "lanes_parallel": bool(engine.sweep_lanes.get().targetoptions.get("parallel", False))}))
 """)
 
 
@@ -82,10 +83,10 @@ def test_second_process_hits_the_cache(tmp_path):
     assert warm["outcomes"] == [1, 1, 1, 1] and warm["lanes"] == warm["outcomes"]
     # the lazily compiled kernels (lanes sweep, recorded trajectory) are cached the same way;
     # the lanes right-hand side is the second process's own plant, compiled there for the first time
-    for name in ("sweep_lanes", "trajectory"):
+    for name in ("sweep_lanes_chunk", "trajectory"):
         assert cold["stats"][name] == [0, 1] and warm["stats"][name] == [1, 0], name
     names = {Path(f).name.split("-")[0] for f in after_cold}
-    assert {"engine.sweep", "engine.sweep_lanes", "engine.trajectory", "linear.linear_rhs"} <= names
+    assert {"engine.sweep", "engine.sweep_lanes_chunk", "engine.trajectory", "linear.linear_rhs"} <= names
     assert not {"engine.sweep_observed", "engine.integrate_observed"} & names  # only runs that observe orbits compile them
     assert all(f.endswith((".nbi", ".nbc")) for f in after_warm)
     # nothing the first process wrote is written again (no kernel compiled twice) ...
@@ -94,11 +95,14 @@ def test_second_process_hits_the_cache(tmp_path):
     added = {Path(f).name.split("-")[0] for f in set(after_warm) - set(after_cold)}
     assert added == {"normal_form.normal_form_rhs", "normal_form.normal_form_rhs_lanes"}
     # a lanes survey in the fresh cache (no noise, no attractors, no trajectory) compiled the lanes
-    # sweep, its plant's lanes right-hand side and the do-nothing noise pass, and none of the kernels
-    # it does not run (the noise pass that draws, add_noise_lanes, among them)
+    # sweep's chunk, its plant's lanes right-hand side and the do-nothing noise pass, and none of the
+    # kernels it does not run (the noise pass that draws, add_noise_lanes, among them)
     compiled = set(cold["survey_compiled"])
-    assert {"sweep_lanes", "linear_rhs_lanes", "refill_lanes", "rk4_lanes", "no_noise_lanes"} <= compiled, compiled
+    assert {"sweep_lanes_chunk", "linear_rhs_lanes", "refill_lanes", "rk4_lanes", "no_noise_lanes"} <= compiled, compiled
     unused = {"sweep", "integrate", "trajectory", "sweep_observed", "integrate_observed", "add_noise",
               "add_noise_lanes", "linear_rhs", "switching_series"}
     assert not unused & compiled, unused & compiled
+    # the lanes sweep's chunks run from Python threads: its kernel is not compiled with numba's
+    # parallel=True (the parfor passes and lowering were half of this compile)
+    assert cold["lanes_parallel"] is False
 

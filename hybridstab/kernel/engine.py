@@ -56,8 +56,10 @@ import numpy as np
 from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
 from llvmlite import ir
 from numba.core.extending import intrinsic
+from numba.np.arrayobj import populate_array
 
 from ..jit import lazy_njit
+from .chunks import ChunkWorkers
 from ..outcomes import Outcome
 from ..plants.base import RHS_LANES_SIGNATURE, RHS_TYPE
 # fdlibm's sin / cos kernel coefficients, for ``sincos_turn`` and ``sincos_angle`` (fixed numbers: that the cache does
@@ -150,6 +152,39 @@ def stop_requested(typingctx, flag):
         return builder.icmp_unsigned("!=", value, value.type(0))
 
     return sig, codegen
+
+
+@intrinsic
+def uncounted_views(typingctx, arrays):
+    """The arrays of the tuple ``arrays`` as views that numba does not reference-count (the same
+    data, shape and strides, no meminfo), so that passing them to a function costs no atomic
+    increment and decrement of a count. The caller keeps the arrays themselves alive for as long
+    as it uses the views (``keep_alive``)."""
+    if not (isinstance(arrays, types.BaseTuple) and all(isinstance(t, types.Array) for t in arrays.types)):
+        return None
+    sig = arrays(arrays)
+
+    def codegen(context, builder, signature, args):
+        views = []
+        for i, kind in enumerate(signature.args[0].types):
+            array = context.make_array(kind)(context, builder, builder.extract_value(args[0], i))
+            view = context.make_array(kind)(context, builder)
+            populate_array(view, data=array.data, shape=array.shape, strides=array.strides, itemsize=array.itemsize,
+                           meminfo=None)
+            views.append(view._getvalue())
+        return context.make_tuple(builder, signature.return_type, views)
+
+    return sig, codegen
+
+
+@intrinsic
+def keep_alive(typingctx, values):
+    """Nothing: a use of ``values`` that keeps them (and the memory of arrays among them) alive up
+    to this point of the function (see ``uncounted_views``)."""
+    def codegen(context, builder, signature, args):
+        return context.get_dummy_value()
+
+    return types.void(values), codegen
 
 
 @njit(cache=True, error_model="numpy")
@@ -1137,26 +1172,31 @@ def region_hit_out_of_line(X, i, step, regions, region_hold, region_since, angle
 
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
-SWEEP_LANES_SIGNATURE = void(RHS_LANES_TYPE, NOISE_LANES_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, int64, int64,
-                             _u1, *OUTPUTS_TYPE.types)
+SWEEP_LANES_CHUNK_SIGNATURE = void(RHS_LANES_TYPE, NOISE_LANES_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, int64,
+                                   int64, int64, _u1, *OUTPUTS_TYPE.types)
 
 
-@lazy_njit(SWEEP_LANES_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, stop, outcome, t_capture,
-                final_state, final_mode, switches, steps, target_index):
-    """``sweep``'s contract (same problem, outputs and ``stop`` flag, plus ``lanes`` and ``n_chunks``): the
-    points are dealt into ``n_chunks`` interleaved chunks (chunk c: points c, c + n_chunks, ...,
-    a sample of the whole grid, so chunks of one survey take similar times) run in parallel, each
-    through ``lanes`` lanes, a lane refilled with the chunk's next point when its trajectory ends.
+@lazy_njit(SWEEP_LANES_CHUNK_SIGNATURE, nogil=True, error_model="numpy")
+def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, c, stop, outcome, t_capture,
+                      final_state, final_mode, switches, steps, target_index):
+    """``sweep``'s contract (same problem, outputs and ``stop`` flag, plus ``lanes``, ``n_chunks``
+    and ``c``) for chunk ``c`` of the points dealt into ``n_chunks`` interleaved chunks (chunk c:
+    points c, c + n_chunks, ..., a sample of the whole grid, so chunks of one survey take similar
+    times), run through ``lanes`` lanes, a lane refilled with the chunk's next point when its
+    trajectory ends. It writes only its chunk's points and releases the GIL, so the chunks of one
+    survey run in parallel from threads of their own (``sweep_lanes``); a ``c`` outside
+    [0, n_chunks) does nothing (n_chunks is cut to the number of points).
     A point entering a lane gets exactly ``integrate``'s start: its initial mode, then the
     automaton at step 0 (``automaton_step`` on its state). Each point draws noise from its own
     stream, as in sweep, so the results do not depend on the chunks, the lanes or the threads.
     ``noise_lanes`` is the noise pass every step takes (``NOISE_LANES_TYPE``): ``add_noise_lanes``
     when the problem has noise, ``no_noise_lanes`` otherwise (``hybridstab.kernel.noise_lanes``).
 
-    (The chunk's loop is written inside the prange body, not in a function of its own: as a
+    (The chunk's loop is written in this function's body, not in a function of its own: as a
     function taking the chunk's ~35 arrays it runs 1.6x slower, because numba's reference-count
-    pruning does not remove the counting of those arrays across the inlined helpers.)"""
+    pruning does not remove the counting of those arrays across the inlined helpers. And it is not
+    a ``prange`` of ``parallel=True``: numba's parfor passes and lowering of that loop took half of
+    a first run's compile, docs/performance.md#cold-start.)"""
     n_points, n = x0.shape
     k = p.levels.shape[0]
     n_extra = p.targets.shape[0]
@@ -1165,8 +1205,13 @@ def sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, sto
     n_chunks = max(1, min(n_chunks, n_points))
     if n_points == 0:
         return
-    for c in prange(n_chunks):
+    if 0 <= c < n_chunks:
         num = numbers_of(p)
+        # the problem's arrays the loop below reads, taken out of ``p`` once (a field read from ``p``
+        # is a new reference to its array, counted atomically, on an array all the chunks share)
+        params, sigma, levels, targets, target_r2 = p.params, p.sigma, p.levels, p.targets, p.target_r2
+        angle_mask, regions, region_hold, target, gains, controls = (p.angle_mask, p.regions, p.region_hold,
+                                                                      p.target, p.gains, p.controls)
         X = np.empty((n, lanes))
         K1 = np.empty((n, lanes))
         K2 = np.empty((n, lanes))
@@ -1193,6 +1238,13 @@ def sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, sto
         x = np.empty(n)
         d = np.empty(n)
         RS = np.full((lanes, n_region), -1, dtype=np.int64)
+        # the loop passes the chunk's arrays to out-of-line functions every step (rk4_lanes and the
+        # plant's rhs_lanes inside it, the noise pass, linear_law_lanes): as views numba does not
+        # count references to, no call costs an atomic per array (counted, the survey took 10% more CPU)
+        owners = (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since,
+                  sw, rng, x, d, RS)
+        (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since, sw, rng,
+         x, d, RS) = uncounted_views(owners)
         queue = np.int64(c)
         for i in range(lanes):                    # idle lanes hold a finite copy of the first point
             for j in range(n):
@@ -1209,8 +1261,8 @@ def sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, sto
                     first_index, (outcome, t_capture, final_state, final_mode, switches, steps, target_index))
             if idle == lanes:
                 break
-            rk4_lanes(rhs_lanes, step, X, U, p.params, p.dt, K1, K2, K3, K4, T, tt, active)
-            noise_lanes(X, p.sigma, sqdt, rng, active)
+            rk4_lanes(rhs_lanes, step, X, U, params, p.dt, K1, K2, K3, K4, T, tt, active)
+            noise_lanes(X, sigma, sqdt, rng, active)
             observe_lanes(X, p, H, R2, RAW, status)
             decide_lanes(H, R2, status, active, step, mode, since, sw, U, LO, HI, p, n_extra + n_region == 0, done)
             n_law = decide_linear_lanes(R2, status, step, mode, since, p, n_extra + n_region == 0, done)
@@ -1222,28 +1274,28 @@ def sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, sto
                 if status[i] >= 0:
                     verdict, ns, tc = status[i], 0, np.nan
                 else:
-                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, p.levels, num)
+                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, levels, num)
                     which = 0 if verdict == CAPTURED else -1
                     if n_extra > 0 and (verdict < 0 or verdict == BOUNDED):
-                        hit = extra_target_hit_lane(X, i, p.targets, p.target_r2, p.angle_mask, num)
+                        hit = extra_target_hit_lane(X, i, targets, target_r2, angle_mask, num)
                         if hit > 0:
                             verdict, tc, which = CAPTURED, step[i] * p.dt, hit
                     if n_region > 0 and (verdict < 0 or verdict == BOUNDED):
-                        hit, start = region_hit_out_of_line(X, i, step[i], p.regions, p.region_hold, RS[i],
-                                                            p.angle_mask)
+                        hit, start = region_hit_out_of_line(X, i, step[i], regions, region_hold, RS[i],
+                                                            angle_mask)
                         if hit >= 0:
                             verdict, tc, which = CAPTURED, start * p.dt, n_extra + 1 + hit
                 if verdict < 0:
                     mode[i] = md
-                    LO[i], HI[i] = patch_bounds(md, p.levels)
+                    LO[i], HI[i] = patch_bounds(md, levels)
                     since[i] = sn
                     sw[i] += ns
                     if md == k:                   # the linear law, with the other lanes' below
                         done[i] = LINEAR_LAW
                         n_law += 1
                     else:
-                        U[i] = saturated(control_value(md, x, d, p.target, p.angle_mask, p.gains, p.feature_kind,
-                                                       p.controls), p.u_min, p.u_max)
+                        U[i] = saturated(control_value(md, x, d, target, angle_mask, gains, p.feature_kind,
+                                                       controls), p.u_min, p.u_max)
                     continue
                 pt = point[i]
                 outcome[pt] = verdict
@@ -1258,6 +1310,12 @@ def sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, sto
                 idle += 1
             if n_law > 0:
                 linear_law_lanes(X, p, LAW, U, done)
+        keep_alive(owners)
+
+
+#: ``sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, stop, *outputs)``: every
+#: chunk of ``sweep_lanes_chunk``, shared among numba's thread count of the calling thread
+sweep_lanes = ChunkWorkers(sweep_lanes_chunk, at=7)
 
 
 # ------------------------------------------------------------------------ observed trajectories

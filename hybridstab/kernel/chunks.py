@@ -1,0 +1,52 @@
+"""Running a compiled kernel's chunks from Python threads: the lanes sweep's parallelism, without
+numba's ``parallel=True`` (whose parfor passes and lowering took half of a first run's compile)."""
+
+from __future__ import annotations
+
+import threading
+
+import numba
+
+__all__ = ["ChunkWorkers"]
+
+
+class ChunkWorkers:
+    """``ChunkWorkers(chunk, at)`` over a ``lazy_njit`` kernel ``chunk(*head, c, *tail)`` that runs
+    chunk ``c`` of ``head[-1]`` chunks (``head`` its first ``at`` arguments), writes only that
+    chunk's points and releases the GIL (``nogil=True``).
+
+    Calling it as ``(*head, *tail)`` runs every chunk: thread w of numba's thread count in the
+    calling thread (``numba.get_num_threads()``; never more threads than chunks) runs chunks w,
+    w + threads, ... one after another, this thread being w = 0 and the others threads of their
+    own. An exception in any thread is raised here once all have ended. ``.get()`` is the
+    compiled kernel (compiled, or loaded from numba's cache, on first use)."""
+
+    def __init__(self, chunk, at: int):
+        self.chunk, self.at = chunk, at
+
+    def get(self):
+        return self.chunk.get()
+
+    def __call__(self, *args):
+        head, tail = args[:self.at], args[self.at:]
+        kernel = self.get()
+        n_chunks = int(head[-1])
+        workers = max(1, min(n_chunks, numba.get_num_threads()))
+        failure: list[BaseException] = []
+
+        def share(worker: int) -> None:
+            try:
+                for c in range(worker, n_chunks, workers):
+                    kernel(*head, c, *tail)
+            except BaseException as exc:          # re-raised in the caller's thread
+                failure.append(exc)
+
+        threads = [threading.Thread(target=share, args=(w,), name=f"hybridstab-chunks-{w}", daemon=True)
+                   for w in range(1, workers)]
+        for thread in threads:
+            thread.start()
+        share(0)
+        for thread in threads:
+            thread.join()
+        if failure:
+            raise failure[0]
