@@ -625,6 +625,13 @@ def step_verdict(x, d, step, mode, linear_since, target, angle_mask, normal, lev
     return verdict, mode, linear_since, ns, tc, u0, which
 
 
+#: ``step_verdict`` as a function of its own, called (not inlined into the caller's numba IR) by
+#: ``begin_point``, which runs once per point: numba's IR inlining copies the callee's whole
+#: variable scope into every block it copies, so inlining step_verdict, with the automaton inlined
+#: in it, was most of a first run's compile of the lanes sweep (docs/performance.md#cold-start)
+step_verdict_call = njit(cache=True, error_model="numpy")(step_verdict.py_func)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def region_hit_lane(X, i, step, regions, region_hold, region_since, angle_mask):
     """The region target holding lane (column) i of X at step ``step``: (r, start of its stay) for
@@ -1110,7 +1117,7 @@ def begin_point(x0, point, x, d, p, region_since):
     h, r2 = switching_coordinates(x, p.target, p.angle_mask, p.normal, num, d)
     mode = initial_mode(h, r2, p.levels, p.has_linear, p.enter_r2, p.rule)
     since = 0 if mode == p.levels.shape[0] else -1
-    verdict, mode, since, ns, tc, u0, which = step_verdict(
+    verdict, mode, since, ns, tc, u0, which = step_verdict_call(
         x, d, 0, mode, since, p.target, p.angle_mask, p.normal, p.levels, p.controls, p.gains, p.lower, p.upper,
         p.targets, p.target_r2, num)
     if p.regions.shape[0] > 0 and (verdict < 0 or verdict == BOUNDED):
