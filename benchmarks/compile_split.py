@@ -152,9 +152,10 @@ def table(result: dict) -> str:
         entry["parfor"] += pass_seconds(row, PARFOR_PASSES)
         for name, seconds in row["passes"].items():
             by_pass[name] += seconds
-    totals = {key: sum(entry[key] for entry in by_function.values()) for key in ("n", "self", "llvm", "inline", "parfor")}
-    head = f"{'function':<34} {'compiles':>8} {'self s':>7} {'share':>6} {'llvm s':>7} {'front s':>7} {'inline s':>8} " \
-           f"{'parfor s':>8}"
+    totals = {key: sum(entry[key] for entry in by_function.values())
+              for key in ("n", "self", "llvm", "inline", "parfor")}
+    head = (f"{'function':<34} {'compiles':>8} {'self s':>7} {'share':>6} {'llvm s':>7} {'front s':>7} "
+            f"{'inline s':>8} {'parfor s':>8}")
     lines = [head]
     for name, entry in sorted(by_function.items(), key=lambda item: -item[1]["self"]) + [("total", totals)]:
         lines.append(f"{name:<34} {entry['n']:>8} {entry['self']:7.2f} {entry['self'] / totals['self']:6.1%} "

@@ -98,7 +98,8 @@ def test_second_process_hits_the_cache(tmp_path):
     # sweep's chunk, its plant's lanes right-hand side and the do-nothing noise pass, and none of the
     # kernels it does not run (the noise pass that draws, add_noise_lanes, among them)
     compiled = set(cold["survey_compiled"])
-    assert {"sweep_lanes_chunk", "linear_rhs_lanes", "refill_lanes", "rk4_lanes", "no_noise_lanes"} <= compiled, compiled
+    expected = {"sweep_lanes_chunk", "linear_rhs_lanes", "refill_lanes", "rk4_lanes", "no_noise_lanes"}
+    assert expected <= compiled, compiled
     unused = {"sweep", "integrate", "trajectory", "sweep_observed", "integrate_observed", "add_noise",
               "add_noise_lanes", "linear_rhs", "switching_series"}
     assert not unused & compiled, unused & compiled

@@ -1,5 +1,5 @@
 """Running a compiled kernel's chunks from Python threads: the lanes sweep's parallelism, without
-numba's ``parallel=True`` (whose parfor passes and lowering took half of a first run's compile)."""
+numba's ``parallel=True`` (whose parfor passes and lowering are half of a first run's compile)."""
 
 from __future__ import annotations
 

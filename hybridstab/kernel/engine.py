@@ -628,7 +628,7 @@ def step_verdict(x, d, step, mode, linear_since, target, angle_mask, normal, lev
 #: ``step_verdict`` as a function of its own, called (not inlined into the caller's numba IR) by
 #: ``begin_point``, which runs once per point: numba's IR inlining copies the callee's whole
 #: variable scope into every block it copies, so inlining step_verdict, with the automaton inlined
-#: in it, was most of a first run's compile of the lanes sweep (docs/performance.md#cold-start)
+#: in it, is most of a first run's compile of the lanes sweep (docs/performance.md#cold-start)
 step_verdict_call = njit(cache=True, error_model="numpy")(step_verdict.py_func)
 
 
@@ -1202,8 +1202,8 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
     (The chunk's loop is written in this function's body, not in a function of its own: as a
     function taking the chunk's ~35 arrays it runs 1.6x slower, because numba's reference-count
     pruning does not remove the counting of those arrays across the inlined helpers. And it is not
-    a ``prange`` of ``parallel=True``: numba's parfor passes and lowering of that loop took half of
-    a first run's compile, docs/performance.md#cold-start.)"""
+    a ``prange`` of ``parallel=True``: numba's parfor passes and lowering of that loop are half of a
+    first run's compile, docs/performance.md#cold-start.)"""
     n_points, n = x0.shape
     k = p.levels.shape[0]
     n_extra = p.targets.shape[0]
@@ -1247,7 +1247,7 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
         RS = np.full((lanes, n_region), -1, dtype=np.int64)
         # the loop passes the chunk's arrays to out-of-line functions every step (rk4_lanes and the
         # plant's rhs_lanes inside it, the noise pass, linear_law_lanes): as views numba does not
-        # count references to, no call costs an atomic per array (counted, the survey took 10% more CPU)
+        # count references to, no call costs an atomic per array (counted, the survey takes ~10% more CPU)
         owners = (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since,
                   sw, rng, x, d, RS)
         (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since, sw, rng,
