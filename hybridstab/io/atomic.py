@@ -9,6 +9,7 @@ import errno
 import os
 import stat
 import tempfile
+from abc import ABC, abstractmethod
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterator
@@ -115,19 +116,13 @@ def atomic_hdf5(path: str | Path, *, force: bool = True, edit: bool = False) -> 
             image.raise_refused(shown=path)
 
 
-class _DiskImage:
-    """A file object for HDF5 over the unbuffered file ``fh``: reads and writes go to the disk
-    until the disk refuses a write (a full disk); from then on every write is kept in memory
-    instead (a :class:`_MetadataImage` laid over the disk's bytes), so HDF5 never sees an error
-    and reads back what it wrote. :meth:`raise_refused` raises the first refusal, after HDF5 has
-    closed the file."""
+class _FileImage(ABC):
+    """What HDF5's file-object driver calls, over an image of ``size`` bytes whose reads
+    :meth:`_fill` provides: a position, ``seek``, ``tell``, ``read`` and ``readinto``."""
 
-    def __init__(self, fh):
-        self.fh = fh
+    def __init__(self, size: int = 0):
         self.position = 0
-        self.size = os.fstat(fh.fileno()).st_size
-        self.refused: OSError | None = None
-        self.kept = _MetadataImage()
+        self.size = size
 
     def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
         self.position = offset + (self.position if whence == os.SEEK_CUR else self.size if whence == os.SEEK_END else 0)
@@ -135,6 +130,75 @@ class _DiskImage:
 
     def tell(self) -> int:
         return self.position
+
+    def readinto(self, buffer) -> int:
+        view = memoryview(buffer).cast("B")
+        start, end = self.position, min(self.position + len(view), self.size)
+        if end <= start:
+            return 0
+        self._fill(view[:end - start], start)
+        self.position = end
+        return end - start
+
+    def read(self, size: int = -1) -> bytes:
+        out = bytearray(max(0, (self.size - self.position) if size < 0 else size))
+        return bytes(out[:self.readinto(out)])
+
+    @abstractmethod
+    def _fill(self, view: memoryview, start: int) -> None:
+        """Put the image's bytes from ``start`` into ``view``."""
+
+
+def _lay_runs(view: memoryview, start: int, runs: list[tuple[int, bytes]]) -> None:
+    """Copy into ``view`` (the image's bytes from ``start``) the parts of the byte runs
+    ``(offset, bytes)`` it covers, later runs over earlier ones."""
+    end = start + len(view)
+    for offset, data in runs:
+        lo, hi = max(start, offset), min(end, offset + len(data))
+        if lo < hi:
+            view[lo - start:hi - start] = data[lo - offset:hi - offset]
+
+
+class _MetadataImage(_FileImage):
+    """A file object holding an HDF5 file's image in memory as the byte runs written to it (reads
+    see zeros between them): for a file whose large datasets are allocated but not written, the
+    image is its metadata, a few kilobytes, whatever the size of the file."""
+
+    def __init__(self):
+        super().__init__()
+        self.runs: list[tuple[int, bytes]] = []          # (offset, bytes), later runs over earlier ones
+
+    def write(self, data) -> int:
+        data = bytes(data)
+        self.runs.append((self.position, data))
+        self.position += len(data)
+        self.size = max(self.size, self.position)
+        return len(data)
+
+    def _fill(self, view: memoryview, start: int) -> None:
+        view[:] = bytes(len(view))
+        _lay_runs(view, start, self.runs)
+
+    def truncate(self, size: int | None = None) -> int:
+        self.size = self.position if size is None else size
+        self.runs = [(o, d[:max(0, self.size - o)]) for o, d in self.runs if o < self.size]
+        return self.size
+
+    def flush(self) -> None:
+        """Nothing to flush: the runs are the image."""
+
+
+class _DiskImage(_FileImage):
+    """A file object for HDF5 over the unbuffered file ``fh``: reads and writes go to the disk
+    until the disk refuses a write (a full disk); from then on every write is kept in memory
+    instead (byte runs laid over the disk's bytes), so HDF5 never sees an error and reads back
+    what it wrote. :meth:`raise_refused` raises the first refusal, after HDF5 has closed the file."""
+
+    def __init__(self, fh):
+        super().__init__(os.fstat(fh.fileno()).st_size)
+        self.fh = fh
+        self.refused: OSError | None = None
+        self.kept = _MetadataImage()
 
     def write(self, data) -> int:
         view = memoryview(data).cast("B")
@@ -156,29 +220,16 @@ class _DiskImage:
         self.size = max(self.size, self.position)
         return len(view)
 
-    def readinto(self, buffer) -> int:
-        view = memoryview(buffer).cast("B")
-        start, end = self.position, min(self.position + len(view), self.size)
-        if end <= start:
-            return 0
+    def _fill(self, view: memoryview, start: int) -> None:
         self.fh.seek(start)
         got = 0
-        while got < end - start:
-            n = self.fh.readinto(view[got:end - start])
+        while got < len(view):
+            n = self.fh.readinto(view[got:])
             if not n:
                 break
             got += n
-        view[got:end - start] = bytes(end - start - got)      # beyond what the disk holds: zeros
-        for offset, data in self.kept.runs:
-            lo, hi = max(start, offset), min(end, offset + len(data))
-            if lo < hi:
-                view[lo - start:hi - start] = data[lo - offset:hi - offset]
-        self.position = end
-        return end - start
-
-    def read(self, size: int = -1) -> bytes:
-        out = bytearray(max(0, (self.size - self.position) if size < 0 else size))
-        return bytes(out[:self.readinto(out)])
+        view[got:] = bytes(len(view) - got)                  # beyond what the disk holds: zeros
+        _lay_runs(view, start, self.kept.runs)
 
     def truncate(self, size: int | None = None) -> int:
         self.size = self.position if size is None else size
@@ -198,56 +249,6 @@ class _DiskImage:
         if self.refused is not None:
             exc = self.refused
             raise OSError(exc.errno, exc.strerror or str(exc), str(shown)) from exc
-
-
-class _MetadataImage:
-    """A file object holding an HDF5 file's image in memory as the byte runs written to it (reads
-    see zeros between them): for a file whose large datasets are allocated but not written, the
-    image is its metadata, a few kilobytes, whatever the size of the file."""
-
-    def __init__(self):
-        self.runs: list[tuple[int, bytes]] = []          # (offset, bytes), later runs over earlier ones
-        self.position = 0
-        self.size = 0
-
-    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
-        self.position = offset + (self.position if whence == os.SEEK_CUR else self.size if whence == os.SEEK_END else 0)
-        return self.position
-
-    def tell(self) -> int:
-        return self.position
-
-    def write(self, data) -> int:
-        data = bytes(data)
-        self.runs.append((self.position, data))
-        self.position += len(data)
-        self.size = max(self.size, self.position)
-        return len(data)
-
-    def readinto(self, buffer) -> int:
-        view = memoryview(buffer).cast("B")
-        start, end = self.position, min(self.position + len(view), self.size)
-        if end <= start:
-            return 0
-        view[:end - start] = bytes(end - start)
-        for offset, data in self.runs:
-            lo, hi = max(start, offset), min(end, offset + len(data))
-            if lo < hi:
-                view[lo - start:hi - start] = data[lo - offset:hi - offset]
-        self.position = end
-        return end - start
-
-    def read(self, size: int = -1) -> bytes:
-        out = bytearray(max(0, (self.size - self.position) if size < 0 else size))
-        return bytes(out[:self.readinto(out)])
-
-    def truncate(self, size: int | None = None) -> int:
-        self.size = self.position if size is None else size
-        self.runs = [(o, d[:max(0, self.size - o)]) for o, d in self.runs if o < self.size]
-        return self.size
-
-    def flush(self) -> None:
-        """Nothing to flush: the runs are the image."""
 
 
 @contextmanager
