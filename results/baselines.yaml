@@ -67,3 +67,17 @@ baselines:
   counts: {captured: 1004, bounded: 0, escaped: 20, diverged: 0}
   config_sha256: c062dfbf7a23560cab3629ab8715deebb498031e5b0f9514f1061b38d7480e9e
   hybridstab_version: 0.4.1
+- config: ../configs/examples/double_pendulum_synthesized_u5.yaml
+  resolution: 256
+  set: {}
+  n_points: 256
+  counts: {captured: 246, bounded: 0, escaped: 10, diverged: 0}
+  config_sha256: d8b61c3cc9b1edcef1fdc52cc2611ef1623dc452a1ed2df97531df3f91b5418c
+  hybridstab_version: 0.4.1
+- config: ../configs/examples/cart_pole_synthesized_f12.yaml
+  resolution: 256
+  set: {}
+  n_points: 256
+  counts: {captured: 255, bounded: 1, escaped: 0, diverged: 0}
+  config_sha256: 1711b3b8e3e266d2284bcef10c3db10c6fa89372b82ff0cd7c54c25de76768dc
+  hybridstab_version: 0.4.1

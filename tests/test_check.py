@@ -21,7 +21,8 @@ from .conftest import REPO
 BASELINES = REPO / "results" / "baselines.yaml"
 PAPER = ["configs/paper/double_pendulum_linear.yaml", "configs/paper/double_pendulum_literal.yaml",
          "configs/paper/normal_form.yaml", "configs/paper/double_pendulum_hybrid.yaml"]
-SAMPLED = ["configs/examples/unit_disk_sample.yaml", "configs/examples/double_pendulum_hybrid_4d_sample.yaml"]
+SAMPLED = ["configs/examples/unit_disk_sample.yaml", "configs/examples/double_pendulum_hybrid_4d_sample.yaml",
+           "configs/examples/double_pendulum_synthesized_u5.yaml", "configs/examples/cart_pole_synthesized_f12.yaml"]
 
 
 def test_the_baselines_file_covers_the_paper_configs():
