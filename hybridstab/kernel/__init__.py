@@ -90,17 +90,18 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0,
     out.outcome.fill(engine.NOT_FINISHED)
     outputs = tuple(array for _, array in out.items())
     stop = np.zeros(1, dtype=np.uint8)
-    point_params = problem.point_parameters(int(first_index), n_points)
     if problem.plant.discrete:
         def kernel():
             engine.sweep_map(problem.plant.rhs.get(), x0, problem.kernel_args(), int(first_index), stop, *outputs)
-    elif problem.kernel == "lanes" and point_params.shape[0] == 0:
+    elif problem.kernel == "lanes" and problem.draws is None:      # uncertain parameters: the sweep below
         args = problem.kernel_args()
 
         def kernel():
             engine.sweep_lanes(problem.plant.rhs_lanes.get(), noise_lanes(args), x0, args, int(first_index),
                                engine.LANES, lane_chunks(n_points), stop, *outputs)
     else:
+        point_params = problem.point_parameters(int(first_index), n_points)
+
         def kernel():
             engine.sweep(problem.plant.rhs.get(), x0, problem.kernel_args(), point_params, int(first_index), stop,
                          *outputs)

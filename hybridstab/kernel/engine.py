@@ -1202,11 +1202,10 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
     ``noise_lanes`` is the noise pass every step takes (``NOISE_LANES_TYPE``): ``add_noise_lanes``
     when the problem has noise, ``no_noise_lanes`` otherwise (``hybridstab.kernel.noise_lanes``).
 
-    (The chunk's loop is written in this function's body, not in a function of its own: as a
-    function taking the chunk's ~35 arrays it runs 1.6x slower, because numba's reference-count
-    pruning does not remove the counting of those arrays across the inlined helpers. And it is not
-    a ``prange`` of ``parallel=True``: numba's parfor passes and lowering of that loop are half of a
-    first run's compile, docs/performance.md#cold-start.)"""
+    (The chunks run from Python threads (``sweep_lanes``, a ``ChunkWorkers``), not in a ``prange``
+    of ``parallel=True``: numba's parfor passes and lowering of that loop are half of a first run's
+    compile, docs/performance.md#cold-start. The chunk's arrays are uncounted views, since counting
+    their references at every out-of-line call each step costs ~10% of the survey's CPU.)"""
     n_points, n = x0.shape
     k = p.levels.shape[0]
     n_extra = p.targets.shape[0]
