@@ -4,10 +4,15 @@ the compiler may use for them."""
 
 from __future__ import annotations
 
+import gc
+import threading
+
 import numba
 from numba import njit
+from numba.core import event
 
-__all__ = ["host_cpu_features", "lazy_njit", "prefer_full_width_vectors"]
+__all__ = ["COMPILE_GC_THRESHOLD", "FewerCollectionsWhileCompiling", "host_cpu_features", "lazy_njit",
+           "prefer_full_width_vectors"]
 
 #: LLVM's tuning flag that keeps the loop vectorizer at 256 bits on AVX-512 CPUs (Skylake-SP and later)
 _PREFER_256 = "prefer-256-bit"
@@ -50,6 +55,48 @@ def prefer_full_width_vectors() -> str | None:
 
 
 prefer_full_width_vectors()
+
+#: the garbage collector's first threshold (allocations between two collections of the youngest
+#: generation; Python's default is 700) while numba compiles
+COMPILE_GC_THRESHOLD = 20_000
+
+
+class FewerCollectionsWhileCompiling(event.Listener):
+    """Raise the garbage collector's first threshold to :data:`COMPILE_GC_THRESHOLD` while numba
+    compiles (from the start of the outermost ``numba:compile`` event to its end), then restore it.
+
+    numba's front end allocates millions of short-lived objects; at Python's default threshold
+    every 700 of them start a collection, and every 100th of those a full one that walks every
+    object of the process (a ``hybridstab run`` holds about 95 000 before it compiles): the
+    lanes kernel's first compile ran 14 full collections, and 2 at the raised threshold, for
+    1.5-2 s less CPU and about 15 MB more peak memory (docs/performance.md#cold-start). The
+    collector stays enabled (a threshold of 0, collection off, is left alone), so cycles are still
+    freed while compiling; what is compiled does not change."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._saved: tuple[int, ...] | None = None
+
+    def on_start(self, ev):
+        with self._lock:
+            self._depth += 1
+            if self._depth == 1:
+                self._saved = gc.get_threshold()
+                if self._saved[0] > 0:             # 0: automatic collection is off, and stays off
+                    gc.set_threshold(max(COMPILE_GC_THRESHOLD, self._saved[0]), *self._saved[1:])
+
+    def on_end(self, ev):
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0 and self._saved is not None:
+                gc.set_threshold(*self._saved)
+                self._saved = None
+
+
+#: the listener every numba compile of the process reports to
+COMPILE_COLLECTIONS = FewerCollectionsWhileCompiling()
+event.register("numba:compile", COMPILE_COLLECTIONS)
 
 
 class lazy_njit:
