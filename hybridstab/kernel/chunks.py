@@ -11,25 +11,32 @@ __all__ = ["ChunkWorkers"]
 
 
 class ChunkWorkers:
-    """``ChunkWorkers(chunk, at)`` over a ``lazy_njit`` kernel ``chunk(*head, c, *tail)`` that runs
-    chunk ``c`` of ``head[-1]`` chunks (``head`` its first ``at`` arguments), writes only that
-    chunk's points and releases the GIL (``nogil=True``).
+    """``ChunkWorkers(chunk, at, functions=())`` over a ``lazy_njit`` kernel
+    ``chunk(*functions, *head, c, *tail)`` that runs chunk ``c`` of ``head[-1]`` chunks (``head``
+    its first ``at`` arguments after ``functions``), writes only that chunk's points and releases
+    the GIL (``nogil=True``). ``functions`` are ``lazy_njit`` functions the chunk takes first, as
+    first-class function values (their code is not linked into the chunk's).
 
     Calling it as ``(*head, *tail)`` runs every chunk: thread w of numba's thread count in the
     calling thread (``numba.get_num_threads()``; never more threads than chunks) runs chunks w,
     w + threads, ... one after another, this thread being w = 0 and the others threads of their
     own. An exception in any thread is raised here once all have ended. ``.get()`` is the
-    compiled kernel (compiled, or loaded from numba's cache, on first use)."""
+    compiled kernel (compiled, or loaded from numba's cache, on first use, with ``functions``)."""
 
-    def __init__(self, chunk, at: int):
-        self.chunk, self.at = chunk, at
+    def __init__(self, chunk, at: int, functions=()):
+        self.chunk, self.at, self.functions = chunk, at, tuple(functions)
 
     def get(self):
+        self.compiled_functions()
         return self.chunk.get()
 
+    def compiled_functions(self) -> tuple:
+        """``functions`` compiled (or loaded from numba's cache), as the chunk takes them."""
+        return tuple(function.get() for function in self.functions)
+
     def __call__(self, *args):
-        head, tail = args[:self.at], args[self.at:]
-        kernel = self.get()
+        head, tail = self.compiled_functions() + args[:self.at], args[self.at:]
+        kernel = self.chunk.get()
         n_chunks = int(head[-1])
         workers = max(1, min(n_chunks, numba.get_num_threads()))
         failure: list[BaseException] = []

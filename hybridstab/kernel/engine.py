@@ -1131,15 +1131,29 @@ def begin_point(x0, point, x, d, p, region_since):
     return verdict, mode, since, ns, tc, u0, which
 
 
-@njit(cache=True, error_model="numpy")
+#: the lane state of a chunk of the lanes sweep: (X, x, d, U, active, point, step, mode, since, sw,
+#: rng, the patch bounds lo, hi of ``decide_lanes``, and each lane's stays in the region targets,
+#: rs (lanes, r))
+LANE_STATE_TYPE = types.Tuple((float64[:, ::1], _f1, _f1, _f1, _u1, int64[::1], int64[::1], int64[::1], int64[::1],
+                               int64[::1], types.uint64[::1], _f1, _f1, int64[:, ::1]))
+#: what a step of the lanes sweep observed of every lane: (H, R2, status, done) of ``observe_lanes``
+#: and ``decide_lanes``
+LANE_VIEW_TYPE = types.Tuple((_f1, _f1, int64[::1], _u1))
+
+REFILL_LANES_SIGNATURE = types.UniTuple(int64, 2)(float64[:, ::1], int64, int64, int64, LANE_STATE_TYPE,
+                                                  PROBLEM_TYPE, int64, OUTPUTS_TYPE)
+#: ``refill_lanes`` as the lanes sweep's chunk takes it: a first-class function value, called through
+#: its address, so that the chunk compiles without it (docs/performance.md#cold-start)
+REFILL_LANES_TYPE = types.FunctionType(REFILL_LANES_SIGNATURE)
+
+
+@lazy_njit(REFILL_LANES_SIGNATURE, error_model="numpy")
 def refill_lanes(x0, queue, stride, idle, lanes, p, first_index, outputs):
     """Fill every idle lane with the next points ``queue, queue + stride, ...`` of x0 (a point
     that ends before its first step is written out at once and the next one taken). Returns the
     new (queue, number of idle lanes). Out of line, so the hot loop of ``sweep_lanes`` stays
-    small: written inline it slowed every step by ~20% even when it never ran. ``lanes`` packs
-    the chunk's lane state (X, x, d, U, active, point, step, mode, since, sw, rng, the patch
-    bounds lo, hi of ``decide_lanes``, and each lane's stays in the region targets, rs (lanes, r)),
-    ``p`` is the problem, ``outputs`` the per-point outputs."""
+    small: written inline it slowed every step by ~20% even when it never ran. ``lanes`` is the
+    chunk's lane state (``LANE_STATE_TYPE``), ``p`` the problem, ``outputs`` the per-point outputs."""
     (X, x, d, U, active, point, step, mode, since, sw, rng, lo, hi, rs) = lanes
     outcome, t_capture, final_state, final_mode, switches, steps, target_index = outputs
     n_points, n = x0.shape
@@ -1172,23 +1186,88 @@ def refill_lanes(x0, queue, stride, idle, lanes, p, first_index, outputs):
             idle -= 1
     return queue, idle
 
+SETTLE_LANES_SIGNATURE = types.UniTuple(int64, 2)(LANE_STATE_TYPE, LANE_VIEW_TYPE, PROBLEM_TYPE, OUTPUTS_TYPE)
+#: ``settle_lanes`` as the lanes sweep's chunk takes it: a first-class function value, so that the
+#: chunk compiles without it (docs/performance.md#cold-start)
+SETTLE_LANES_TYPE = types.FunctionType(SETTLE_LANES_SIGNATURE)
 
-@njit(cache=True, error_model="numpy")
-def region_hit_out_of_line(X, i, step, regions, region_hold, region_since, angle_mask):
-    """``region_hit_lane`` for the lanes kernel, out of line: inlined, its loops in the per-lane
-    code slowed every step of surveys without region targets by ~8%."""
-    return region_hit_lane(X, i, step, regions, region_hold, region_since, angle_mask)
+
+@lazy_njit(SETTLE_LANES_SIGNATURE, error_model="numpy")
+def settle_lanes(lanes, view, p, outputs):
+    """The per-lane code of a step of the lanes sweep, for every active lane that neither
+    ``decide_lanes`` nor ``decide_linear_lanes`` decided (done[i] == 0): a state outside the
+    bounds ends with its status; otherwise ``automaton_decide`` on the lane's (H[i], R2[i]), then
+    the extra targets (``extra_target_hit_lane``) and the region targets (``region_hit_lane``), as
+    ``step_verdict`` and ``begin_point`` do. A lane whose trajectory goes on gets its new mode,
+    patch bounds, stay and switches, and the patch's control (in the linear patch done[i] =
+    LINEAR_LAW instead: ``linear_law_lanes`` computes its control with the other lanes'); a lane
+    whose trajectory ends writes its point's outputs and becomes idle. ``lanes`` is the chunk's lane
+    state (``LANE_STATE_TYPE``), ``view`` the step's (H, R2, status, done) (``LANE_VIEW_TYPE``).
+    Returns (lanes given the linear law, trajectories ended). Out of line: it runs on few steps."""
+    X, x, d, U, active, point, step, mode, since, sw, rng, LO, HI, RS = lanes
+    H, R2, status, done = view
+    outcome, t_capture, final_state, final_mode, switches, steps, target_index = outputs
+    num = numbers_of(p)
+    n = X.shape[0]
+    k = p.levels.shape[0]
+    n_extra = p.targets.shape[0]
+    n_region = p.regions.shape[0]
+    laws = 0
+    ended = 0
+    for i in range(X.shape[1]):
+        if done[i] != 0:
+            continue
+        md, sn = mode[i], since[i]
+        which = -1
+        if status[i] >= 0:
+            verdict, ns, tc = status[i], 0, np.nan
+        else:
+            verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, p.levels, num)
+            which = 0 if verdict == CAPTURED else -1
+            if n_extra > 0 and (verdict < 0 or verdict == BOUNDED):
+                hit = extra_target_hit_lane(X, i, p.targets, p.target_r2, p.angle_mask, num)
+                if hit > 0:
+                    verdict, tc, which = CAPTURED, step[i] * p.dt, hit
+            if n_region > 0 and (verdict < 0 or verdict == BOUNDED):
+                hit, start = region_hit_lane(X, i, step[i], p.regions, p.region_hold, RS[i], p.angle_mask)
+                if hit >= 0:
+                    verdict, tc, which = CAPTURED, start * p.dt, n_extra + 1 + hit
+        if verdict < 0:
+            mode[i] = md
+            LO[i], HI[i] = patch_bounds(md, p.levels)
+            since[i] = sn
+            sw[i] += ns
+            if md == k:                   # the linear law, with the other lanes' below
+                done[i] = LINEAR_LAW
+                laws += 1
+            else:
+                U[i] = saturated(control_value(md, x, d, p.target, p.angle_mask, p.gains,
+                                               p.feature_kind, p.controls), p.u_min, p.u_max)
+            continue
+        pt = point[i]
+        outcome[pt] = verdict
+        t_capture[pt] = tc
+        for j in range(n):
+            final_state[pt, j] = X[j, i]
+        final_mode[pt] = md
+        switches[pt] = sw[i] + ns
+        steps[pt] = step[i]
+        target_index[pt] = which
+        active[i] = 0
+        ended += 1
+    return laws, ended
 
 
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
-SWEEP_LANES_CHUNK_SIGNATURE = void(RHS_LANES_TYPE, NOISE_LANES_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, int64,
-                                   int64, int64, _u1, *OUTPUTS_TYPE.types)
+SWEEP_LANES_CHUNK_SIGNATURE = void(REFILL_LANES_TYPE, SETTLE_LANES_TYPE, RHS_LANES_TYPE, NOISE_LANES_TYPE,
+                                   float64[:, ::1], PROBLEM_TYPE, int64, int64, int64, int64, _u1,
+                                   *OUTPUTS_TYPE.types)
 
 
 @lazy_njit(SWEEP_LANES_CHUNK_SIGNATURE, nogil=True, error_model="numpy")
-def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, c, stop, outcome, t_capture,
-                      final_state, final_mode, switches, steps, target_index):
+def sweep_lanes_chunk(refill, settle, rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, c, stop,
+                      outcome, t_capture, final_state, final_mode, switches, steps, target_index):
     """``sweep``'s contract (same problem, outputs and ``stop`` flag, plus ``lanes``, ``n_chunks``
     and ``c``) for chunk ``c`` of the points dealt into ``n_chunks`` interleaved chunks (chunk c:
     points c, c + n_chunks, ..., a sample of the whole grid, so chunks of one survey take similar
@@ -1201,13 +1280,16 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
     stream, as in sweep, so the results do not depend on the chunks, the lanes or the threads.
     ``noise_lanes`` is the noise pass every step takes (``NOISE_LANES_TYPE``): ``add_noise_lanes``
     when the problem has noise, ``no_noise_lanes`` otherwise (``hybridstab.kernel.noise_lanes``).
+    ``refill`` and ``settle`` are ``refill_lanes`` and ``settle_lanes`` (first-class function values,
+    ``REFILL_LANES_TYPE`` and ``SETTLE_LANES_TYPE``, passed by ``sweep_lanes``), so the chunk
+    compiles without them, and they without it, in another process on a first run
+    (docs/performance.md#cold-start).
 
     (The chunks run from Python threads (``sweep_lanes``, a ``ChunkWorkers``), not in a ``prange``
     of ``parallel=True``: numba's parfor passes and lowering of that loop are half of a first run's
     compile, docs/performance.md#cold-start. The chunk's arrays are uncounted views, since counting
     their references at every out-of-line call each step costs ~10% of the survey's CPU.)"""
     n_points, n = x0.shape
-    k = p.levels.shape[0]
     n_extra = p.targets.shape[0]
     n_region = p.regions.shape[0]
     sqdt = math.sqrt(p.dt)
@@ -1215,12 +1297,9 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
     if n_points == 0:
         return
     if 0 <= c < n_chunks:
-        num = numbers_of(p)
         # the problem's arrays the loop below reads, taken out of ``p`` once (a field read from ``p``
         # is a new reference to its array, counted atomically, on an array all the chunks share)
-        params, sigma, levels, targets, target_r2 = p.params, p.sigma, p.levels, p.targets, p.target_r2
-        angle_mask, regions, region_hold, target, gains, controls = (p.angle_mask, p.regions, p.region_hold,
-                                                                      p.target, p.gains, p.controls)
+        params, sigma = p.params, p.sigma
         X = np.empty((n, lanes))
         K1 = np.empty((n, lanes))
         K2 = np.empty((n, lanes))
@@ -1248,8 +1327,9 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
         d = np.empty(n)
         RS = np.full((lanes, n_region), -1, dtype=np.int64)
         # the loop passes the chunk's arrays to out-of-line functions every step (rk4_lanes and the
-        # plant's rhs_lanes inside it, the noise pass, linear_law_lanes): as views numba does not
-        # count references to, no call costs an atomic per array (counted, the survey takes ~10% more CPU)
+        # plant's rhs_lanes inside it, the noise pass, linear_law_lanes, settle_lanes): as views numba
+        # does not count references to, no call costs an atomic per array (counted, the survey takes
+        # ~10% more CPU); the outputs are the caller's, alive for the whole call
         owners = (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since,
                   sw, rng, x, d, RS)
         (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since, sw, rng,
@@ -1258,6 +1338,8 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
         for i in range(lanes):                    # idle lanes hold a finite copy of the first point
             for j in range(n):
                 X[j, i] = x0[c, j]
+        state = (X, x, d, U, active, point, step, mode, since, sw, rng, LO, HI, RS)
+        outputs = uncounted_views((outcome, t_capture, final_state, final_mode, switches, steps, target_index))
         idle = lanes
         polls = 0
         while True:
@@ -1265,9 +1347,7 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
             if (polls & STOP_POLL_MASK) == 0 and stop_requested(stop):
                 break                             # points in the lanes and the queue stay unfinished
             if idle > 0 and queue < n_points:
-                queue, idle = refill_lanes(
-                    x0, queue, n_chunks, idle, (X, x, d, U, active, point, step, mode, since, sw, rng, LO, HI, RS), p,
-                    first_index, (outcome, t_capture, final_state, final_mode, switches, steps, target_index))
+                queue, idle = refill(x0, queue, n_chunks, idle, state, p, first_index, outputs)
             if idle == lanes:
                 break
             rk4_lanes(rhs_lanes, step, X, U, params, p.dt, K1, K2, K3, K4, T, tt, active)
@@ -1276,57 +1356,19 @@ def sweep_lanes_chunk(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunk
             left = decide_lanes(H, R2, status, active, step, mode, since, sw, U, LO, HI, p, n_extra + n_region == 0,
                                 done)
             n_law = decide_linear_lanes(R2, status, step, mode, since, p, n_extra + n_region == 0, done) if left else 0
-            # the per-lane code, for the lanes neither pass decided (none on most steps of a fixed-step survey)
-            for i in range(lanes if left > n_law else 0):
-                if done[i] != 0:
-                    continue
-                md, sn = mode[i], since[i]
-                which = -1
-                if status[i] >= 0:
-                    verdict, ns, tc = status[i], 0, np.nan
-                else:
-                    verdict, md, sn, ns, tc = automaton_decide(H[i], R2[i], step[i], md, sn, levels, num)
-                    which = 0 if verdict == CAPTURED else -1
-                    if n_extra > 0 and (verdict < 0 or verdict == BOUNDED):
-                        hit = extra_target_hit_lane(X, i, targets, target_r2, angle_mask, num)
-                        if hit > 0:
-                            verdict, tc, which = CAPTURED, step[i] * p.dt, hit
-                    if n_region > 0 and (verdict < 0 or verdict == BOUNDED):
-                        hit, start = region_hit_out_of_line(X, i, step[i], regions, region_hold, RS[i],
-                                                            angle_mask)
-                        if hit >= 0:
-                            verdict, tc, which = CAPTURED, start * p.dt, n_extra + 1 + hit
-                if verdict < 0:
-                    mode[i] = md
-                    LO[i], HI[i] = patch_bounds(md, levels)
-                    since[i] = sn
-                    sw[i] += ns
-                    if md == k:                   # the linear law, with the other lanes' below
-                        done[i] = LINEAR_LAW
-                        n_law += 1
-                    else:
-                        U[i] = saturated(control_value(md, x, d, target, angle_mask, gains, p.feature_kind,
-                                                       controls), p.u_min, p.u_max)
-                    continue
-                pt = point[i]
-                outcome[pt] = verdict
-                t_capture[pt] = tc
-                for j in range(n):
-                    final_state[pt, j] = X[j, i]
-                final_mode[pt] = md
-                switches[pt] = sw[i] + ns
-                steps[pt] = step[i]
-                target_index[pt] = which
-                active[i] = 0
-                idle += 1
+            if left > n_law:                      # none on most steps of a fixed-step survey
+                laws, ended = settle(state, (H, R2, status, done), p, outputs)
+                n_law += laws
+                idle += ended
             if n_law > 0:
                 linear_law_lanes(X, p, LAW, U, done)
         keep_alive(owners)
 
 
 #: ``sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, stop, *outputs)``: every
-#: chunk of ``sweep_lanes_chunk``, shared among numba's thread count of the calling thread
-sweep_lanes = ChunkWorkers(sweep_lanes_chunk, at=7)
+#: chunk of ``sweep_lanes_chunk`` (with ``refill_lanes`` and ``settle_lanes``), shared among numba's
+#: thread count of the calling thread
+sweep_lanes = ChunkWorkers(sweep_lanes_chunk, at=7, functions=(refill_lanes, settle_lanes))
 
 
 # ------------------------------------------------------------------------ observed trajectories

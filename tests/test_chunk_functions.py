@@ -1,0 +1,46 @@
+"""hybridstab.kernel.chunks.ChunkWorkers with ``functions``: the chunk takes the compiled functions
+first, before its own arguments, in every chunk and thread, and ``get`` compiles them with it."""
+
+import threading
+
+import numba
+
+from hybridstab.execution.backends import set_threads
+from hybridstab.kernel.chunks import ChunkWorkers
+
+
+class Lazy:
+    """A stand-in for a ``lazy_njit`` function: ``get()`` returns its compiled form (a tag), and
+    counts the calls."""
+
+    def __init__(self, compiled):
+        self.compiled, self.gets = compiled, 0
+
+    def get(self):
+        self.gets += 1
+        return self.compiled
+
+
+class Chunk(Lazy):
+    """A stand-in for a compiled chunk kernel ``(f, g, tag, n_chunks, c, out)``: records each call."""
+
+    def __init__(self):
+        super().__init__(self)
+        self.calls, self.lock = [], threading.Lock()
+
+    def __call__(self, *args):
+        with self.lock:
+            self.calls.append(args)
+
+
+def test_the_functions_come_first_in_every_chunk_compiled_by_get():
+    f, g, chunk = Lazy("f-compiled"), Lazy("g-compiled"), Chunk()
+    workers = ChunkWorkers(chunk, at=2, functions=(f, g))
+    assert workers.get() is chunk and f.gets == 1 and g.gets == 1
+    set_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    try:
+        workers("tag", 3, "out")
+    finally:
+        set_threads(None)
+    assert sorted(chunk.calls, key=lambda call: call[4]) == [
+        ("f-compiled", "g-compiled", "tag", 3, c, "out") for c in range(3)]
