@@ -55,6 +55,8 @@ SCRIPT = textwrap.dedent("""
     print(json.dumps({"hits": stats["sweep"][0], "misses": stats["sweep"][1],
                       "stats": stats, "outcomes": res.outcome.tolist(), "lanes": lanes.outcome.tolist(),
                       "survey_compiled": survey_compiled,
+                      "helper": (None if engine.sweep_lanes.helper.process is None
+                                 else engine.sweep_lanes.helper.process.returncode),
                       "lanes_parallel": bool(engine.sweep_lanes.get().targetoptions.get("parallel", False))}))
 """)
 
@@ -98,8 +100,17 @@ def test_second_process_hits_the_cache(tmp_path):
     # sweep's chunk, its plant's lanes right-hand side and the do-nothing noise pass, and none of the
     # kernels it does not run (the noise pass that draws, add_noise_lanes, among them)
     compiled = set(cold["survey_compiled"])
-    expected = {"sweep_lanes_chunk", "linear_rhs_lanes", "refill_lanes", "rk4_lanes", "no_noise_lanes"}
+    expected = {"sweep_lanes_chunk", "linear_rhs_lanes", "rk4_lanes", "no_noise_lanes"}
     assert expected <= compiled, compiled
+    # ... and the chunk's first-class functions, in the helper process on a machine with two
+    # cores (hybridstab.kernel.compile_helper), else here; the second process started no helper
+    chunk_functions = {"refill_lanes", "settle_lanes"}
+    assert {"engine.refill_lanes", "engine.settle_lanes"} <= names
+    if cold["helper"] == 0:
+        assert not chunk_functions & compiled, compiled
+    else:
+        assert cold["helper"] is None and chunk_functions <= compiled, (cold["helper"], compiled)
+    assert warm["helper"] is None
     unused = {"sweep", "integrate", "trajectory", "sweep_observed", "integrate_observed", "add_noise",
               "add_noise_lanes", "linear_rhs", "switching_series"}
     assert not unused & compiled, unused & compiled

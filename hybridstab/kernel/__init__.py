@@ -43,9 +43,10 @@ def load_kernel(problem) -> None:
         problem.plant.rhs.get()
         engine.sweep_observed.get()
     elif problem.kernel == "lanes" and problem.draws is None:      # uncertain: run the per-point sweep
+        engine.sweep_lanes.compiled_chunk()     # on a first run, a helper process compiles its functions meanwhile
         problem.plant.rhs_lanes.get()
         noise_lanes(problem.kernel_args())
-        engine.sweep_lanes.get()
+        engine.sweep_lanes.compiled_functions()
     else:
         problem.plant.rhs.get()
         engine.sweep.get()

@@ -7,6 +7,8 @@ import threading
 
 import numba
 
+from .compile_helper import CompileHelper
+
 __all__ = ["ChunkWorkers"]
 
 
@@ -21,22 +23,35 @@ class ChunkWorkers:
     calling thread (``numba.get_num_threads()``; never more threads than chunks) runs chunks w,
     w + threads, ... one after another, this thread being w = 0 and the others threads of their
     own. An exception in any thread is raised here once all have ended. ``.get()`` is the
-    compiled kernel (compiled, or loaded from numba's cache, on first use, with ``functions``)."""
+    compiled kernel (compiled, or loaded from numba's cache, on first use, with ``functions``).
+
+    When this process misses numba's cache for the chunk, a helper process compiles ``functions``
+    while this one compiles the chunk (``hybridstab.kernel.compile_helper``): a first run's
+    compile on two cores."""
 
     def __init__(self, chunk, at: int, functions=()):
         self.chunk, self.at, self.functions = chunk, at, tuple(functions)
+        self.helper = CompileHelper(self.functions)
 
     def get(self):
+        kernel = self.compiled_chunk()
         self.compiled_functions()
-        return self.chunk.get()
+        return kernel
+
+    def compiled_chunk(self):
+        """The chunk compiled (or loaded from numba's cache); a compile here starts the helper."""
+        with self.helper.start_on_cache_miss():
+            return self.chunk.get()
 
     def compiled_functions(self) -> tuple:
-        """``functions`` compiled (or loaded from numba's cache), as the chunk takes them."""
+        """``functions`` compiled (or loaded from numba's cache, where the helper, waited for
+        first, put them), as the chunk takes them."""
+        self.helper.join()
         return tuple(function.get() for function in self.functions)
 
     def __call__(self, *args):
+        kernel = self.compiled_chunk()
         head, tail = self.compiled_functions() + args[:self.at], args[self.at:]
-        kernel = self.chunk.get()
         n_chunks = int(head[-1])
         workers = max(1, min(n_chunks, numba.get_num_threads()))
         failure: list[BaseException] = []

@@ -629,7 +629,7 @@ def step_verdict(x, d, step, mode, linear_since, target, angle_mask, normal, lev
 #: ``begin_point``, which runs once per point: numba's IR inlining copies the callee's whole
 #: variable scope into every block it copies, so inlining step_verdict, with the automaton inlined
 #: in it, is most of a first run's compile of the lanes sweep (docs/performance.md#cold-start)
-step_verdict_call = njit(cache=True, error_model="numpy")(step_verdict.py_func)
+step_verdict_call = njit(cache=True, error_model="numpy", no_cpython_wrapper=True)(step_verdict.py_func)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1000,7 +1000,7 @@ def decide_lanes(H, R2, status, active, step, mode, since, sw, U, lo, hi, p, may
     return left
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", no_cpython_wrapper=True)
 def move_lanes(H, R2, mode, sw, U, lo, hi, p, done):
     """``decide_lanes``'s rare case, out of line so its loop stays small: the lanes with done[i]
     == 2 walk to their new barrier patch by ``next_mode`` (switches counted, control
@@ -1075,7 +1075,7 @@ def linear_law_lanes(X, p, law, U, done):
         U[i] = saturated(law[i], p.u_min, p.u_max) if done[i] == LINEAR_LAW else U[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", no_cpython_wrapper=True)
 def rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active):
     """One RK4 step of every lane of X (shape (n, L)) with the controls U held, lane i at time
     step[i] * dt (``tt`` is scratch for the stage times); lanes with active == 0 keep their state."""
@@ -1106,7 +1106,17 @@ def rk4_lanes(rhs_lanes, step, X, U, params, dt, K1, K2, K3, K4, T, tt, active):
             X[j, i] = new if active[i] != 0 else X[j, i]
 
 
-@njit(cache=True, error_model="numpy")
+#: ``begin_point(x0, point, x, d, p, region_since)``: (verdict, mode, linear_since, switches, time to
+#: capture, control, capturing target)
+BEGIN_POINT_SIGNATURE = types.Tuple((int64, int64, int64, int64, float64, float64, int64))(
+    float64[:, ::1], int64, _f1, _f1, PROBLEM_TYPE, int64[::1])
+#: ``begin_point`` as ``refill_lanes`` takes it: a first-class function value, called through its
+#: address, so that its code (with ``step_verdict``'s) is not linked into refill_lanes's and
+#: optimized there a second time (docs/performance.md#cold-start)
+BEGIN_POINT_TYPE = types.FunctionType(BEGIN_POINT_SIGNATURE)
+
+
+@lazy_njit(BEGIN_POINT_SIGNATURE, error_model="numpy", no_cpython_wrapper=True)
 def begin_point(x0, point, x, d, p, region_since):
     """Start point ``point`` as ``integrate`` does: x = x0[point], its initial mode, then the
     automaton and the region targets at step 0 (``region_since``, the lane's stays in the region
@@ -1140,20 +1150,21 @@ LANE_STATE_TYPE = types.Tuple((float64[:, ::1], _f1, _f1, _f1, _u1, int64[::1], 
 #: and ``decide_lanes``
 LANE_VIEW_TYPE = types.Tuple((_f1, _f1, int64[::1], _u1))
 
-REFILL_LANES_SIGNATURE = types.UniTuple(int64, 2)(float64[:, ::1], int64, int64, int64, LANE_STATE_TYPE,
-                                                  PROBLEM_TYPE, int64, OUTPUTS_TYPE)
+REFILL_LANES_SIGNATURE = types.UniTuple(int64, 2)(BEGIN_POINT_TYPE, float64[:, ::1], int64, int64, int64,
+                                                  LANE_STATE_TYPE, PROBLEM_TYPE, int64, OUTPUTS_TYPE)
 #: ``refill_lanes`` as the lanes sweep's chunk takes it: a first-class function value, called through
 #: its address, so that the chunk compiles without it (docs/performance.md#cold-start)
 REFILL_LANES_TYPE = types.FunctionType(REFILL_LANES_SIGNATURE)
 
 
-@lazy_njit(REFILL_LANES_SIGNATURE, error_model="numpy")
-def refill_lanes(x0, queue, stride, idle, lanes, p, first_index, outputs):
+@lazy_njit(REFILL_LANES_SIGNATURE, error_model="numpy", no_cpython_wrapper=True)
+def refill_lanes(begin, x0, queue, stride, idle, lanes, p, first_index, outputs):
     """Fill every idle lane with the next points ``queue, queue + stride, ...`` of x0 (a point
     that ends before its first step is written out at once and the next one taken). Returns the
     new (queue, number of idle lanes). Out of line, so the hot loop of ``sweep_lanes`` stays
-    small: written inline it slowed every step by ~20% even when it never ran. ``lanes`` is the
-    chunk's lane state (``LANE_STATE_TYPE``), ``p`` the problem, ``outputs`` the per-point outputs."""
+    small: written inline it slowed every step by ~20% even when it never ran. ``begin`` is
+    ``begin_point`` (``BEGIN_POINT_TYPE``), ``lanes`` the chunk's lane state (``LANE_STATE_TYPE``),
+    ``p`` the problem, ``outputs`` the per-point outputs."""
     (X, x, d, U, active, point, step, mode, since, sw, rng, lo, hi, rs) = lanes
     outcome, t_capture, final_state, final_mode, switches, steps, target_index = outputs
     n_points, n = x0.shape
@@ -1161,7 +1172,7 @@ def refill_lanes(x0, queue, stride, idle, lanes, p, first_index, outputs):
         while active[i] == 0 and queue < n_points:
             pt = queue
             queue += stride
-            verdict, md, sn, ns, tc, u0, which = begin_point(x0, pt, x, d, p, rs[i])
+            verdict, md, sn, ns, tc, u0, which = begin(x0, pt, x, d, p, rs[i])
             for j in range(n):
                 X[j, i] = x[j]
             if verdict >= 0:                  # ends before its first step
@@ -1192,7 +1203,7 @@ SETTLE_LANES_SIGNATURE = types.UniTuple(int64, 2)(LANE_STATE_TYPE, LANE_VIEW_TYP
 SETTLE_LANES_TYPE = types.FunctionType(SETTLE_LANES_SIGNATURE)
 
 
-@lazy_njit(SETTLE_LANES_SIGNATURE, error_model="numpy")
+@lazy_njit(SETTLE_LANES_SIGNATURE, error_model="numpy", no_cpython_wrapper=True)
 def settle_lanes(lanes, view, p, outputs):
     """The per-lane code of a step of the lanes sweep, for every active lane that neither
     ``decide_lanes`` nor ``decide_linear_lanes`` decided (done[i] == 0): a state outside the
@@ -1260,14 +1271,15 @@ def settle_lanes(lanes, view, p, outputs):
 
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
-SWEEP_LANES_CHUNK_SIGNATURE = void(REFILL_LANES_TYPE, SETTLE_LANES_TYPE, RHS_LANES_TYPE, NOISE_LANES_TYPE,
+SWEEP_LANES_CHUNK_SIGNATURE = void(REFILL_LANES_TYPE, SETTLE_LANES_TYPE, BEGIN_POINT_TYPE, RHS_LANES_TYPE,
+                                   NOISE_LANES_TYPE,
                                    float64[:, ::1], PROBLEM_TYPE, int64, int64, int64, int64, _u1,
                                    *OUTPUTS_TYPE.types)
 
 
 @lazy_njit(SWEEP_LANES_CHUNK_SIGNATURE, nogil=True, error_model="numpy")
-def sweep_lanes_chunk(refill, settle, rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, c, stop,
-                      outcome, t_capture, final_state, final_mode, switches, steps, target_index):
+def sweep_lanes_chunk(refill, settle, begin, rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, c,
+                      stop, outcome, t_capture, final_state, final_mode, switches, steps, target_index):
     """``sweep``'s contract (same problem, outputs and ``stop`` flag, plus ``lanes``, ``n_chunks``
     and ``c``) for chunk ``c`` of the points dealt into ``n_chunks`` interleaved chunks (chunk c:
     points c, c + n_chunks, ..., a sample of the whole grid, so chunks of one survey take similar
@@ -1280,9 +1292,10 @@ def sweep_lanes_chunk(refill, settle, rhs_lanes, noise_lanes, x0, p, first_index
     stream, as in sweep, so the results do not depend on the chunks, the lanes or the threads.
     ``noise_lanes`` is the noise pass every step takes (``NOISE_LANES_TYPE``): ``add_noise_lanes``
     when the problem has noise, ``no_noise_lanes`` otherwise (``hybridstab.kernel.noise_lanes``).
-    ``refill`` and ``settle`` are ``refill_lanes`` and ``settle_lanes`` (first-class function values,
-    ``REFILL_LANES_TYPE`` and ``SETTLE_LANES_TYPE``, passed by ``sweep_lanes``), so the chunk
-    compiles without them, and they without it, in another process on a first run
+    ``refill``, ``settle`` and ``begin`` are ``refill_lanes``, ``settle_lanes`` and the
+    ``begin_point`` refill_lanes calls (first-class function values, ``REFILL_LANES_TYPE``,
+    ``SETTLE_LANES_TYPE``, ``BEGIN_POINT_TYPE``, passed by ``sweep_lanes``), so the chunk compiles
+    without them, and they without it, in another process on a first run
     (docs/performance.md#cold-start).
 
     (The chunks run from Python threads (``sweep_lanes``, a ``ChunkWorkers``), not in a ``prange``
@@ -1347,7 +1360,7 @@ def sweep_lanes_chunk(refill, settle, rhs_lanes, noise_lanes, x0, p, first_index
             if (polls & STOP_POLL_MASK) == 0 and stop_requested(stop):
                 break                             # points in the lanes and the queue stay unfinished
             if idle > 0 and queue < n_points:
-                queue, idle = refill(x0, queue, n_chunks, idle, state, p, first_index, outputs)
+                queue, idle = refill(begin, x0, queue, n_chunks, idle, state, p, first_index, outputs)
             if idle == lanes:
                 break
             rk4_lanes(rhs_lanes, step, X, U, params, p.dt, K1, K2, K3, K4, T, tt, active)
@@ -1368,7 +1381,7 @@ def sweep_lanes_chunk(refill, settle, rhs_lanes, noise_lanes, x0, p, first_index
 #: ``sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, stop, *outputs)``: every
 #: chunk of ``sweep_lanes_chunk`` (with ``refill_lanes`` and ``settle_lanes``), shared among numba's
 #: thread count of the calling thread
-sweep_lanes = ChunkWorkers(sweep_lanes_chunk, at=7, functions=(refill_lanes, settle_lanes))
+sweep_lanes = ChunkWorkers(sweep_lanes_chunk, at=7, functions=(refill_lanes, settle_lanes, begin_point))
 
 
 # ------------------------------------------------------------------------ observed trajectories
