@@ -45,3 +45,21 @@ def test_a_tile_that_kills_every_worker_is_a_lost_cluster():
     job = TileJob(problem=None, design=None, config_yaml="", name="x")
     with pytest.raises(errors.ClusterLostError, match="killed every worker"):
         _tile_result(Failed(), job, (0, 4))
+
+
+def test_a_config_error_is_one_line_whatever_the_users_keys_hold():
+    exc = errors.ConfigError("key grid.fixed.\n: '\\n' is not a state\tcoordinate\u2028of x.")
+    assert str(exc) == "key grid.fixed.\\n: '\\n' is not a state\\tcoordinate\\u2028of x."
+    assert str(exc).isprintable()
+
+
+def test_a_key_with_a_newline_is_named_on_one_line():
+    from hybridstab.config import experiment_from_mapping
+    from .conftest import linear_tree
+
+    tree = linear_tree()
+    tree["grid"]["fixed"] = {"\n": 0.5}
+    with pytest.raises(errors.ConfigError) as caught:
+        experiment_from_mapping(tree)
+    text = str(caught.value)
+    assert "\n" not in text and "fixed.\\n" in text and "not a state coordinate" in text
