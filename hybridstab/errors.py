@@ -29,15 +29,6 @@ def shorten_message(message: str, limit: int = MAX_MESSAGE_CHARS) -> str:
     return (head[: cut + 1] if cut > limit // 4 else head.rstrip()) + note
 
 
-def one_line(message: str) -> str:
-    """``message`` with every character that does not print (newlines, tabs, other control and
-    separator characters) written as its escape (``\\n``, ``\\t``, ``\\u2028``): a key or
-    value of the user's that holds one cannot break a message across lines."""
-    if message.isprintable():
-        return message
-    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in message)
-
-
 class HybridstabError(Exception):
     """Every error the library raises on purpose, with a message meant for the user."""
 
@@ -47,12 +38,12 @@ class UserError(HybridstabError, ValueError):
 
 
 class ConfigError(UserError):
-    """Invalid user input: the message is one paragraph meant for the user, not a traceback, on one
-    line (:func:`one_line`), of at most :data:`MAX_MESSAGE_CHARS` characters (a longer one is cut
-    after its last whole sentence that fits)."""
+    """Invalid user input: the message is one paragraph meant for the user, not a traceback, of at
+    most :data:`MAX_MESSAGE_CHARS` characters (a longer one is cut after its last whole sentence
+    that fits)."""
 
     def __init__(self, message: str):
-        super().__init__(shorten_message(one_line(str(message))))
+        super().__init__(shorten_message(str(message)))
 
 
 class RunError(HybridstabError, RuntimeError):

@@ -47,12 +47,6 @@ def test_a_tile_that_kills_every_worker_is_a_lost_cluster():
         _tile_result(Failed(), job, (0, 4))
 
 
-def test_a_config_error_is_one_line_whatever_the_users_keys_hold():
-    exc = errors.ConfigError("key grid.fixed.\n: '\\n' is not a state\tcoordinate\u2028of x.")
-    assert str(exc) == "key grid.fixed.\\n: '\\n' is not a state\\tcoordinate\\u2028of x."
-    assert str(exc).isprintable()
-
-
 def test_a_key_with_a_newline_is_named_on_one_line():
     from hybridstab.config import experiment_from_mapping
     from .conftest import linear_tree

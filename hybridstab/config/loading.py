@@ -231,7 +231,7 @@ def validate_tree(tree: Any, sources: _Sources) -> Experiment:
         raise ConfigError(f"{sources.main}: expected a YAML mapping at the top level, got {type(tree).__name__}.")
     huge = _huge_integer_keys(tree)
     if huge:
-        raise ConfigError(" ".join(f"{sources.origin(path)}: key {'.'.join(map(str, path))}: number is too large "
+        raise ConfigError(" ".join(f"{sources.origin(path)}: key {_dotted(path)}: number is too large "
                                    f"(an integer of {bits} bits, beyond double precision: at most 1.8e308)."
                                    for path, bits in huge[:3]))
     try:
@@ -249,13 +249,13 @@ def validate_tree(tree: Any, sources: _Sources) -> Experiment:
         raise ConfigError(f"{sources.origin(tuple(key.split('.')))}: key {key}: {exc}.") from None
     problems = _check_against_plant(exp)
     if problems:
-        raise ConfigError(" ".join(f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}."
+        raise ConfigError(" ".join(f"{sources.origin(tuple(k.split('.')))}: key {_dotted(k.split('.'))}: {m}."
                                    for k, m in problems))
     try:
         table = target_table(exp)
     except TargetError as exc:
         raise ConfigError(f"{sources.origin(tuple(exc.key.split('.')))}: {exc.text}") from None
-    problems = [(f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}.", refused)
+    problems = [(f"{sources.origin(tuple(k.split('.')))}: key {_dotted(k.split('.'))}: {m}.", refused)
                 for k, m, refused in target_problems(exp, table)]
     if any(refused for _, refused in problems):
         raise ConfigError(" ".join(text for text, refused in problems if refused))

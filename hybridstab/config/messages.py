@@ -31,7 +31,7 @@ def _format_validation(err: ValidationError, sources: _Sources,
                        first: Sequence[tuple[str, str]] = ()) -> str:
     """The errors of ``err`` as one paragraph; ``first``: (key, message) pairs said before them,
     whose keys' own schema errors (e.g. the missing min of an axis that is no coordinate) are left out."""
-    lines = [f"{sources.origin(tuple(k.split('.')))}: key {k}: {m}." for k, m in first]
+    lines = [f"{sources.origin(tuple(k.split('.')))}: key {_dotted(k.split('.'))}: {m}." for k, m in first]
     covered = [tuple(k.split(".")) for k, _ in first]
     for e in err.errors():
         loc = [p for p in e["loc"] if not (isinstance(p, str) and p.startswith(("function-", "list[", "dict[")))]
