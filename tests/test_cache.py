@@ -106,6 +106,8 @@ def test_second_process_hits_the_cache(tmp_path):
     # cores (hybridstab.kernel.compile_helper), else here; the second process started no helper
     chunk_functions = {"refill_lanes", "settle_lanes"}
     assert {"engine.refill_lanes", "engine.settle_lanes"} <= names
+    # begin_point's out-of-line step_verdict has cache files of its own, apart from the inlined one's
+    assert "engine.step_verdict_call" in names and "engine.step_verdict" not in names
     if cold["helper"] == 0:
         assert not chunk_functions & compiled, compiled
     else:

@@ -625,11 +625,23 @@ def step_verdict(x, d, step, mode, linear_since, target, angle_mask, normal, lev
     return verdict, mode, linear_since, ns, tc, u0, which
 
 
-#: ``step_verdict`` as a function of its own, called (not inlined into the caller's numba IR) by
-#: ``begin_point``, which runs once per point: numba's IR inlining copies the callee's whole
-#: variable scope into every block it copies, so inlining step_verdict, with the automaton inlined
-#: in it, is most of a first run's compile of the lanes sweep (docs/performance.md#cold-start)
-step_verdict_call = njit(cache=True, error_model="numpy", no_cpython_wrapper=True)(step_verdict.py_func)
+def renamed(function, name: str):
+    """A copy of the Python function ``function`` (the same code) named ``name``: numba names a
+    function's cache files after its qualified name, so a second jitted form of one function gets
+    cache entries of its own."""
+    copy = type(function)(function.__code__, function.__globals__, name, function.__defaults__, function.__closure__)
+    copy.__qualname__ = name
+    copy.__doc__ = function.__doc__
+    return copy
+
+
+#: ``step_verdict`` as a function of its own (with cache entries of its own), called, not inlined
+#: into the caller's numba IR, by ``begin_point``, which runs once per point: numba's IR inlining
+#: copies the callee's whole variable scope into every block it copies, so inlining step_verdict,
+#: with the automaton inlined in it, into begin_point was most of a first run's compile of the lanes
+#: sweep (docs/performance.md#cold-start)
+step_verdict_call = njit(cache=True, error_model="numpy", no_cpython_wrapper=True)(
+    renamed(step_verdict.py_func, "step_verdict_call"))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
