@@ -88,8 +88,8 @@ def test_second_process_hits_the_cache(tmp_path):
     for name in ("sweep_lanes_chunk", "trajectory"):
         assert cold["stats"][name] == [0, 1] and warm["stats"][name] == [1, 0], name
     names = {Path(f).name.split("-")[0] for f in after_cold}
-    assert {"engine.sweep", "engine.sweep_lanes_chunk", "engine.trajectory", "linear.linear_rhs"} <= names
-    assert not {"engine.sweep_observed", "engine.integrate_observed"} & names  # only runs that observe orbits compile them
+    assert {"engine.sweep_chunk", "engine.sweep_lanes_chunk", "engine.trajectory", "linear.linear_rhs"} <= names
+    assert not {"engine.sweep_observed_chunk", "engine.integrate_observed"} & names  # only runs that observe orbits compile them
     assert all(f.endswith((".nbi", ".nbc")) for f in after_warm)
     # nothing the first process wrote is written again (no kernel compiled twice) ...
     assert {f: after_warm[f] for f in after_cold} == after_cold
@@ -113,7 +113,7 @@ def test_second_process_hits_the_cache(tmp_path):
     else:
         assert cold["helper"] is None and chunk_functions <= compiled, (cold["helper"], compiled)
     assert warm["helper"] is None
-    unused = {"sweep", "integrate", "trajectory", "sweep_observed", "integrate_observed", "add_noise",
+    unused = {"sweep_chunk", "integrate", "trajectory", "sweep_observed_chunk", "integrate_observed", "add_noise",
               "add_noise_lanes", "linear_rhs", "switching_series"}
     assert not unused & compiled, unused & compiled
     # the lanes sweep's chunks run from Python threads: its kernel is not compiled with numba's

@@ -44,3 +44,12 @@ def test_the_functions_come_first_in_every_chunk_compiled_by_get():
         set_threads(None)
     assert sorted(chunk.calls, key=lambda call: call[4]) == [
         ("f-compiled", "g-compiled", "tag", 3, c, "out") for c in range(3)]
+
+
+def test_no_chunks_is_refused_not_a_sweep_that_runs_nothing():
+    import pytest
+
+    chunk = Chunk()
+    with pytest.raises(ValueError, match="at least one chunk"):
+        ChunkWorkers(chunk, at=2)("tag", 0, "out")
+    assert chunk.calls == []

@@ -28,7 +28,7 @@ class Recorder:
 
 
 @pytest.mark.parametrize("threads", [1, 2])
-@pytest.mark.parametrize("n_chunks", [0, 1, 2, 5])
+@pytest.mark.parametrize("n_chunks", [1, 2, 5])
 def test_every_chunk_runs_once_with_its_arguments(threads, n_chunks):
     threads = min(threads, numba.config.NUMBA_NUM_THREADS)
     set_threads(threads)
@@ -40,8 +40,8 @@ def test_every_chunk_runs_once_with_its_arguments(threads, n_chunks):
     assert sorted(c for _, _, c, _, _ in kernel.calls) == list(range(n_chunks))
     assert all(call[:2] == ("tag", n_chunks) and call[3] == "out" for call in kernel.calls)
     used = {ident for *_, ident in kernel.calls}
-    assert len(used) == min(threads, max(n_chunks, 1)) or n_chunks == 0
-    assert threading.get_ident() in used or n_chunks == 0
+    assert len(used) == min(threads, n_chunks)
+    assert threading.get_ident() in used
 
 
 def test_a_failing_chunk_is_raised_in_the_caller_after_the_other_threads_ended():

@@ -66,7 +66,7 @@ def test_the_kernels_refuse_the_fields_as_a_bare_tuple(kernel):
     bare = tuple(pb.kernel_args())
     with pytest.raises(TypeError):
         if kernel == "sweep":
-            engine.sweep(pb.plant.rhs.get(), x0, bare, np.zeros((0, pb.params.shape[0])), 0, stop, *outputs)
+            engine.sweep(pb.plant.rhs.get(), x0, bare, np.zeros((0, pb.params.shape[0])), 0, 1, stop, *outputs)
         else:
             engine.sweep_lanes(pb.plant.rhs_lanes.get(), engine.no_noise_lanes.get(), x0, bare, 0, engine.LANES, 1,
                                stop, *outputs)

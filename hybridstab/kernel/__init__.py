@@ -24,6 +24,13 @@ def lane_chunks(n_points: int, lanes: int = engine.LANES) -> int:
     return max(1, min(-(-n_points // lanes), numba.get_num_threads()))
 
 
+def point_chunks(n_points: int) -> int:
+    """Chunks a kernel that integrates one point at a time deals ``n_points`` into: one per
+    thread (chunk c: points c, c + chunks, ..., a sample of the whole grid, so the threads finish
+    together), never more than the points. Results do not depend on it."""
+    return max(1, min(n_points, numba.get_num_threads()))
+
+
 def noise_lanes(args: engine.KernelProblem):
     """The lanes kernel's noise pass for the problem ``args`` (a ``KernelProblem``), compiled or
     loaded on first use: ``engine.add_noise_lanes`` when it has noise (``args.has_noise``),
@@ -36,12 +43,12 @@ def load_kernel(problem) -> None:
     (otherwise the first ``run_batch`` does it), so that timing a survey can leave it out: the
     observing kernel of :func:`run_observed_batch` when the problem looks for attractors; a
     map's kernels (``engine.sweep_map``, ``engine.sweep_map_observed``) for a map."""
-    if problem.plant.discrete:
+    if problem.plant.discrete and problem.observation is None:
         problem.plant.rhs.get()
-        (engine.sweep_map if problem.observation is None else engine.sweep_map_observed).get()
+        engine.sweep_map.get()
     elif problem.observation is not None:
         problem.plant.rhs.get()
-        engine.sweep_observed.get()
+        (engine.sweep_map_observed if problem.plant.discrete else engine.sweep_observed).get()
     elif problem.kernel == "lanes" and problem.draws is None:      # uncertain: run the per-point sweep
         engine.sweep_lanes.compiled_chunk()     # on a first run, a helper process compiles its functions meanwhile
         problem.plant.rhs_lanes.get()
@@ -93,7 +100,8 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0,
     stop = np.zeros(1, dtype=np.uint8)
     if problem.plant.discrete:
         def kernel():
-            engine.sweep_map(problem.plant.rhs.get(), x0, problem.kernel_args(), int(first_index), stop, *outputs)
+            engine.sweep_map(problem.plant.rhs.get(), x0, problem.kernel_args(), int(first_index),
+                             point_chunks(n_points), stop, *outputs)
     elif problem.kernel == "lanes" and problem.draws is None:      # uncertain parameters: the sweep below
         args = problem.kernel_args()
 
@@ -104,8 +112,8 @@ def run_batch(problem, x0: np.ndarray, first_index: int = 0,
         point_params = problem.point_parameters(int(first_index), n_points)
 
         def kernel():
-            engine.sweep(problem.plant.rhs.get(), x0, problem.kernel_args(), point_params, int(first_index), stop,
-                         *outputs)
+            engine.sweep(problem.plant.rhs.get(), x0, problem.kernel_args(), point_params, int(first_index),
+                         point_chunks(n_points), stop, *outputs)
     if progress is None and should_stop is None:
         kernel()
     else:
@@ -136,8 +144,8 @@ def run_observed_batch(problem, spec: engine.ObserveSpec, x0: np.ndarray, first_
     sweep = engine.sweep_map_observed if problem.plant.discrete else engine.sweep_observed
 
     def kernel():
-        sweep(problem.plant.rhs.get(), x0, problem.kernel_args(), spec, int(first_index), stop, *outputs,
-              *orbits.arrays())
+        sweep(problem.plant.rhs.get(), x0, problem.kernel_args(), spec, int(first_index), point_chunks(n_points), stop,
+              *outputs, *orbits.arrays())
 
     if progress is None and should_stop is None:
         kernel()

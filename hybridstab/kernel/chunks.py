@@ -25,13 +25,14 @@ class ChunkWorkers:
     own. An exception in any thread is raised here once all have ended. ``.get()`` is the
     compiled kernel (compiled, or loaded from numba's cache, on first use, with ``functions``).
 
-    When this process misses numba's cache for the chunk, a helper process compiles ``functions``
-    while this one compiles the chunk (``hybridstab.kernel.compile_helper``): a first run's
-    compile on two cores."""
+    With ``helped``, when this process misses numba's cache for the chunk, a helper process
+    compiles ``functions`` while this one compiles the chunk (``hybridstab.kernel.compile_helper``):
+    a first run's compile on two cores, worth its start (about half a second) when the chunk's
+    compile is about as long as the functions'."""
 
-    def __init__(self, chunk, at: int, functions=()):
+    def __init__(self, chunk, at: int, functions=(), helped: bool = True):
         self.chunk, self.at, self.functions = chunk, at, tuple(functions)
-        self.helper = CompileHelper(self.functions)
+        self.helper = CompileHelper(self.functions if helped else ())
 
     def get(self):
         kernel = self.compiled_chunk()
@@ -53,6 +54,8 @@ class ChunkWorkers:
         kernel = self.compiled_chunk()
         head, tail = self.compiled_functions() + args[:self.at], args[self.at:]
         n_chunks = int(head[-1])
+        if n_chunks < 1:
+            raise ValueError(f"{getattr(self.chunk, '__name__', 'the chunk kernel')}: expected at least one chunk, got {n_chunks}")
         workers = max(1, min(n_chunks, numba.get_num_threads()))
         failure: list[BaseException] = []
 

@@ -4,7 +4,7 @@ Every function here is plain numba over arrays. All jitted pieces of the kernel 
 file on purpose: numba's cache checks only the source file of the function it caches, so helpers
 kept in other modules could be edited without the cached kernel noticing. Everything uses
 numba's ``error_model="numpy"`` (a division by zero gives inf/NaN, classified as diverged, instead
-of raising inside ``prange``), never ``fastmath`` (the NaN checks must stay). The plant is not
+of raising inside a compiled loop), never ``fastmath`` (the NaN checks must stay). The plant is not
 compiled in: it arrives as a first-class function value of type ``RHS_TYPE``, so one compiled
 kernel serves every plant and its cache holds one entry.
 
@@ -53,7 +53,7 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import float64, int8, int32, int64, njit, prange, types, uint8, void
+from numba import float64, int8, int32, int64, njit, types, uint8, void
 from llvmlite import ir
 from numba.core.extending import intrinsic
 from numba.np.arrayobj import populate_array
@@ -823,13 +823,16 @@ def integrate(rhs, x, p, params, rng_state, rec_x, rec_mode, rec_u, stop):
 #: the types of the per-point outputs (the fields of ``hybridstab.points.POINT_FIELDS``, in order)
 OUTPUTS_TYPE = types.Tuple((int8[::1], _f1, float64[:, ::1], int32[::1], int32[::1], int64[::1], int8[::1]))
 
-SWEEP_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, float64[:, ::1], int64, _u1, *OUTPUTS_TYPE.types)
+SWEEP_CHUNK_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, float64[:, ::1], int64, int64, int64, _u1,
+                             *OUTPUTS_TYPE.types)
 
 
-@lazy_njit(SWEEP_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep(rhs, x0, p, point_params, first_index, stop, outcome, t_capture, final_state, final_mode, switches, steps,
-          target_index):
-    """Integrate every row of ``x0`` (shape (N, n)) in parallel and write per-point results.
+@lazy_njit(SWEEP_CHUNK_SIGNATURE, nogil=True, error_model="numpy")
+def sweep_chunk(rhs, x0, p, point_params, first_index, n_chunks, c, stop, outcome, t_capture, final_state, final_mode,
+                switches, steps, target_index):
+    """Integrate the rows c, c + n_chunks, ... of ``x0`` (shape (N, n)), chunk ``c`` of
+    ``n_chunks`` (a ``c`` outside [0, n_chunks) does nothing), and write their per-point results,
+    releasing the GIL: ``sweep`` runs every chunk in parallel from threads of its own.
 
     Row i is grid point ``first_index + i``: with noise it draws from the stream of that index.
     Its plant has the parameters ``point_params[i]`` (the point's draw of ``uncertain:``,
@@ -837,21 +840,21 @@ def sweep(rhs, x0, p, point_params, first_index, stop, outcome, t_capture, final
     When another thread sets ``stop[0]``, the trajectories end within a poll and the points not
     finished get outcome :data:`NOT_FINISHED` (or keep what the caller put there).
 
-    ``p`` is the problem (a ``KernelProblem``). (The outputs stay separate arguments: packed in a
-    tuple and unpacked before the ``prange`` loop, the writes to final_mode, switches, steps and
-    target_index were lost in numba 0.68's parallel lowering; those arrays kept their
-    uninitialized bytes.)
+    ``p`` is the problem (a ``KernelProblem``).
 
     Outputs (length N, written in place): ``outcome`` int8 code, ``t_capture`` (NaN unless
     captured), ``final_state`` (N, n), ``final_mode``, ``switches`` (mode changes), ``steps``
     (RK4 steps taken), ``target_index`` (the capturing target, -1 none). Each point is independent
-    of the others, so results do not depend on the number of threads.
+    of the others, so results do not depend on the chunks or the number of threads.
     """
     n_points, n = x0.shape
+    n_chunks = max(1, n_chunks)
+    if not 0 <= c < n_chunks:
+        return
     no_rec_x = np.empty((0, n))
     no_rec_i = np.empty(0, dtype=np.int32)
     no_rec_u = np.empty(0)
-    for i in prange(n_points):
+    for i in range(c, n_points, n_chunks):
         if stop_requested(stop):
             continue
         x = x0[i].copy()
@@ -868,6 +871,13 @@ def sweep(rhs, x0, p, point_params, first_index, stop, outcome, t_capture, final
         switches[i] = s
         steps[i] = k
         target_index[i] = w
+
+
+#: ``sweep(rhs, x0, p, point_params, first_index, n_chunks, stop, *outputs)``: every chunk of
+#: ``sweep_chunk``, shared among numba's thread count of the calling thread (Python threads, not a
+#: ``prange`` of ``parallel=True``, whose passes and lowering were a third of the reference kernel's
+#: first compile, docs/performance.md#cold-start)
+sweep = ChunkWorkers(sweep_chunk, at=6)
 
 
 TRAJECTORY_SIGNATURE = void(
@@ -1784,7 +1794,18 @@ def probe_fixed_point(x, previous, step, probe, has_probe, still, angle_mask, o)
     return True, still
 
 
-@njit(cache=True, error_model="numpy")
+#: ``integrate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, upper)`` and a map's
+#: ``iterate_observed``: (outcome, time to capture, final mode, switches, steps, capturing target,
+#: orbit kind, orbit period)
+OBSERVE_POINT_SIGNATURE = types.Tuple((int64, float64, int64, int64, int64, int64, int64, float64))(
+    RHS_TYPE, _f1, PROBLEM_TYPE, OBSERVE_TYPE, types.uint64, _u1, _f1, _f1, _f1, _f1)
+#: how the observing sweep's chunk takes ``integrate_observed`` or ``iterate_observed``: a
+#: first-class function value, so the chunk compiles without it (and it without the chunk, in a
+#: helper process on a first run: docs/performance.md#cold-start)
+OBSERVE_POINT_TYPE = types.FunctionType(OBSERVE_POINT_SIGNATURE)
+
+
+@lazy_njit(OBSERVE_POINT_SIGNATURE, error_model="numpy", no_cpython_wrapper=True)
 def integrate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, upper):
     """``integrate`` (no recording) from x, observing the trajectory by the settings ``o`` (an
     ``ObserveSpec``) and writing its orbit summary (``hybridstab/orbits.py``) into ``point``,
@@ -2004,30 +2025,41 @@ def integrate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, uppe
 ORBIT_OUTPUTS_TYPE = types.Tuple((int8[::1], _f1, float64[:, ::1], float64[:, ::1], float64[:, ::1],
                                   float64[:, ::1]))
 
-SWEEP_OBSERVED_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, OBSERVE_TYPE, int64, _u1,
-                                *OUTPUTS_TYPE.types, *ORBIT_OUTPUTS_TYPE.types)
+SWEEP_OBSERVED_CHUNK_SIGNATURE = void(OBSERVE_POINT_TYPE, RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, OBSERVE_TYPE,
+                                      int64, int64, int64, _u1, *OUTPUTS_TYPE.types, *ORBIT_OUTPUTS_TYPE.types)
 
 
-@lazy_njit(SWEEP_OBSERVED_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep_observed(rhs, x0, p, o, first_index, stop, outcome, t_capture, final_state, final_mode, switches, steps,
-                   target_index, orbit_kind, orbit_period, orbit_point, orbit_spread, orbit_lower, orbit_upper):
+@lazy_njit(SWEEP_OBSERVED_CHUNK_SIGNATURE, nogil=True, error_model="numpy")
+def sweep_observed_chunk(observe_point, rhs, x0, p, o, first_index, n_chunks, c, stop, outcome, t_capture,
+                         final_state, final_mode, switches, steps, target_index, orbit_kind, orbit_period,
+                         orbit_point, orbit_spread, orbit_lower, orbit_upper):
     """``sweep`` (same problem, ``first_index``, ``stop`` and per-point outputs) through
-    ``integrate_observed`` with the observation settings ``o`` (an ``ObserveSpec``), writing each
-    point's orbit summary too: ``orbit_kind`` (int8), ``orbit_period`` (N), ``orbit_point``,
-    ``orbit_spread``, ``orbit_lower``, ``orbit_upper`` (N, n). A point not finished (a stop
-    request) keeps what the caller put in every output. Each point is independent of the others,
-    so the results do not depend on the number of threads."""
+    ``observe_point`` (``integrate_observed`` for a flow, ``iterate_observed`` for a map, a
+    first-class function value, ``OBSERVE_POINT_TYPE``) with the observation settings ``o`` (an
+    ``ObserveSpec``), writing each point's orbit summary too: ``orbit_kind`` (int8),
+    ``orbit_period`` (N), ``orbit_point``, ``orbit_spread``, ``orbit_lower``, ``orbit_upper`` (N, n).
+
+    It runs chunk ``c`` of ``n_chunks`` interleaved chunks (points c, c + n_chunks, ...; a ``c``
+    outside [0, n_chunks) does nothing) and releases the GIL, so the chunks run in parallel from
+    threads of their own (``sweep_observed``, ``sweep_map_observed``: ``ChunkWorkers``, not a
+    ``prange`` of ``parallel=True``, whose passes and lowering were most of the first compile of
+    an attractor survey, docs/performance.md#cold-start). A point not finished (a stop request)
+    keeps what the caller put in every output. Each point is independent of the others, so the
+    results do not depend on the chunks or the threads."""
     n_points, n = x0.shape
-    for i in prange(n_points):
+    n_chunks = max(1, n_chunks)
+    if not 0 <= c < n_chunks:
+        return
+    point = np.empty(n)
+    spread = np.empty(n)
+    lower = np.empty(n)
+    upper = np.empty(n)
+    for i in range(c, n_points, n_chunks):
         if stop_requested(stop):
             continue
         x = x0[i].copy()
-        point = np.empty(n)
-        spread = np.empty(n)
-        lower = np.empty(n)
-        upper = np.empty(n)
-        oc, tc, m, s, k, w, kind, period = integrate_observed(rhs, x, p, o, stream_seed(p.seed, first_index + i), stop,
-                                                              point, spread, lower, upper)
+        oc, tc, m, s, k, w, kind, period = observe_point(rhs, x, p, o, stream_seed(p.seed, first_index + i), stop,
+                                                         point, spread, lower, upper)
         if oc == NOT_FINISHED:
             continue
         outcome[i] = oc
@@ -2044,6 +2076,13 @@ def sweep_observed(rhs, x0, p, o, first_index, stop, outcome, t_capture, final_s
             orbit_spread[i, j] = spread[j]
             orbit_lower[i, j] = lower[j]
             orbit_upper[i, j] = upper[j]
+
+
+#: ``sweep_observed(rhs, x0, p, o, first_index, n_chunks, stop, *outputs, *orbit_outputs)``: every chunk
+#: of ``sweep_observed_chunk`` through ``integrate_observed``, shared among numba's thread count of
+#: the calling thread (no compile helper: integrate_observed is nearly all of the compile, so a
+#: helper would only add its start)
+sweep_observed = ChunkWorkers(sweep_observed_chunk, at=6, functions=(integrate_observed,), helped=False)
 
 
 # ---------------------------------------------------------------------------------- iterated maps
@@ -2116,20 +2155,24 @@ def iterate(rhs, x, p, rng_state, rec_x, rec_mode, rec_u, stop):
     return outcome, t_capture, mode, switches, step, which
 
 
-#: ``SWEEP_SIGNATURE`` without the per-point parameters (a map's survey draws none)
-SWEEP_MAP_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, _u1, *OUTPUTS_TYPE.types)
+#: ``SWEEP_CHUNK_SIGNATURE`` without the per-point parameters (a map's survey draws none)
+SWEEP_MAP_CHUNK_SIGNATURE = void(RHS_TYPE, float64[:, ::1], PROBLEM_TYPE, int64, int64, int64, _u1,
+                                 *OUTPUTS_TYPE.types)
 
 
-@lazy_njit(SWEEP_MAP_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep_map(rhs, x0, p, first_index, stop, outcome, t_capture, final_state, final_mode, switches, steps,
-              target_index):
-    """``sweep`` for a map (the same arguments but the per-point parameters, and the same
+@lazy_njit(SWEEP_MAP_CHUNK_SIGNATURE, nogil=True, error_model="numpy")
+def sweep_map_chunk(rhs, x0, p, first_index, n_chunks, c, stop, outcome, t_capture, final_state, final_mode, switches,
+                    steps, target_index):
+    """``sweep_chunk`` for a map (the same arguments but the per-point parameters, and the same
     outputs; ``steps`` counts iterations), each row of ``x0`` iterated by ``iterate``."""
     n_points, n = x0.shape
+    n_chunks = max(1, n_chunks)
+    if not 0 <= c < n_chunks:
+        return
     no_rec_x = np.empty((0, n))
     no_rec_i = np.empty(0, dtype=np.int32)
     no_rec_u = np.empty(0)
-    for i in prange(n_points):
+    for i in range(c, n_points, n_chunks):
         if stop_requested(stop):
             continue
         x = x0[i].copy()
@@ -2147,6 +2190,11 @@ def sweep_map(rhs, x0, p, first_index, stop, outcome, t_capture, final_state, fi
         target_index[i] = w
 
 
+#: ``sweep_map(rhs, x0, p, first_index, n_chunks, stop, *outputs)``: every chunk of ``sweep_map_chunk``,
+#: shared among numba's thread count of the calling thread
+sweep_map = ChunkWorkers(sweep_map_chunk, at=5)
+
+
 @lazy_njit(TRAJECTORY_SIGNATURE, error_model="numpy")
 def map_trajectory(rhs, x0, p, index, rec_x, rec_mode, rec_u, info_i, info_f):
     """``trajectory`` for a map: one recorded orbit from ``x0`` (the state before each iteration),
@@ -2162,7 +2210,7 @@ def map_trajectory(rhs, x0, p, index, rec_x, rec_mode, rec_u, info_i, info_f):
     info_f[0] = tc
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(OBSERVE_POINT_SIGNATURE, error_model="numpy", no_cpython_wrapper=True)
 def iterate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, upper):
     """``integrate_observed`` for a map (the same arguments and returns), its states bitwise those
     of ``iterate``. Every state from step o.transient_steps on is a section point
@@ -2244,36 +2292,6 @@ def iterate_observed(rhs, x, p, o, rng_state, stop, point, spread, lower, upper)
     return outcome, t_capture, mode, switches, step, which, kind, orbit_period
 
 
-@lazy_njit(SWEEP_OBSERVED_SIGNATURE, parallel=True, nogil=True, error_model="numpy")
-def sweep_map_observed(rhs, x0, p, o, first_index, stop, outcome, t_capture, final_state, final_mode, switches,
-                       steps, target_index, orbit_kind, orbit_period, orbit_point, orbit_spread, orbit_lower,
-                       orbit_upper):
-    """``sweep_observed`` for a map (the same arguments and outputs), each row of ``x0`` through
-    ``iterate_observed``."""
-    n_points, n = x0.shape
-    for i in prange(n_points):
-        if stop_requested(stop):
-            continue
-        x = x0[i].copy()
-        point = np.empty(n)
-        spread = np.empty(n)
-        lower = np.empty(n)
-        upper = np.empty(n)
-        oc, tc, m, s, k, w, kind, period = iterate_observed(rhs, x, p, o, stream_seed(p.seed, first_index + i), stop,
-                                                            point, spread, lower, upper)
-        if oc == NOT_FINISHED:
-            continue
-        outcome[i] = oc
-        t_capture[i] = tc
-        final_mode[i] = m
-        switches[i] = s
-        steps[i] = k
-        target_index[i] = w
-        orbit_kind[i] = kind
-        orbit_period[i] = period
-        for j in range(n):
-            final_state[i, j] = x[j]
-            orbit_point[i, j] = point[j]
-            orbit_spread[i, j] = spread[j]
-            orbit_lower[i, j] = lower[j]
-            orbit_upper[i, j] = upper[j]
+#: ``sweep_observed`` for a map (the same arguments and outputs): every chunk of
+#: ``sweep_observed_chunk`` through ``iterate_observed``
+sweep_map_observed = ChunkWorkers(sweep_observed_chunk, at=6, functions=(iterate_observed,), helped=False)
