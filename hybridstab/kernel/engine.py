@@ -156,23 +156,30 @@ def stop_requested(typingctx, flag):
 
 @intrinsic
 def uncounted_views(typingctx, arrays):
-    """The arrays of the tuple ``arrays`` as views that numba does not reference-count (the same
-    data, shape and strides, no meminfo), so that passing them to a function costs no atomic
-    increment and decrement of a count. The caller keeps the arrays themselves alive for as long
-    as it uses the views (``keep_alive``)."""
-    if not (isinstance(arrays, types.BaseTuple) and all(isinstance(t, types.Array) for t in arrays.types)):
+    """The tuple or named tuple ``arrays`` with each array in it as a view that numba does not
+    reference-count (the same data, shape and strides, no meminfo), its other members as they are,
+    so that passing the views to a function, or reading them from the record, costs no atomic
+    increment and decrement of a count (on an array that several threads share, such as the
+    problem's, those atomics contend for one cache line). The caller keeps the arrays themselves
+    alive for as long as it uses the views (``keep_alive``, or the caller's own argument)."""
+    if not (isinstance(arrays, types.BaseTuple) and any(isinstance(t, types.Array) for t in arrays.types)):
         return None
     sig = arrays(arrays)
 
     def codegen(context, builder, signature, args):
-        views = []
+        members = []
         for i, kind in enumerate(signature.args[0].types):
-            array = context.make_array(kind)(context, builder, builder.extract_value(args[0], i))
-            view = context.make_array(kind)(context, builder)
-            populate_array(view, data=array.data, shape=array.shape, strides=array.strides, itemsize=array.itemsize,
-                           meminfo=None)
-            views.append(view._getvalue())
-        return context.make_tuple(builder, signature.return_type, views)
+            value = builder.extract_value(args[0], i)
+            if isinstance(kind, types.Array):
+                array = context.make_array(kind)(context, builder, value)
+                view = context.make_array(kind)(context, builder)
+                populate_array(view, data=array.data, shape=array.shape, strides=array.strides,
+                               itemsize=array.itemsize, meminfo=None)
+                value = view._getvalue()
+            else:
+                context.nrt.incref(builder, kind, value)
+            members.append(value)
+        return context.make_tuple(builder, signature.return_type, members)
 
     return sig, codegen
 
@@ -851,6 +858,7 @@ def sweep_chunk(rhs, x0, p, point_params, first_index, n_chunks, c, stop, outcom
     n_chunks = max(1, n_chunks)
     if not 0 <= c < n_chunks:
         return
+    p = uncounted_views(p)                # the problem's arrays, shared by every thread, uncounted
     no_rec_x = np.empty((0, n))
     no_rec_i = np.empty(0, dtype=np.int32)
     no_rec_u = np.empty(0)
@@ -1332,8 +1340,10 @@ def sweep_lanes_chunk(refill, settle, begin, rhs_lanes, noise_lanes, x0, p, firs
     if n_points == 0:
         return
     if 0 <= c < n_chunks:
-        # the problem's arrays the loop below reads, taken out of ``p`` once (a field read from ``p``
-        # is a new reference to its array, counted atomically, on an array all the chunks share)
+        # the problem with its arrays uncounted: the loop reads them and passes ``p`` to out-of-line
+        # functions every step, and a counted reference to an array all the chunks share is an
+        # atomic on one cache line for every thread
+        p = uncounted_views(p)
         params, sigma = p.params, p.sigma
         X = np.empty((n, lanes))
         K1 = np.empty((n, lanes))
@@ -2050,6 +2060,7 @@ def sweep_observed_chunk(observe_point, rhs, x0, p, o, first_index, n_chunks, c,
     n_chunks = max(1, n_chunks)
     if not 0 <= c < n_chunks:
         return
+    p = uncounted_views(p)                # the problem's arrays, shared by every thread, uncounted
     point = np.empty(n)
     spread = np.empty(n)
     lower = np.empty(n)
@@ -2169,6 +2180,7 @@ def sweep_map_chunk(rhs, x0, p, first_index, n_chunks, c, stop, outcome, t_captu
     n_chunks = max(1, n_chunks)
     if not 0 <= c < n_chunks:
         return
+    p = uncounted_views(p)                # the problem's arrays, shared by every thread, uncounted
     no_rec_x = np.empty((0, n))
     no_rec_i = np.empty(0, dtype=np.int32)
     no_rec_u = np.empty(0)
