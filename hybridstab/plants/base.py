@@ -4,7 +4,7 @@ A plant is the vector field ``dx/dt = F(t, x, u; params)`` of a controlled syste
 right-hand side is a ``@lazy_njit(RHS_SIGNATURE, error_model="numpy")`` function (compiled, or
 loaded from numba's cache, on first use; ``.get()`` gives the dispatcher). numpy's error model: a
 division by zero yields inf/NaN, which the kernel classifies as diverged, instead of an exception
-that could not cross the kernel's ``prange``.
+that would stop a whole chunk of the survey.
 
     rhs(t, x, u, params, dxdt) -> None      (writes F into ``dxdt``)
 
