@@ -89,7 +89,8 @@ def test_second_process_hits_the_cache(tmp_path):
         assert cold["stats"][name] == [0, 1] and warm["stats"][name] == [1, 0], name
     names = {Path(f).name.split("-")[0] for f in after_cold}
     assert {"engine.sweep_chunk", "engine.sweep_lanes_chunk", "engine.trajectory", "linear.linear_rhs"} <= names
-    assert not {"engine.sweep_observed_chunk", "engine.integrate_observed"} & names  # only runs that observe orbits compile them
+    # only runs that observe orbits compile the observing kernel
+    assert not {"engine.sweep_observed_chunk", "engine.integrate_observed"} & names
     assert all(f.endswith((".nbi", ".nbc")) for f in after_warm)
     # nothing the first process wrote is written again (no kernel compiled twice) ...
     assert {f: after_warm[f] for f in after_cold} == after_cold

@@ -55,7 +55,8 @@ class ChunkWorkers:
         head, tail = self.compiled_functions() + args[:self.at], args[self.at:]
         n_chunks = int(head[-1])
         if n_chunks < 1:
-            raise ValueError(f"{getattr(self.chunk, '__name__', 'the chunk kernel')}: expected at least one chunk, got {n_chunks}")
+            name = getattr(self.chunk, "__name__", "the chunk kernel")
+            raise ValueError(f"{name}: expected at least one chunk, got {n_chunks}")
         workers = max(1, min(n_chunks, numba.get_num_threads()))
         failure: list[BaseException] = []
 

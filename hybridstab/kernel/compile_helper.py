@@ -60,7 +60,8 @@ def helper_environment() -> dict[str, str]:
     the features in code, e.g. ``prefer_full_width_vectors``), so both compile for the same target."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(PACKAGE_ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
-    for variable, value in (("NUMBA_CPU_NAME", numba.config.CPU_NAME), ("NUMBA_CPU_FEATURES", numba.config.CPU_FEATURES)):
+    for variable, value in (("NUMBA_CPU_NAME", numba.config.CPU_NAME),
+                            ("NUMBA_CPU_FEATURES", numba.config.CPU_FEATURES)):
         if value:
             env[variable] = str(value)
     return env
