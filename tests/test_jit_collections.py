@@ -20,7 +20,7 @@ class ThresholdsSeen(event.Listener):
         self.seen.append(gc.get_threshold()[0])
 
     def on_end(self, ev):
-        pass
+        """Nothing: the threshold is read when a pass starts."""
 
 
 def compile_fresh(body):

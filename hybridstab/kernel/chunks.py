@@ -33,6 +33,8 @@ class ChunkWorkers:
     def __init__(self, chunk, at: int, functions=(), helped: bool = True):
         self.chunk, self.at, self.functions = chunk, at, tuple(functions)
         self.helper = CompileHelper(self.functions if helped else ())
+        self._kernel = None
+        self._compiled_functions: tuple | None = None
 
     def get(self):
         kernel = self.compiled_chunk()
@@ -41,14 +43,18 @@ class ChunkWorkers:
 
     def compiled_chunk(self):
         """The chunk compiled (or loaded from numba's cache); a compile here starts the helper."""
-        with self.helper.start_on_cache_miss():
-            return self.chunk.get()
+        if self._kernel is None:
+            with self.helper.start_on_cache_miss():
+                self._kernel = self.chunk.get()
+        return self._kernel
 
     def compiled_functions(self) -> tuple:
         """``functions`` compiled (or loaded from numba's cache, where the helper, waited for
         first, put them), as the chunk takes them."""
-        self.helper.join()
-        return tuple(function.get() for function in self.functions)
+        if self._compiled_functions is None:
+            self.helper.join()
+            self._compiled_functions = tuple(function.get() for function in self.functions)
+        return self._compiled_functions
 
     def __call__(self, *args):
         kernel = self.compiled_chunk()

@@ -105,16 +105,7 @@ class CompileHelper:
     def start_on_cache_miss(self):
         """Within this block, the first function numba compiles in this process (a miss of its
         cache) starts the helper; loads from the cache do not."""
-        helper = self
-
-        class FirstCompile(event.Listener):
-            def on_start(self, ev):
-                helper.start()
-
-            def on_end(self, ev):
-                pass
-
-        with event.install_listener("numba:compile", FirstCompile()):
+        with event.install_listener("numba:compile", _StartOnCompile(self)):
             yield
 
     def join(self) -> int | None:
@@ -129,6 +120,19 @@ class CompileHelper:
             process.kill()
             process.wait()
             raise
+
+
+class _StartOnCompile(event.Listener):
+    """A ``numba:compile`` listener that starts ``helper`` when a compile begins."""
+
+    def __init__(self, helper: CompileHelper):
+        self.helper = helper
+
+    def on_start(self, ev):
+        self.helper.start()
+
+    def on_end(self, ev):
+        """Nothing: the helper runs on after the compile that started it."""
 
 
 def main(argv: list[str]) -> int:
