@@ -11,6 +11,8 @@ import numba
 from numba import njit
 from numba.core import event
 
+from . import numba_inlining
+
 __all__ = ["COMPILE_GC_THRESHOLD", "FewerCollectionsWhileCompiling", "host_cpu_features", "lazy_njit",
            "prefer_full_width_vectors"]
 
@@ -55,6 +57,7 @@ def prefer_full_width_vectors() -> str | None:
 
 
 prefer_full_width_vectors()
+numba_inlining.install()
 
 #: the garbage collector's first threshold (allocations between two collections of the youngest
 #: generation; Python's default is 700) while numba compiles

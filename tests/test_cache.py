@@ -103,16 +103,18 @@ def test_second_process_hits_the_cache(tmp_path):
     compiled = set(cold["survey_compiled"])
     expected = {"sweep_lanes_chunk", "linear_rhs_lanes", "rk4_lanes", "no_noise_lanes"}
     assert expected <= compiled, compiled
-    # ... and the chunk's first-class functions, in the helper process on a machine with two
-    # cores (hybridstab.kernel.compile_helper), else here; the second process started no helper
-    chunk_functions = {"refill_lanes", "settle_lanes"}
-    assert {"engine.refill_lanes", "engine.settle_lanes"} <= names
+    # ... and the chunk's first-class functions: refill_lanes here, after the chunk, and the others
+    # in the helper process on a machine with two cores (hybridstab.kernel.compile_helper), else
+    # here too; the second process started no helper
+    helped = {"settle_lanes", "begin_point"}
+    assert {"engine.refill_lanes", "engine.settle_lanes", "engine.begin_point"} <= names
+    assert "refill_lanes" in compiled
     # begin_point's out-of-line step_verdict has cache files of its own, apart from the inlined one's
     assert "engine.step_verdict_call" in names and "engine.step_verdict" not in names
     if cold["helper"] == 0:
-        assert not chunk_functions & compiled, compiled
+        assert not (helped | {"step_verdict_call"}) & compiled, compiled
     else:
-        assert cold["helper"] is None and chunk_functions <= compiled, (cold["helper"], compiled)
+        assert cold["helper"] is None and helped <= compiled, (cold["helper"], compiled)
     assert warm["helper"] is None
     unused = {"sweep_chunk", "integrate", "trajectory", "sweep_observed_chunk", "integrate_observed", "add_noise",
               "add_noise_lanes", "linear_rhs", "switching_series"}

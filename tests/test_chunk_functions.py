@@ -53,3 +53,46 @@ def test_no_chunks_is_refused_not_a_sweep_that_runs_nothing():
     with pytest.raises(ValueError, match="at least one chunk"):
         ChunkWorkers(chunk, at=2)("tag", 0, "out")
     assert chunk.calls == []
+
+
+def test_a_workspace_is_made_once_per_thread_and_handed_to_that_threads_chunks():
+    chunk, made = Chunk(), []
+    lock = threading.Lock()
+
+    def workspace(tag, n_chunks):
+        scratch = object()
+        with lock:
+            made.append((tag, n_chunks, threading.get_ident(), scratch))
+        return scratch
+
+    workers = ChunkWorkers(chunk, at=2, workspace=workspace)
+    threads = min(2, numba.config.NUMBA_NUM_THREADS)
+    set_threads(threads)
+    try:
+        workers("tag", 5, "out")
+    finally:
+        set_threads(None)
+    assert len(made) == threads and all(m[:2] == ("tag", 5) for m in made)
+    scratches = {id(m[3]) for m in made}
+    assert len(scratches) == threads                      # no thread shares another's
+    assert sorted(call[2] for call in chunk.calls) == list(range(5))
+    assert all(call[:2] == ("tag", 5) and id(call[3]) in scratches and call[4] == "out" for call in chunk.calls)
+    # one scratch per thread: chunks c and c + threads ran in the same thread, with the same one
+    by_chunk = {call[2]: id(call[3]) for call in chunk.calls}
+    assert all(by_chunk[c] == by_chunk[c % threads] for c in range(5))
+
+
+def test_kept_functions_are_compiled_here_before_the_helper_is_waited_for():
+    order = []
+
+    class Tracked(Lazy):
+        def get(self):
+            order.append(self.compiled)
+            return super().get()
+
+    f, g, chunk = Tracked("f-compiled"), Tracked("g-compiled"), Chunk()
+    workers = ChunkWorkers(chunk, at=2, functions=(f, g), kept=(g,))
+    assert workers.helper.functions == (f,)               # the helper compiles only the others
+    workers.helper.join = lambda: order.append("join")
+    assert workers.compiled_functions() == ("f-compiled", "g-compiled")
+    assert order == ["g-compiled", "join", "f-compiled", "g-compiled"]

@@ -19,7 +19,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # records and small utilities that import nothing above them (the package itself only
     # lends its version; io.atomic, io.kernelfs and io.identity are file-system primitives)
     ("hybridstab", "hybridstab.errors", "hybridstab.outcomes", "hybridstab.points", "hybridstab.names",
-     "hybridstab.jit", "hybridstab.orbits", "hybridstab.excerpts", "hybridstab.display",
+     "hybridstab.jit", "hybridstab.numba_inlining", "hybridstab.orbits", "hybridstab.excerpts", "hybridstab.display",
      "hybridstab.sincos_coefficients", "hybridstab.io.atomic", "hybridstab.io.kernelfs", "hybridstab.io.identity"),
     # the numerics, each a library of its own (io.netcdf: the result files' names and layout,
     # which configs are checked against)

@@ -13,11 +13,15 @@ __all__ = ["ChunkWorkers"]
 
 
 class ChunkWorkers:
-    """``ChunkWorkers(chunk, at, functions=())`` over a ``lazy_njit`` kernel
+    """``ChunkWorkers(chunk, at, functions=(), workspace=None)`` over a ``lazy_njit`` kernel
     ``chunk(*functions, *head, c, *tail)`` that runs chunk ``c`` of ``head[-1]`` chunks (``head``
     its first ``at`` arguments after ``functions``), writes only that chunk's points and releases
     the GIL (``nogil=True``). ``functions`` are ``lazy_njit`` functions the chunk takes first, as
-    first-class function values (their code is not linked into the chunk's).
+    first-class function values (their code is not linked into the chunk's). With a
+    ``workspace``, the chunk takes ``chunk(*functions, *head, c, scratch, *tail)``: ``scratch =
+    workspace(*head)`` is made once per thread, in Python, and handed to each of that thread's
+    chunks, which set up what they read of it (numpy's allocation overloads, compiled into the
+    chunk, were a tenth of its first compile).
 
     Calling it as ``(*head, *tail)`` runs every chunk: thread w of numba's thread count in the
     calling thread (``numba.get_num_threads()``; never more threads than chunks) runs chunks w,
@@ -26,13 +30,16 @@ class ChunkWorkers:
     compiled kernel (compiled, or loaded from numba's cache, on first use, with ``functions``).
 
     With ``helped``, when this process misses numba's cache for the chunk, a helper process
-    compiles ``functions`` while this one compiles the chunk (``hybridstab.kernel.compile_helper``):
-    a first run's compile on two cores, worth its start (about half a second) when the chunk's
-    compile is about as long as the functions'."""
+    compiles ``functions`` (except those in ``kept``, which this process compiles after the chunk)
+    while this one compiles the chunk (``hybridstab.kernel.compile_helper``): a first run's compile
+    on two cores, worth its start (about half a second) when the chunk's compile (with ``kept``)
+    is about as long as the helper's."""
 
-    def __init__(self, chunk, at: int, functions=(), helped: bool = True):
+    def __init__(self, chunk, at: int, functions=(), helped: bool = True, workspace=None, kept=()):
         self.chunk, self.at, self.functions = chunk, at, tuple(functions)
-        self.helper = CompileHelper(self.functions if helped else ())
+        self.workspace = workspace
+        self.kept = tuple(kept)
+        self.helper = CompileHelper(tuple(f for f in self.functions if f not in self.kept) if helped else ())
         self._kernel = None
         self._compiled_functions: tuple | None = None
 
@@ -50,8 +57,10 @@ class ChunkWorkers:
 
     def compiled_functions(self) -> tuple:
         """``functions`` compiled (or loaded from numba's cache, where the helper, waited for
-        first, put them), as the chunk takes them."""
+        after ``kept`` are compiled here, put them), as the chunk takes them."""
         if self._compiled_functions is None:
+            for function in self.kept:
+                function.get()
             self.helper.join()
             self._compiled_functions = tuple(function.get() for function in self.functions)
         return self._compiled_functions
@@ -68,8 +77,9 @@ class ChunkWorkers:
 
         def share(worker: int) -> None:
             try:
+                middle = () if self.workspace is None else (self.workspace(*args[:self.at]),)
                 for c in range(worker, n_chunks, workers):
-                    kernel(*head, c, *tail)
+                    kernel(*head, c, *middle, *tail)
             except BaseException as exc:          # re-raised in the caller's thread
                 failure.append(exc)
 

@@ -161,7 +161,7 @@ def uncounted_views(typingctx, arrays):
     so that passing the views to a function, or reading them from the record, costs no atomic
     increment and decrement of a count (on an array that several threads share, such as the
     problem's, those atomics contend for one cache line). The caller keeps the arrays themselves
-    alive for as long as it uses the views (``keep_alive``, or the caller's own argument)."""
+    alive for as long as it uses the views (they are the caller's own arguments)."""
     if not (isinstance(arrays, types.BaseTuple) and any(isinstance(t, types.Array) for t in arrays.types)):
         return None
     sig = arrays(arrays)
@@ -182,16 +182,6 @@ def uncounted_views(typingctx, arrays):
         return context.make_tuple(builder, signature.return_type, members)
 
     return sig, codegen
-
-
-@intrinsic
-def keep_alive(typingctx, values):
-    """Nothing: a use of ``values`` that keeps them (and the memory of arrays among them) alive up
-    to this point of the function (see ``uncounted_views``)."""
-    def codegen(context, builder, signature, args):
-        return context.get_dummy_value()
-
-    return types.void(values), codegen
 
 
 @njit(cache=True, error_model="numpy")
@@ -1301,15 +1291,37 @@ def settle_lanes(lanes, view, p, outputs):
 
 RHS_LANES_TYPE = types.FunctionType(RHS_LANES_SIGNATURE)
 
+#: the scratch arrays of one thread's chunks of the lanes sweep (``lanes_workspace``): X, K1..K4, T
+#: (n, lanes); tt, U, H, R2, RAW, LAW; status; LO, HI; done, active; point, step, mode, since, sw;
+#: rng; x, d (n); RS (lanes, r)
+LANE_SCRATCH_TYPE = types.Tuple((*(float64[:, ::1],) * 6, *(_f1,) * 6, int64[::1], _f1, _f1, _u1, _u1,
+                                 *(int64[::1],) * 5, types.uint64[::1], _f1, _f1, int64[:, ::1]))
+
+
+def lanes_workspace(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks) -> tuple:
+    """The scratch arrays ``sweep_lanes_chunk`` takes (``LANE_SCRATCH_TYPE``) for the arguments
+    of a ``sweep_lanes`` call: allocated here, in Python, once per thread (a ``ChunkWorkers``
+    workspace); every chunk sets up the ones it reads before it reads them. ``p`` must be the
+    problem record (``KernelProblem``), as the chunk's signature says (a TypeError otherwise)."""
+    if not isinstance(p, KernelProblem):
+        raise TypeError(f"sweep_lanes takes the problem as a KernelProblem record, got {type(p).__name__}")
+    n, n_region = x0.shape[1], p.regions.shape[0]
+    floats = tuple(np.empty((n, lanes)) for _ in range(6)) + tuple(np.empty(lanes) for _ in range(6))
+    return (*floats, np.empty(lanes, dtype=np.int64), np.empty(lanes), np.empty(lanes),
+            np.empty(lanes, dtype=np.uint8), np.empty(lanes, dtype=np.uint8),
+            *(np.empty(lanes, dtype=np.int64) for _ in range(5)), np.empty(lanes, dtype=np.uint64),
+            np.empty(n), np.empty(n), np.empty((lanes, n_region), dtype=np.int64))
+
+
 SWEEP_LANES_CHUNK_SIGNATURE = void(REFILL_LANES_TYPE, SETTLE_LANES_TYPE, BEGIN_POINT_TYPE, RHS_LANES_TYPE,
                                    NOISE_LANES_TYPE,
-                                   float64[:, ::1], PROBLEM_TYPE, int64, int64, int64, int64, _u1,
+                                   float64[:, ::1], PROBLEM_TYPE, int64, int64, int64, int64, LANE_SCRATCH_TYPE, _u1,
                                    *OUTPUTS_TYPE.types)
 
 
 @lazy_njit(SWEEP_LANES_CHUNK_SIGNATURE, nogil=True, error_model="numpy")
 def sweep_lanes_chunk(refill, settle, begin, rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, c,
-                      stop, outcome, t_capture, final_state, final_mode, switches, steps, target_index):
+                      scratch, stop, outcome, t_capture, final_state, final_mode, switches, steps, target_index):
     """``sweep``'s contract (same problem, outputs and ``stop`` flag, plus ``lanes``, ``n_chunks``
     and ``c``) for chunk ``c`` of the points dealt into ``n_chunks`` interleaved chunks (chunk c:
     points c, c + n_chunks, ..., a sample of the whole grid, so chunks of one survey take similar
@@ -1327,6 +1339,9 @@ def sweep_lanes_chunk(refill, settle, begin, rhs_lanes, noise_lanes, x0, p, firs
     ``SETTLE_LANES_TYPE``, ``BEGIN_POINT_TYPE``, passed by ``sweep_lanes``), so the chunk compiles
     without them, and they without it, in another process on a first run
     (docs/performance.md#cold-start).
+    ``scratch`` is the calling thread's arrays of ``lanes_workspace`` (``LANE_SCRATCH_TYPE``): the
+    lanes' state and the steps' work, set up here, allocated in Python so that no numpy
+    allocation is compiled into the chunk (docs/performance.md#cold-start).
 
     (The chunks run from Python threads (``sweep_lanes``, a ``ChunkWorkers``), not in a ``prange``
     of ``parallel=True``: numba's parfor passes and lowering of that loop are half of a first run's
@@ -1345,40 +1360,25 @@ def sweep_lanes_chunk(refill, settle, begin, rhs_lanes, noise_lanes, x0, p, firs
         # atomic on one cache line for every thread
         p = uncounted_views(p)
         params, sigma = p.params, p.sigma
-        X = np.empty((n, lanes))
-        K1 = np.empty((n, lanes))
-        K2 = np.empty((n, lanes))
-        K3 = np.empty((n, lanes))
-        K4 = np.empty((n, lanes))
-        T = np.empty((n, lanes))
-        tt = np.empty(lanes)
-        U = np.zeros(lanes)
-        H = np.empty(lanes)
-        R2 = np.empty(lanes)
-        RAW = np.empty(lanes)
-        LAW = np.empty(lanes)
-        status = np.empty(lanes, dtype=np.int64)
-        LO = np.full(lanes, -np.inf)
-        HI = np.full(lanes, np.inf)
-        done = np.empty(lanes, dtype=np.uint8)
-        active = np.zeros(lanes, dtype=np.uint8)
-        point = np.zeros(lanes, dtype=np.int64)
-        step = np.zeros(lanes, dtype=np.int64)
-        mode = np.zeros(lanes, dtype=np.int64)
-        since = np.full(lanes, -1, dtype=np.int64)
-        sw = np.zeros(lanes, dtype=np.int64)
-        rng = np.zeros(lanes, dtype=np.uint64)
-        x = np.empty(n)
-        d = np.empty(n)
-        RS = np.full((lanes, n_region), -1, dtype=np.int64)
-        # the loop passes the chunk's arrays to out-of-line functions every step (rk4_lanes and the
-        # plant's rhs_lanes inside it, the noise pass, linear_law_lanes, settle_lanes): as views numba
-        # does not count references to, no call costs an atomic per array (counted, the survey takes
-        # ~10% more CPU); the outputs are the caller's, alive for the whole call
-        owners = (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since,
-                  sw, rng, x, d, RS)
+        # the scratch arrays are this thread's (``lanes_workspace``), alive for the whole call; as
+        # views numba does not count references to, the calls to out-of-line functions every step
+        # (rk4_lanes and the plant's rhs_lanes inside it, the noise pass, linear_law_lanes,
+        # settle_lanes) cost no atomic per array (counted, the survey takes ~10% more CPU)
         (X, K1, K2, K3, K4, T, tt, U, H, R2, RAW, LAW, status, LO, HI, done, active, point, step, mode, since, sw, rng,
-         x, d, RS) = uncounted_views(owners)
+         x, d, RS) = uncounted_views(scratch)
+        for i in range(lanes):                    # every lane idle, with the state refill_lanes expects
+            U[i] = 0.0
+            LO[i] = -np.inf
+            HI[i] = np.inf
+            active[i] = 0
+            point[i] = 0
+            step[i] = 0
+            mode[i] = 0
+            since[i] = -1
+            sw[i] = 0
+            rng[i] = 0
+            for r in range(n_region):
+                RS[i, r] = -1
         queue = np.int64(c)
         for i in range(lanes):                    # idle lanes hold a finite copy of the first point
             for j in range(n):
@@ -1407,13 +1407,15 @@ def sweep_lanes_chunk(refill, settle, begin, rhs_lanes, noise_lanes, x0, p, firs
                 idle += ended
             if n_law > 0:
                 linear_law_lanes(X, p, LAW, U, done)
-        keep_alive(owners)
 
 
 #: ``sweep_lanes(rhs_lanes, noise_lanes, x0, p, first_index, lanes, n_chunks, stop, *outputs)``: every
-#: chunk of ``sweep_lanes_chunk`` (with ``refill_lanes`` and ``settle_lanes``), shared among numba's
-#: thread count of the calling thread
-sweep_lanes = ChunkWorkers(sweep_lanes_chunk, at=7, functions=(refill_lanes, settle_lanes, begin_point))
+#: chunk of ``sweep_lanes_chunk`` (with ``refill_lanes``, ``settle_lanes`` and ``begin_point``),
+#: shared among numba's thread count of the calling thread, each thread with its own scratch. On a
+#: first run a helper process compiles settle_lanes and begin_point while this one compiles the
+#: chunk, then refill_lanes (the two sides take about as long)
+sweep_lanes = ChunkWorkers(sweep_lanes_chunk, at=7, functions=(refill_lanes, settle_lanes, begin_point),
+                           workspace=lanes_workspace, kept=(refill_lanes,))
 
 
 # ------------------------------------------------------------------------ observed trajectories
