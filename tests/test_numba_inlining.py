@@ -79,7 +79,9 @@ def compiled(mode: str, tmp_path: Path) -> dict:
     """The LLVM IR and value of the test functions compiled in a fresh process (``mode`` "numba":
     numba's own inlining copies; "shared": hybridstab's)."""
     cache = tmp_path / mode
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(REPO))
+    # numba names a string constant after Python's hash of the string, which differs between
+    # processes unless the hash seed is fixed
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(REPO), PYTHONHASHSEED="0")
     proc = subprocess.run([sys.executable, "-c", COMPILE, mode], cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
